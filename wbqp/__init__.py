@@ -1,0 +1,70 @@
+"""wbqp: prioritized whole-body impedance control with a hierarchical QP cascade.
+
+Compose priority levels of impedance tasks, stack them, and compute actuator torques
+every control tick with :class:`CascadeQP`; the paper's closed-form laws ship as
+:class:`ClosedForm` and as pure functions in :mod:`wbqp.laws`.
+"""
+
+from . import laws, robots
+from .cascade import CascadeQP, CascadeReport, LevelReport
+from .closed_form import LAWS, ClosedForm
+from .constraints import (
+    Constraint,
+    Inequalities,
+    JointAccelerationLimits,
+    JointPositionLimits,
+    JointVelocityLimits,
+    TorqueLimits,
+)
+from .controllers import Controller
+from .errors import (
+    InfeasibleError,
+    InvalidStackError,
+    InvalidStateError,
+    InvalidTaskError,
+    ModelError,
+    SolverError,
+    UnknownFrameError,
+    UnknownSolverError,
+    WBQPError,
+)
+from .robot import Robot
+from .solvers import available_solvers
+from .stack import Level, Stack
+from .tasks import CartesianImpedance, JointImpedance, Task, TaskRows
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "LAWS",
+    "CartesianImpedance",
+    "CascadeQP",
+    "CascadeReport",
+    "ClosedForm",
+    "Constraint",
+    "Controller",
+    "Inequalities",
+    "InfeasibleError",
+    "InvalidStackError",
+    "InvalidStateError",
+    "InvalidTaskError",
+    "JointAccelerationLimits",
+    "JointImpedance",
+    "JointPositionLimits",
+    "JointVelocityLimits",
+    "Level",
+    "LevelReport",
+    "ModelError",
+    "Robot",
+    "SolverError",
+    "Stack",
+    "Task",
+    "TaskRows",
+    "TorqueLimits",
+    "UnknownFrameError",
+    "UnknownSolverError",
+    "WBQPError",
+    "available_solvers",
+    "laws",
+    "robots",
+]

@@ -1,0 +1,129 @@
+"""The paper's closed-form laws as controllers (the analytic references of the cascade)."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+
+from . import laws
+from ._linalg import RANK_RTOL
+from .controllers import Controller, Wrenches
+from .errors import InvalidStackError
+from .robot import Robot
+from .stack import LevelRows, Stack
+from .tasks.cartesian import CartesianImpedance
+from .tasks.joint import JointImpedance
+
+Law = Literal["platt", "platt_zero_force", "sentis_khatib", "single_priority"]
+LAWS: tuple[str, ...] = ("platt", "platt_zero_force", "sentis_khatib", "single_priority")
+
+
+class ClosedForm(Controller):
+    """A closed-form law on a stack of two Cartesian levels and an optional posture level.
+
+    Laws (``tau_a = u + eta`` in every case):
+
+    - ``"platt"``: Eq. 18 (force feedback).  ``u = M qdd - tau_ext``, ``qdd`` from Eq. 15 with
+      the posture's desired acceleration as ``beta``; measured loads enter each task's ``a``.
+    - ``"platt_zero_force"``: Eq. 26; needs passive inertias, uses no measured load;
+      the posture's desired acceleration is ``gamma``.
+    - ``"sentis_khatib"``: Eq. 22 as printed, ``u = J1^T Lambda1 a1 + J21^T Lambda21 a2``,
+      plus the posture projected into both tasks' dynamically consistent null space,
+      minus ``tau_ext`` (measured loads are cancelled like in Eq. 18).
+    - ``"single_priority"``: Eq. 29 (signs corrected): levels 1 and 2 stacked in one
+      Jacobian, passive inertia, the posture's ``B`` as joint damping in the null space.
+
+    Args:
+        robot: the robot.
+        stack: level 1 and level 2 hold Cartesian tasks (several per level are stacked);
+            an optional level 3 holds one :class:`JointImpedance`.
+        law: one of :data:`LAWS`.
+        rank_rtol: relative rank threshold of the pseudo-inverses.
+
+    Raises:
+        InvalidStackError: the stack does not have that shape, or the law needs passive
+            inertias and a task has a desired one.
+    """
+
+    def __init__(
+        self, robot: Robot, stack: Stack, law: Law = "platt", *, rank_rtol: float = RANK_RTOL
+    ) -> None:
+        if law not in LAWS:
+            raise InvalidStackError(f"unknown law {law!r}; choose one of {', '.join(LAWS)}")
+        super().__init__(robot, stack)
+        self.law = law
+        self.rank_rtol = float(rank_rtol)
+        if not 2 <= len(stack) <= 3:
+            raise InvalidStackError(
+                f"ClosedForm takes two Cartesian levels plus an optional posture level; "
+                f"the stack has {len(stack)} levels"
+            )
+        for i in (0, 1):
+            for t in stack[i].tasks:
+                if not isinstance(t, CartesianImpedance):
+                    raise InvalidStackError(
+                        f"ClosedForm: level {i + 1} must hold CartesianImpedance tasks; "
+                        f"{t.name!r} is a {type(t).__name__}"
+                    )
+                if law in ("platt_zero_force", "single_priority") and not t.passive:
+                    raise InvalidStackError(
+                        f"law {law!r} realises passive inertias only; task {t.name!r} has a "
+                        "desired inertia (use law='platt' or inertia='passive')"
+                    )
+        if len(stack) == 3:
+            posture = stack[2].tasks
+            if len(posture) != 1 or not isinstance(posture[0], JointImpedance):
+                raise InvalidStackError(
+                    "ClosedForm: level 3 must be a single JointImpedance (the posture whose "
+                    "desired acceleration is the paper's free term beta/gamma)"
+                )
+        self.uses_force_feedback = law in ("platt", "sentis_khatib")
+        self.qdd: np.ndarray | None = None
+
+    def compute(self, q: Any, v: Any, wrenches: Wrenches | None = None) -> np.ndarray:
+        """Actuator torques ``tau_a`` (nv,) of the chosen law.
+
+        ``wrenches`` are used by ``"platt"`` and ``"sentis_khatib"`` (force feedback) and
+        ignored by the passive laws, which need no force sensing.
+        """
+        w6, tau_ext = self._begin(q, v, wrenches if self.uses_force_feedback else None)
+        rows = self.level_rows(w6)
+        l1, l2 = rows[0], rows[1]
+        beta = rows[2].a if len(rows) == 3 else None
+        M, eta = self.state.M, self.state.eta
+        W1 = None if np.array_equal(l1.W, np.eye(l1.W.shape[0])) else l1.W
+        rt = self.rank_rtol
+        if self.law == "platt":
+            u = laws.platt_dual_priority(
+                M, l1.J, l2.J, l1.a, l2.a, W=l2.W, beta=beta, W1=W1, rtol=rt
+            )
+            u = u - tau_ext
+        elif self.law == "platt_zero_force":
+            u = laws.platt_zero_force(
+                M,
+                l1.J,
+                l2.J,
+                _cat(l1, "f_star"),
+                _cat(l2, "f_star"),
+                _cat(l1, "drift"),
+                _cat(l2, "drift"),
+                W=l2.W,
+                gamma=beta,
+                W1=W1,
+                rtol=rt,
+            )
+        elif self.law == "sentis_khatib":
+            u = laws.sentis_khatib(M, l1.J, l2.J, l1.a, l2.a, beta=beta, rtol=rt) - tau_ext
+        else:
+            J = np.vstack([l1.J, l2.J])
+            f_star = np.concatenate([_cat(l1, "f_star"), _cat(l2, "f_star")])
+            dJv = np.concatenate([_cat(l1, "drift"), _cat(l2, "drift")])
+            Bj = self.stack[2].tasks[0].B if len(rows) == 3 else None
+            u = laws.single_priority(M, J, f_star, dJv, Bj=Bj, v=self.state.v, rtol=rt)
+        self.qdd = self.state.M_inv @ (u + tau_ext)
+        return u + eta
+
+
+def _cat(level: LevelRows, attr: str) -> np.ndarray:
+    return np.concatenate([getattr(t, attr) for t in level.tasks])

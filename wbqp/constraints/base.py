@@ -1,0 +1,66 @@
+"""The constraint contract: a constraint turns a state into linear inequalities in ``qdd``."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InvalidTaskError
+from ..model_state import ModelState
+from ..robot import Robot
+
+
+@dataclass
+class Inequalities:
+    """Rows ``lb <= C qdd <= ub`` (an infinite bound means no bound on that side).
+
+    Attributes:
+        C: m x nv.
+        lb, ub: (m,).
+        labels: one label per row, e.g. ``"TorqueLimits[elbow]"``.
+    """
+
+    C: np.ndarray
+    lb: np.ndarray
+    ub: np.ndarray
+    labels: list[str] = field(default_factory=list)
+
+
+class Constraint(ABC):
+    """Base class of hard constraints (applied at every level of the cascade)."""
+
+    name: str
+
+    def __init__(self, robot: Robot) -> None:
+        if not isinstance(robot, Robot):
+            raise InvalidTaskError(
+                f"{type(self).__name__} needs a wbqp.Robot; got {type(robot).__name__}"
+            )
+        self.robot = robot
+        self.name = type(self).__name__
+
+    def bind(self, robot: Robot) -> None:
+        """Check that the constraint was made for this robot's model."""
+        if robot.model is not self.robot.model and robot.nv != self.robot.nv:
+            raise InvalidTaskError(
+                f"{self.name} was built for a robot with nv={self.robot.nv}, "
+                f"but the controller's robot has nv={robot.nv}"
+            )
+
+    @abstractmethod
+    def inequalities(self, state: ModelState, tau_ext: np.ndarray) -> Inequalities:
+        """The rows at the current tick (``tau_ext``: measured external joint torque)."""
+
+
+def positive_vector(value: object, size: int, name: str) -> np.ndarray:
+    """A limit vector: a scalar or ``size`` values, all finite and > 0."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(size, float(arr))
+    if arr.shape != (size,):
+        raise InvalidTaskError(f"{name} must be a scalar or {size} values; got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise InvalidTaskError(f"{name} must be finite and > 0; got {arr.tolist()}")
+    return arr

@@ -1,0 +1,146 @@
+"""Joint position, velocity and acceleration limits as bounds on ``qdd``."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..errors import InvalidTaskError
+from ..model_state import ModelState
+from ..robot import Robot
+from .base import Constraint, Inequalities, positive_vector
+
+_NO_LIMIT = 1e9
+
+
+def _check_dt(dt: float, name: str) -> float:
+    dt = float(dt)
+    if not np.isfinite(dt) or dt <= 0:
+        raise InvalidTaskError(f"{name}: dt must be a positive number of seconds; got {dt}")
+    return dt
+
+
+def _scalar_dofs(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity and configuration indices of the 1-DOF joints whose nq equals nv."""
+    iv, iq = [], []
+    model = robot.model
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        if jm.nq == 1 and jm.nv == 1:
+            iv.append(jm.idx_v)
+            iq.append(jm.idx_q)
+    return np.array(iv, dtype=int), np.array(iq, dtype=int)
+
+
+class JointAccelerationLimits(Constraint):
+    """``-a_max <= qdd <= a_max`` (rad/s^2 or m/s^2).
+
+    Args:
+        robot: the robot.
+        a_max: a scalar or nv positive values.
+    """
+
+    def __init__(self, robot: Robot, a_max: Any) -> None:
+        super().__init__(robot)
+        self.a_max = positive_vector(a_max, robot.nv, "JointAccelerationLimits: a_max")
+        self._C = np.eye(robot.nv)
+        self._labels = [f"JointAccelerationLimits[{n}]" for n in robot.dof_names]
+
+    def inequalities(self, state: ModelState, tau_ext: np.ndarray) -> Inequalities:
+        return Inequalities(C=self._C, lb=-self.a_max, ub=self.a_max.copy(), labels=self._labels)
+
+
+class JointVelocityLimits(Constraint):
+    """``|v + dt qdd| <= v_max``: the velocity after one control period stays in bounds.
+
+    Args:
+        robot: the robot.
+        dt: control period (s).
+        v_max: a scalar or nv positive values; default: the model's velocity limits.
+    """
+
+    def __init__(self, robot: Robot, dt: float = 1e-3, v_max: Any = None) -> None:
+        super().__init__(robot)
+        self.dt = _check_dt(dt, "JointVelocityLimits")
+        if v_max is None:
+            v_max = robot.velocity_limit
+        self.v_max = positive_vector(v_max, robot.nv, "JointVelocityLimits: v_max")
+        self._C = np.eye(robot.nv)
+        self._labels = [f"JointVelocityLimits[{n}]" for n in robot.dof_names]
+
+    def inequalities(self, state: ModelState, tau_ext: np.ndarray) -> Inequalities:
+        v = state.v
+        return Inequalities(
+            C=self._C,
+            lb=(-self.v_max - v) / self.dt,
+            ub=(self.v_max - v) / self.dt,
+            labels=self._labels,
+        )
+
+
+def _upper_acc_bound(D: np.ndarray, v: np.ndarray, dt: float, A: np.ndarray) -> np.ndarray:
+    """Largest constant acceleration over ``dt`` that keeps the joint stoppable before its limit.
+
+    ``D`` is the distance to the limit, ``A`` the deceleration the joint can count on.
+    With ``v1 = v + dt a`` and ``q1 = q + dt (v + v1)/2`` we require ``q1 <= q_max`` and
+    ``v1^2 <= 2 A (q_max - q1)`` (it can still brake at ``A``), i.e.
+    ``v1^2 + A dt v1 + A dt v - 2 A D <= 0``.  For a state that cannot stop in time any more
+    (or is past the limit) the bound is ``-A``: brake at the allowed rate.
+    """
+    pos = 2.0 * (D - dt * v) / dt**2
+    disc = (A * dt) ** 2 + 8.0 * A * D - 4.0 * A * dt * v
+    v1_max = 0.5 * (-A * dt + np.sqrt(np.clip(disc, 0.0, None)))
+    via = np.where(disc >= 0.0, (v1_max - v) / dt, -A)
+    return np.maximum(np.minimum(pos, via), -A)
+
+
+class JointPositionLimits(Constraint):
+    """Position limits made viable: each joint can still stop before its limit.
+
+    For a joint with limits ``[q_min, q_max]`` and a braking deceleration ``A``, the
+    acceleration over the next period must keep the predicted position inside the
+    limits and the predicted velocity low enough to stop at ``A`` before the limit
+    (see :func:`_upper_acc_bound`); likewise for the lower limit.  This makes the bound
+    depend on ``dt``.  A state already beyond the braking curve is asked to brake at
+    ``A``.  Joints without finite limits (continuous joints) get no rows.
+
+    Args:
+        robot: the robot.
+        dt: control period (s).
+        max_deceleration: ``A`` (rad/s^2), scalar or nv values; keep it within what the
+            torque limits allow, or the constraints can conflict.
+        margin: keep this far (rad or m) inside the model's limits.
+    """
+
+    def __init__(
+        self, robot: Robot, dt: float = 1e-3, max_deceleration: Any = 10.0, margin: float = 0.0
+    ) -> None:
+        super().__init__(robot)
+        self.dt = _check_dt(dt, "JointPositionLimits")
+        A = positive_vector(max_deceleration, robot.nv, "JointPositionLimits: max_deceleration")
+        margin = float(margin)
+        if not np.isfinite(margin) or margin < 0:
+            raise InvalidTaskError(f"JointPositionLimits: margin must be >= 0; got {margin}")
+        iv, iq = _scalar_dofs(robot)
+        lo = robot.lower_position_limit[iq] + margin
+        hi = robot.upper_position_limit[iq] - margin
+        finite = (
+            (np.abs(lo) < _NO_LIMIT) & (np.abs(hi) < _NO_LIMIT) & np.isfinite(lo) & np.isfinite(hi)
+        )
+        iv, iq, lo, hi = iv[finite], iq[finite], lo[finite], hi[finite]
+        if np.any(lo >= hi):
+            bad = [robot.dof_names[i] for i in iv[lo >= hi]]
+            raise InvalidTaskError(f"JointPositionLimits: empty range after the margin for {bad}")
+        self._iv, self._iq, self.q_min, self.q_max = iv, iq, lo, hi
+        self._A = A[iv]
+        self._C = np.zeros((iv.size, robot.nv))
+        self._C[np.arange(iv.size), iv] = 1.0
+        self._labels = [f"JointPositionLimits[{robot.dof_names[i]}]" for i in iv]
+
+    def inequalities(self, state: ModelState, tau_ext: np.ndarray) -> Inequalities:
+        q = state.q[self._iq]
+        v = state.v[self._iv]
+        ub = _upper_acc_bound(self.q_max - q, v, self.dt, self._A)
+        lb = -_upper_acc_bound(q - self.q_min, -v, self.dt, self._A)
+        return Inequalities(C=self._C, lb=lb, ub=ub, labels=self._labels)

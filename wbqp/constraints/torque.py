@@ -1,0 +1,64 @@
+"""Actuator torque limits."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..errors import InvalidTaskError, ModelError
+from ..model_state import ModelState
+from ..robot import Robot
+from .base import Constraint, Inequalities, positive_vector
+
+
+class TorqueLimits(Constraint):
+    """``tau_min <= tau_a <= tau_max`` with ``tau_a = M qdd + eta - tau_ext``.
+
+    Linear in ``qdd``: ``tau_min - eta + tau_ext <= M qdd <= tau_max - eta + tau_ext``
+    (N m for revolute joints, N for prismatic ones).
+
+    Args:
+        robot: the robot.
+        tau_max: upper limits (scalar or nv values); default: the model's effort limits.
+        tau_min: lower limits; default ``-tau_max``.
+
+    Raises:
+        ModelError: no ``tau_max`` given and the model has a joint without a positive
+            effort limit.
+    """
+
+    def __init__(self, robot: Robot, tau_max: Any = None, tau_min: Any = None) -> None:
+        super().__init__(robot)
+        nv = robot.nv
+        if tau_max is None:
+            eff = robot.effort_limit
+            bad = [robot.dof_names[i] for i in np.flatnonzero(~(eff > 0) | ~np.isfinite(eff))]
+            if bad:
+                raise ModelError(
+                    f"TorqueLimits: the model has no positive effort limit for {bad}; "
+                    "set <limit effort=...> in the URDF or pass tau_max"
+                )
+            tau_max = eff
+        self.tau_max = positive_vector(tau_max, nv, "TorqueLimits: tau_max")
+        if tau_min is None:
+            self.tau_min = -self.tau_max
+        else:
+            tmin = np.asarray(tau_min, dtype=float)
+            tmin = np.full(nv, float(tmin)) if tmin.ndim == 0 else tmin
+            if tmin.shape != (nv,) or not np.all(np.isfinite(tmin)):
+                raise InvalidTaskError(
+                    f"TorqueLimits: tau_min must be a scalar or {nv} finite values"
+                )
+            if np.any(tmin >= self.tau_max):
+                raise InvalidTaskError(
+                    "TorqueLimits: tau_min must be below tau_max for every joint"
+                )
+            self.tau_min = tmin
+        self._labels = [f"TorqueLimits[{n}]" for n in robot.dof_names]
+
+    def inequalities(self, state: ModelState, tau_ext: np.ndarray) -> Inequalities:
+        offset = tau_ext - state.eta
+        return Inequalities(
+            C=state.M, lb=self.tau_min + offset, ub=self.tau_max + offset, labels=self._labels
+        )

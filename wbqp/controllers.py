@@ -1,0 +1,107 @@
+"""What every controller shares: state validation, the tick's model quantities, measured loads."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from .errors import InvalidStackError, InvalidStateError, ModelError
+from .model_state import ModelState
+from .robot import Robot
+from .stack import LevelRows, Stack
+
+Wrenches = Mapping[str, Any]
+
+
+class Controller(ABC):
+    """Base class: ``compute(q, v, wrenches)`` returns actuator torques ``tau_a`` (nv,).
+
+    Measured loads ``wrenches`` map a frame name to a world-aligned load at the frame's
+    origin: a 6-vector ``[force; moment]`` (N, N m), or a 3-vector sized like the task on
+    that frame (a force for a position task, a moment for an orientation task).  Their
+    joint torque is ``tau_ext = sum_i J_i^T f_i``.
+
+    Attributes:
+        uses_force_feedback: whether ``compute`` uses measured loads (a simulator passes
+            the contact wrenches only to controllers that do).
+    """
+
+    uses_force_feedback: bool = True
+
+    def __init__(self, robot: Robot, stack: Stack) -> None:
+        if not isinstance(robot, Robot):
+            raise ModelError(f"expected a wbqp.Robot; got {type(robot).__name__}")
+        if not isinstance(stack, Stack):
+            raise InvalidStackError(f"expected a wbqp.Stack; got {type(stack).__name__}")
+        stack.bind(robot)
+        self.robot = robot
+        self.stack = stack
+        self.state = ModelState(robot)
+        self._frame_axes: dict[str, set[str]] = {}
+        for task in stack.tasks:
+            axes = getattr(task, "axes", None)
+            for frame in task.frames:
+                self._frame_axes.setdefault(frame, set()).add(str(axes))
+        self.tau_ext = np.zeros(robot.nv)
+
+    def _wrench6(self, frame: str, value: Any) -> np.ndarray:
+        self.robot.frame_id(frame)
+        try:
+            f = np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidStateError(f"wrench at {frame!r} must be numeric; got {value!r}") from exc
+        if f.ndim != 1 or f.shape[0] not in (3, 6):
+            raise InvalidStateError(
+                f"wrench at {frame!r} has shape {f.shape}; expected (6,) [force; moment] or (3,) "
+                "sized like the task on that frame"
+            )
+        if not np.all(np.isfinite(f)):
+            raise InvalidStateError(f"wrench at {frame!r} has non-finite entries: {f.tolist()}")
+        if f.shape[0] == 6:
+            return f.copy()
+        axes = self._frame_axes.get(frame, set())
+        out = np.zeros(6)
+        if axes == {"position"}:
+            out[:3] = f
+        elif axes == {"orientation"}:
+            out[3:] = f
+        else:
+            what = "no task" if not axes else f"tasks with axes {sorted(axes)}"
+            raise InvalidStateError(
+                f"wrench at {frame!r} is a 3-vector, but the frame has {what}: a 3-vector is only "
+                "read as a force (position task) or a moment (orientation task); give a 6-vector "
+                "[force; moment]"
+            )
+        return out
+
+    def _begin(
+        self, q: Any, v: Any, wrenches: Wrenches | None
+    ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """Validate the inputs, update the model quantities, return the loads and ``tau_ext``."""
+        q, v = self.robot.check_state(q, v)
+        if wrenches is None:
+            w6: dict[str, np.ndarray] = {}
+        elif isinstance(wrenches, Mapping):
+            w6 = {str(k): self._wrench6(str(k), f) for k, f in wrenches.items()}
+        else:
+            raise InvalidStateError(
+                "wrenches must be a mapping frame name -> load, or None; "
+                f"got {type(wrenches).__name__}"
+            )
+        self.state.update(q, v)
+        tau_ext = self.tau_ext
+        tau_ext[:] = 0.0
+        for frame, f in w6.items():
+            tau_ext += self.state.frame(frame).J_world.T @ f
+        return w6, tau_ext
+
+    def level_rows(self, wrenches: Mapping[str, np.ndarray]) -> list[LevelRows]:
+        """Every level's rows at the current tick (after ``_begin``)."""
+        return [lvl.rows(self.state, wrenches) for lvl in self.stack]
+
+    @abstractmethod
+    def compute(self, q: Any, v: Any, wrenches: Wrenches | None = None) -> np.ndarray:
+        """Actuator torques ``tau_a = u + eta`` for state ``(q, v)``, shape ``(nv,)``."""

@@ -1,0 +1,96 @@
+"""The exception family of wbqp.
+
+Every error that wbqp raises on purpose derives from :class:`WBQPError`, so a
+control loop can catch one type.  Each message says what was wrong and what is
+allowed; the exceptions also carry the offending data as attributes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+
+class WBQPError(Exception):
+    """Root of every error raised by wbqp."""
+
+
+class ModelError(WBQPError, ValueError):
+    """A robot model cannot be loaded or lacks what is asked of it (limits, frames)."""
+
+
+class UnknownFrameError(ModelError):
+    """A frame name that the robot model does not have.
+
+    Attributes:
+        frame: the name that was asked for.
+        frames: the frame names that exist.
+    """
+
+    def __init__(self, frame: str, frames: Sequence[str]) -> None:
+        self.frame = frame
+        self.frames = list(frames)
+        super().__init__(
+            f"unknown frame {frame!r}; the model has these frames: {', '.join(self.frames)}"
+        )
+
+
+class InvalidTaskError(WBQPError, ValueError):
+    """Invalid task or constraint parameters (sizes, signs, symmetry, definiteness)."""
+
+
+class InvalidStackError(WBQPError, ValueError):
+    """A stack that is empty, malformed, or does not fit the controller it is given to."""
+
+
+class InvalidStateError(WBQPError, ValueError):
+    """A robot state or measured load with the wrong shape or non-finite values."""
+
+
+class SolverError(WBQPError, RuntimeError):
+    """A QP solver did not return a usable solution.
+
+    Attributes:
+        solver: the backend name.
+        status: the backend's status string.
+        level: the cascade level (1-based) being solved, if any.
+    """
+
+    def __init__(
+        self, message: str, *, solver: str = "", status: str = "", level: int | None = None
+    ) -> None:
+        self.solver = solver
+        self.status = status
+        self.level = level
+        super().__init__(message)
+
+
+class UnknownSolverError(SolverError, ValueError):
+    """A solver name that is not installed or not known."""
+
+
+class InfeasibleError(WBQPError, RuntimeError):
+    """The hard constraints cannot all be met.
+
+    Attributes:
+        level: the cascade level (1-based) at which infeasibility was found.
+        conflicts: human-readable names of the constraint rows that had to be violated
+            in the least-violation problem (for example ``"TorqueLimits[elbow] upper"``).
+        violation: the least total violation found (same units as the rows).
+        details: extra data (the least-violation slack per row label).
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        level: int | None = None,
+        conflicts: Sequence[str] = (),
+        violation: float = float("nan"),
+        details: dict[str, Any] | None = None,
+    ) -> None:
+        self.level = level
+        self.conflicts = list(conflicts)
+        self.violation = violation
+        self.details = dict(details or {})
+        super().__init__(message)

@@ -1,0 +1,212 @@
+"""The paper's closed-form laws as pure functions of matrices (no robot needed).
+
+Notation (conventions page): ``M qdd = u + tau``, actuator torque ``tau_a = u + eta``.
+Each task ``i`` asks for ``J_i qdd = a_i`` with ``a_i = Omega_i^-1 (f_i - f_i*) - dJ_i v``.
+Every function returns the command ``u`` (add ``eta`` for the actuator torque).
+
+Pseudo-inverses use a relative singular-value threshold ``rtol`` (default
+:data:`wbqp._linalg.RANK_RTOL`) so that rank-deficient products such as ``J2 N1``
+are handled as the paper's ``(.)^+``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._linalg import RANK_RTOL, pinv, pinv_spd, sqrtm_spd
+from .errors import InvalidStateError
+
+
+@dataclass
+class DualPriorityProjectors:
+    """The matrices of Eq. 8-16.
+
+    Attributes:
+        J1_pinv: ``J1^+`` (weighted by ``W1`` when given: ``(W1^(1/2) J1)^+ W1^(1/2)``).
+        N1: ``I - J1^+ J1``.
+        J2_hat: ``(W^(1/2) J2 N1)^+ W^(1/2)`` (Eq. 12).
+        N2_hat: ``I - J2_hat J2`` (Eq. 16).
+    """
+
+    J1_pinv: np.ndarray
+    N1: np.ndarray
+    J2_hat: np.ndarray
+    N2_hat: np.ndarray
+
+
+def dual_priority_projectors(
+    J1: np.ndarray,
+    J2: np.ndarray,
+    W: np.ndarray | None = None,
+    *,
+    W1: np.ndarray | None = None,
+    rtol: float = RANK_RTOL,
+) -> DualPriorityProjectors:
+    """``J1^+``, ``N1``, ``J2hat`` (Eq. 12) and ``N2hat`` (Eq. 16)."""
+    n = J1.shape[1]
+    if W1 is None:
+        J1p = pinv(J1, rtol)
+    else:
+        S1 = sqrtm_spd(W1)
+        J1p = pinv(S1 @ J1, rtol) @ S1
+    N1 = np.eye(n) - J1p @ J1
+    S = np.eye(J2.shape[0]) if W is None else sqrtm_spd(W)
+    J2_hat = pinv(S @ J2 @ N1, rtol) @ S
+    N2_hat = np.eye(n) - J2_hat @ J2
+    return DualPriorityProjectors(J1p, N1, J2_hat, N2_hat)
+
+
+def dual_priority_acceleration(
+    J1: np.ndarray,
+    J2: np.ndarray,
+    a1: np.ndarray,
+    a2: np.ndarray,
+    W: np.ndarray | None = None,
+    beta: np.ndarray | None = None,
+    *,
+    W1: np.ndarray | None = None,
+    rtol: float = RANK_RTOL,
+) -> np.ndarray:
+    """Eq. 15: ``qdd = N2hat J1^+ a1 + J2hat a2 + N1 N2hat N1 beta``."""
+    P = dual_priority_projectors(J1, J2, W, W1=W1, rtol=rtol)
+    qdd = P.N2_hat @ (P.J1_pinv @ a1) + P.J2_hat @ a2
+    if beta is not None:
+        qdd = qdd + P.N1 @ (P.N2_hat @ (P.N1 @ beta))
+    return qdd
+
+
+def platt_dual_priority(
+    M: np.ndarray,
+    J1: np.ndarray,
+    J2: np.ndarray,
+    a1: np.ndarray,
+    a2: np.ndarray,
+    f1: np.ndarray | None = None,
+    f2: np.ndarray | None = None,
+    W: np.ndarray | None = None,
+    beta: np.ndarray | None = None,
+    *,
+    W1: np.ndarray | None = None,
+    rtol: float = RANK_RTOL,
+) -> np.ndarray:
+    """Eq. 18, the dual-priority law with force feedback.
+
+    ``u = M qdd - J1^T f1 - J2^T f2`` with ``qdd`` from Eq. 15.  ``a_i`` already
+    contains the measured loads (``a_i = Omega_i^-1 (f_i - f_i*) - dJ_i v``); ``f1``,
+    ``f2`` (sized like ``J1``, ``J2`` rows) are those loads, cancelled in joint space.
+    ``W`` is the level-2 weight (Eq. 6), ``beta`` the free term.  ``W1`` (not in the
+    paper) weights level 1 and only matters when ``J1`` loses row rank.
+    """
+    u = M @ dual_priority_acceleration(J1, J2, a1, a2, W, beta, W1=W1, rtol=rtol)
+    if f1 is not None:
+        u = u - J1.T @ f1
+    if f2 is not None:
+        u = u - J2.T @ f2
+    return u
+
+
+def platt_zero_force(
+    M: np.ndarray,
+    J1: np.ndarray,
+    J2: np.ndarray,
+    f1_star: np.ndarray,
+    f2_star: np.ndarray,
+    dJ1v: np.ndarray,
+    dJ2v: np.ndarray,
+    W: np.ndarray | None = None,
+    gamma: np.ndarray | None = None,
+    *,
+    W1: np.ndarray | None = None,
+    rtol: float = RANK_RTOL,
+) -> np.ndarray:
+    """Eq. 26, the "zero-force" law (passive inertias, no force sensing).
+
+    ``u = -M N2hat J1^+ (Lambda1^-1 f1* + dJ1 v) - M J2hat (Lambda2^-1 f2* + dJ2 v)
+    + M N2hat N1 gamma`` with ``Lambda_i^-1 = J_i M^-1 J_i^T``.
+    """
+    M_inv = np.linalg.inv(M)
+    P = dual_priority_projectors(J1, J2, W, W1=W1, rtol=rtol)
+    L1_inv = J1 @ M_inv @ J1.T
+    L2_inv = J2 @ M_inv @ J2.T
+    qdd = -P.N2_hat @ (P.J1_pinv @ (L1_inv @ f1_star + dJ1v)) - P.J2_hat @ (L2_inv @ f2_star + dJ2v)
+    if gamma is not None:
+        qdd = qdd + P.N2_hat @ (P.N1 @ gamma)
+    return M @ qdd
+
+
+def sentis_khatib(
+    M: np.ndarray,
+    J1: np.ndarray,
+    J2: np.ndarray,
+    a1: np.ndarray,
+    a2: np.ndarray,
+    beta: np.ndarray | None = None,
+    *,
+    rtol: float = RANK_RTOL,
+) -> np.ndarray:
+    """Eq. 22 as printed: ``u = J1^T Lambda1 a1 + J21^T Lambda21 a2``.
+
+    ``J21 = J2 N_M``, ``N_M = I - M^-1 J1^T Lambda1 J1``, ``Lambda21 = (J21 M^-1 J21^T)^+``
+    (a pseudo-inverse where ``J21`` loses rank).
+
+    ``beta`` (not in Eq. 22) adds a joint-space posture acceleration at a third level in
+    the same printed pattern, ``N^T Lambda3 beta`` with ``N`` the dynamically consistent
+    null-space projector of both tasks and ``Lambda3 = (N M^-1 N^T)^+``; it leaves both
+    tasks' accelerations untouched.
+    """
+    n = M.shape[0]
+    M_inv = np.linalg.inv(M)
+    L1 = pinv_spd(J1 @ M_inv @ J1.T, rtol)
+    N_M = np.eye(n) - M_inv @ J1.T @ L1 @ J1
+    J21 = J2 @ N_M
+    L21 = pinv_spd(J21 @ M_inv @ J21.T, rtol)
+    u = J1.T @ (L1 @ a1) + J21.T @ (L21 @ a2)
+    if beta is not None:
+        Jp = np.vstack([J1, J2])
+        Lp = pinv_spd(Jp @ M_inv @ Jp.T, rtol)
+        N = np.eye(n) - M_inv @ Jp.T @ Lp @ Jp
+        L3 = pinv_spd(N @ M_inv @ N.T, rtol)
+        u = u + N.T @ (L3 @ beta)
+    return u
+
+
+def single_priority(
+    M: np.ndarray,
+    J: np.ndarray,
+    f_star: np.ndarray,
+    dJv: np.ndarray,
+    Bj: np.ndarray | None = None,
+    v: np.ndarray | None = None,
+    *,
+    rtol: float = RANK_RTOL,
+) -> np.ndarray:
+    """Eq. 29 with its signs corrected: ``u = -J^T f* - M J^+ dJ v - M N Bj v``.
+
+    ``J`` stacks every task's rows, ``N = I - J^+ J``.  With ``M qdd = u + J^T f_s``
+    and ``J`` of full row rank, the closed loop is ``Lambda_s xdd_s + f_s* = f_s``
+    (the printed Eq. 29 has ``+`` on all three terms, which makes the springs push
+    away from the reference and the damping inject energy).  ``J^+`` uses the
+    relative rank threshold ``rtol``, needed because the stacked Jacobian of the
+    paper's scenario is rank-deficient.  ``Bj`` (joint damping) acts in the null space.
+    """
+    Jp = pinv(J, rtol)
+    u = -J.T @ f_star - M @ (Jp @ dJv)
+    if Bj is not None:
+        if v is None:
+            raise InvalidStateError("single_priority: Bj needs the joint velocity v")
+        N = np.eye(M.shape[0]) - Jp @ J
+        u = u - M @ (N @ (Bj @ v))
+    return u
+
+
+__all__ = [
+    "DualPriorityProjectors",
+    "dual_priority_acceleration",
+    "dual_priority_projectors",
+    "platt_dual_priority",
+    "platt_zero_force",
+    "sentis_khatib",
+    "single_priority",
+]

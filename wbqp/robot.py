@@ -1,0 +1,137 @@
+"""The robot model: a thin wrapper around a pinocchio model.
+
+wbqp never attaches attributes to ``pin.Model``; everything it needs beyond the
+model (names, limits, the initial configuration, the URDF's visual geometry)
+lives on :class:`Robot`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ._params import vector_state
+from .errors import ModelError, UnknownFrameError
+
+
+class Robot:
+    """A fixed-base robot model.
+
+    Args:
+        model: a pinocchio model.
+        name: a display name (defaults to the model's name).
+        q0: the initial configuration, shape ``(nq,)`` (defaults to ``pin.neutral``).
+        urdf_path: the URDF the model came from (the viewer loads its visuals).
+
+    Attributes:
+        model: the pinocchio model (do not modify it while controllers use it).
+        nq, nv: configuration and velocity sizes.
+        frames: every frame name of the model, in pinocchio's order.
+        dof_names: one label per velocity coordinate (the joint's name, suffixed with
+            an index for multi-DOF joints).
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        *,
+        name: str | None = None,
+        q0: Sequence[float] | np.ndarray | None = None,
+        urdf_path: str | Path | None = None,
+    ) -> None:
+        if not isinstance(model, pin.Model):
+            raise ModelError(f"Robot needs a pinocchio.Model; got {type(model).__name__}")
+        if model.nv == 0:
+            raise ModelError("the model has no degrees of freedom")
+        self.model = model
+        self.name = name or model.name or "robot"
+        self.nq = int(model.nq)
+        self.nv = int(model.nv)
+        self.urdf_path = Path(urdf_path) if urdf_path is not None else None
+        self.frames: list[str] = [f.name for f in model.frames]
+        self._frame_ids = {}
+        for i, frame in enumerate(model.frames):
+            self._frame_ids.setdefault(frame.name, i)
+        self.dof_names: list[str] = []
+        for j in range(1, model.njoints):
+            jname = model.names[j]
+            nvj = model.joints[j].nv
+            if nvj == 1:
+                self.dof_names.append(jname)
+            else:
+                self.dof_names.extend(f"{jname}[{k}]" for k in range(nvj))
+        self.q0 = (
+            pin.neutral(model).copy() if q0 is None else vector_state(q0, self.nq, "q0").copy()
+        )
+
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | Path,
+        *,
+        name: str | None = None,
+        q0: Sequence[float] | np.ndarray | None = None,
+    ) -> Robot:
+        """Load a fixed-base robot from a URDF file.
+
+        Raises:
+            ModelError: the file does not exist or pinocchio cannot parse it.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise ModelError(f"URDF file not found: {path}")
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as exc:
+            raise ModelError(f"pinocchio could not load the URDF {path}: {exc}") from exc
+        return cls(model, name=name, q0=q0, urdf_path=path)
+
+    def frame_id(self, name: str) -> int:
+        """The pinocchio index of a frame.
+
+        Raises:
+            UnknownFrameError: the frame does not exist (the message lists those that do).
+        """
+        try:
+            return self._frame_ids[name]
+        except (KeyError, TypeError):
+            raise UnknownFrameError(str(name), self.frames) from None
+
+    def has_frame(self, name: str) -> bool:
+        """Whether the model has a frame of that name."""
+        return name in self._frame_ids
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """Actuator torque limits from the model (N m or N), shape ``(nv,)``."""
+        return np.asarray(self.model.effortLimit, dtype=float).copy()
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        """Joint velocity limits from the model (rad/s or m/s), shape ``(nv,)``."""
+        return np.asarray(self.model.velocityLimit, dtype=float).copy()
+
+    @property
+    def lower_position_limit(self) -> np.ndarray:
+        """Lower joint position limits from the model, shape ``(nq,)``."""
+        return np.asarray(self.model.lowerPositionLimit, dtype=float).copy()
+
+    @property
+    def upper_position_limit(self) -> np.ndarray:
+        """Upper joint position limits from the model, shape ``(nq,)``."""
+        return np.asarray(self.model.upperPositionLimit, dtype=float).copy()
+
+    def check_state(self, q: Any, v: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Validate a state: finite vectors of shapes ``(nq,)`` and ``(nv,)``.
+
+        Raises:
+            InvalidStateError: wrong shape or non-finite entries.
+        """
+        return vector_state(q, self.nq, "q"), vector_state(v, self.nv, "v")
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, frames={len(self.frames)})"

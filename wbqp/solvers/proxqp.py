@@ -1,0 +1,62 @@
+"""ProxQP (proxsuite) dense backend: one persistent ``proxqp.dense.QP``, warm-started."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import proxsuite
+
+from .base import FAILED, INFEASIBLE, MAX_ITER, SOLVED, QPResult, QPSolver, clip_bounds
+
+_proxqp = proxsuite.proxqp
+_STATUS = {
+    _proxqp.QPSolverOutput.PROXQP_SOLVED: SOLVED,
+    _proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED: MAX_ITER,
+    _proxqp.QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE: INFEASIBLE,
+}
+
+
+class ProxQPSolver(QPSolver):
+    """The default backend (proxsuite's dense ProxQP)."""
+
+    name = "proxqp"
+
+    def __init__(self, *, eps_abs: float = 1e-10, max_iter: int = 10000) -> None:
+        super().__init__(eps_abs=eps_abs, max_iter=max_iter)
+        self._qp: _proxqp.dense.QP | None = None
+        self._dims: tuple[int, int] = (-1, -1)
+
+    def _new(self, n: int, m: int) -> _proxqp.dense.QP:
+        qp = _proxqp.dense.QP(n, 0, m)
+        s = qp.settings
+        s.eps_abs = self.eps_abs
+        s.eps_rel = 0.0
+        s.max_iter = self.max_iter
+        s.verbose = False
+        s.initial_guess = _proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        return qp
+
+    def solve(
+        self, H: np.ndarray, g: np.ndarray, C: np.ndarray, lb: np.ndarray, ub: np.ndarray
+    ) -> QPResult:
+        n, m = H.shape[0], C.shape[0]
+        lb, ub = clip_bounds(lb, ub)
+        Cm = C if m else None
+        lm = lb if m else None
+        um = ub if m else None
+        t0 = time.perf_counter()
+        if self._qp is None or self._dims != (n, m):
+            self._qp = self._new(n, m)
+            self._qp.init(H, g, None, None, Cm, lm, um)
+            self._dims = (n, m)
+        else:
+            self._qp.update(H=H, g=g, C=Cm, l=lm, u=um, update_preconditioner=True)
+        self._qp.solve()
+        dt = time.perf_counter() - t0
+        info = self._qp.results.info
+        status = _STATUS.get(info.status, FAILED)
+        x = np.array(self._qp.results.x)
+        if status == SOLVED and not np.all(np.isfinite(x)):
+            status = FAILED
+        return QPResult(x, status, str(info.status).split(".")[-1], int(info.iter), dt)

@@ -1,0 +1,87 @@
+"""The task contract: a task turns a robot state into the rows (J, a, W) of its level."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._linalg import pinv_spd
+from ..model_state import ModelState
+from ..robot import Robot
+
+
+@dataclass
+class TaskRows:
+    """One task's contribution to its priority level, at one tick.
+
+    The task asks for ``J qdd = a`` in the norm ``W``, with (conventions page, Eq. 2/4)::
+
+        a = Omega^-1 (f - f_star) - drift
+
+    Attributes:
+        J: m x nv task Jacobian (world-aligned for Cartesian tasks).
+        drift: ``dJ v`` (m,), the task acceleration at ``qdd = 0``.
+        f_star: spring-damper force ``B xd + K x_err`` (m,).
+        omega_inv: inverse desired inertia (m x m); ``J M^-1 J^T`` for passive inertia.
+        force: the measured load at the task (m,), zeros when none is given.
+        W: the level's weight for this task (m x m, SPD).
+        a: the desired task acceleration (m,).
+        passive: whether the inertia is the robot's own (``Omega = Lambda``).
+        error: the task error (pose error, or joint error ``q - q_ref``) (m,).
+    """
+
+    J: np.ndarray
+    drift: np.ndarray
+    f_star: np.ndarray
+    omega_inv: np.ndarray
+    force: np.ndarray
+    W: np.ndarray
+    a: np.ndarray
+    passive: bool
+    error: np.ndarray
+
+
+class Task(ABC):
+    """Base class of every task.
+
+    Subclasses implement :meth:`bind` (check the parameters against the robot)
+    and :meth:`rows`.  The weight ``W`` is the level's norm for this task: the
+    level minimises ``|| W^(1/2) (J qdd - a) ||^2``.
+    """
+
+    #: A short name used in reports and error messages.
+    name: str
+
+    @property
+    @abstractmethod
+    def dim(self) -> int:
+        """Number of rows (known after :meth:`bind` for joint tasks)."""
+
+    @abstractmethod
+    def bind(self, robot: Robot) -> None:
+        """Check the task against a robot (frames, sizes). Called by controllers."""
+
+    @abstractmethod
+    def rows(self, state: ModelState, wrenches: Mapping[str, np.ndarray]) -> TaskRows:
+        """The task's rows at the current tick.
+
+        Args:
+            state: the tick's model quantities (already updated).
+            wrenches: measured loads, frame name to a world-aligned 6-vector
+                ``[force; moment]``.
+        """
+
+    @property
+    def frames(self) -> tuple[str, ...]:
+        """The frames the task acts on (empty for joint-space tasks)."""
+        return ()
+
+
+def weight_matrix(W: np.ndarray | str, J: np.ndarray, M_inv: np.ndarray) -> np.ndarray:
+    """The numeric weight: a fixed matrix, or ``Lambda = (J M^-1 J^T)^-1`` for ``"passive"``."""
+    if isinstance(W, str):
+        return pinv_spd(J @ M_inv @ J.T)
+    return W

@@ -1,0 +1,201 @@
+"""Cartesian impedance at a point of reference (POR)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, Literal
+
+import numpy as np
+import pinocchio as pin
+
+from .._params import matrix_param
+from ..errors import InvalidTaskError
+from ..model_state import ModelState
+from ..robot import Robot
+from .base import Task, TaskRows, weight_matrix
+
+Axes = Literal["pose", "position", "orientation"]
+_SLICES = {"pose": slice(0, 6), "position": slice(0, 3), "orientation": slice(3, 6)}
+
+
+def _as_rotation(R: Any, name: str) -> np.ndarray:
+    R = np.asarray(R, dtype=float)
+    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+        raise InvalidTaskError(
+            f"{name}: a rotation must be a finite 3x3 matrix; got shape {R.shape}"
+        )
+    if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
+        raise InvalidTaskError(f"{name}: the 3x3 matrix is not a rotation (R R^T != I or det < 0)")
+    # Re-orthonormalise (closest rotation) so log3 stays exact.
+    U, _, Vt = np.linalg.svd(R)
+    return U @ Vt
+
+
+class CartesianImpedance(Task):
+    """Impedance at a frame: ``Omega xdd + f_star = f`` with ``f_star = B xd + K x_err`` (Eq. 2-5).
+
+    The level row is ``J qdd = a``, ``a = Omega^-1 (f - f_star) - dJ v``, where
+    ``J`` is the frame's LOCAL_WORLD_ALIGNED Jacobian (rows ``[linear; angular]``
+    selected by ``axes``), ``dJ v`` its classical acceleration at ``qdd = 0``, and
+    the pose error is ``x_err = [p - p_ref ; log3(R R_ref^T)]`` (world-aligned).
+
+    Args:
+        frame: name of the POR frame in the robot model.
+        K: stiffness, N/m for position rows and N m/rad for orientation rows; a scalar,
+            a vector (diagonal) or a full PSD matrix of the task's size.
+        B: damping, N s/m and N m s/rad; same forms as ``K``.
+        axes: ``"pose"`` (6 rows), ``"position"`` (3) or ``"orientation"`` (3).
+        inertia: ``"passive"`` (the robot's own ``Lambda = (J M^-1 J^T)^-1``, needs no
+            force sensing) or an SPD desired inertia ``Omega`` (kg, kg m^2); measured
+            wrenches at the frame enter ``a`` in both cases when they are given.
+        W: the level's weight for this task: ``None`` (identity), a scalar, vector or SPD
+            matrix, or ``"passive"`` (``Lambda``, recomputed every tick).
+        target: the reference: ``None`` latches the pose seen at the first tick; otherwise
+            a ``pin.SE3``, a 4x4 homogeneous matrix, a 3-vector (position tasks) or a 3x3
+            rotation (orientation tasks).
+        name: the task's name in reports (defaults to ``"<frame>:<axes>"``).
+    """
+
+    def __init__(
+        self,
+        frame: str,
+        K: Any,
+        B: Any,
+        *,
+        axes: Axes = "pose",
+        inertia: Any = "passive",
+        W: Any = None,
+        target: Any = None,
+        name: str | None = None,
+    ) -> None:
+        if not isinstance(frame, str) or not frame:
+            raise InvalidTaskError(f"frame must be a non-empty frame name; got {frame!r}")
+        if axes not in _SLICES:
+            raise InvalidTaskError(
+                f"axes must be one of 'pose', 'position', 'orientation'; got {axes!r}"
+            )
+        self.frame = frame
+        self.axes: Axes = axes
+        self._sel = _SLICES[axes]
+        self._dim = 6 if axes == "pose" else 3
+        self.name = name or f"{frame}:{axes}"
+        self.K = matrix_param(K, self._dim, f"{self.name}: K")
+        self.B = matrix_param(B, self._dim, f"{self.name}: B")
+        if isinstance(inertia, str):
+            if inertia != "passive":
+                raise InvalidTaskError(
+                    f"{self.name}: inertia must be 'passive' or an SPD matrix; got {inertia!r}"
+                )
+            self.inertia: np.ndarray | str = "passive"
+            self._omega_inv: np.ndarray | None = None
+        else:
+            self.inertia = matrix_param(inertia, self._dim, f"{self.name}: inertia", definite=True)
+            self._omega_inv = np.linalg.inv(self.inertia)
+        if W is None:
+            self.W: np.ndarray | str = np.eye(self._dim)
+        elif isinstance(W, str):
+            if W != "passive":
+                raise InvalidTaskError(
+                    f"{self.name}: W must be None, 'passive' or an SPD matrix; got {W!r}"
+                )
+            self.W = "passive"
+        else:
+            self.W = matrix_param(W, self._dim, f"{self.name}: W", definite=True)
+        self._target: pin.SE3 | None = None
+        if target is not None:
+            self.set_target(target)
+
+    @property
+    def dim(self) -> int:
+        return self._dim
+
+    @property
+    def frames(self) -> tuple[str, ...]:
+        return (self.frame,)
+
+    @property
+    def passive(self) -> bool:
+        """Whether the task uses the robot's own inertia (``Omega = Lambda``)."""
+        return isinstance(self.inertia, str)
+
+    @property
+    def target(self) -> pin.SE3 | None:
+        """The reference pose (``None`` until latched or set)."""
+        return None if self._target is None else self._target.copy()
+
+    def set_target(self, target: Any) -> None:
+        """Set the reference: ``pin.SE3``, 4x4 matrix, 3-vector (position) or 3x3 (orientation).
+
+        The old target stays in place if the new one is invalid.
+        """
+        new = self._parse_target(target)
+        self._target = new
+
+    def _parse_target(self, target: Any) -> pin.SE3:
+        where = f"{self.name}: target"
+        if isinstance(target, pin.SE3):
+            return pin.SE3(_as_rotation(target.rotation, where), np.array(target.translation))
+        try:
+            arr = np.asarray(target, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidTaskError(
+                f"{where} must be a pin.SE3 or an array; got {target!r}"
+            ) from exc
+        if arr.shape == (4, 4):
+            if not np.all(np.isfinite(arr)) or not np.allclose(arr[3], [0, 0, 0, 1]):
+                raise InvalidTaskError(f"{where}: not a homogeneous transform (last row 0 0 0 1)")
+            return pin.SE3(_as_rotation(arr[:3, :3], where), arr[:3, 3].copy())
+        if arr.shape == (3,) and self.axes == "position":
+            if not np.all(np.isfinite(arr)):
+                raise InvalidTaskError(f"{where} has non-finite entries")
+            base = self._target.rotation if self._target is not None else np.eye(3)
+            return pin.SE3(base.copy(), arr.copy())
+        if arr.shape == (3, 3) and self.axes == "orientation":
+            base = self._target.translation if self._target is not None else np.zeros(3)
+            return pin.SE3(_as_rotation(arr, where), np.array(base))
+        allowed = "a pin.SE3 or a 4x4 homogeneous matrix"
+        if self.axes == "position":
+            allowed += ", or a 3-vector position (m)"
+        elif self.axes == "orientation":
+            allowed += ", or a 3x3 rotation matrix"
+        raise InvalidTaskError(f"{where} has shape {arr.shape}; expected {allowed}")
+
+    def bind(self, robot: Robot) -> None:
+        robot.frame_id(self.frame)
+
+    def error(self, pose: pin.SE3) -> np.ndarray:
+        """The task error ``x_err`` (rows selected by ``axes``) of a frame pose."""
+        if self._target is None:
+            return np.zeros(self._dim)
+        err = np.empty(6)
+        err[:3] = pose.translation - self._target.translation
+        err[3:] = pin.log3(pose.rotation @ self._target.rotation.T)
+        return err[self._sel]
+
+    def rows(self, state: ModelState, wrenches: Mapping[str, np.ndarray]) -> TaskRows:
+        fq = state.frame(self.frame)
+        if self._target is None:
+            self._target = fq.pose.copy()
+        sel = self._sel
+        J = fq.J_world[sel]
+        drift = fq.drift_world[sel]
+        err = self.error(fq.pose)
+        f_star = self.B @ fq.twist_world[sel] + self.K @ err
+        omega_inv = J @ state.M_inv @ J.T if self._omega_inv is None else self._omega_inv
+        wrench = wrenches.get(self.frame)
+        force = np.zeros(self._dim) if wrench is None else wrench[sel].copy()
+        a = omega_inv @ (force - f_star) - drift
+        return TaskRows(
+            J=J,
+            drift=drift,
+            f_star=f_star,
+            omega_inv=omega_inv,
+            force=force,
+            W=weight_matrix(self.W, J, state.M_inv),
+            a=a,
+            passive=self._omega_inv is None,
+            error=err,
+        )
+
+    def __repr__(self) -> str:
+        return f"CartesianImpedance({self.frame!r}, axes={self.axes!r}, name={self.name!r})"

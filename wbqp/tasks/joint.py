@@ -1,0 +1,139 @@
+"""Joint-space impedance (a posture task)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .._params import matrix_param, vector_state
+from ..errors import InvalidStateError, InvalidTaskError
+from ..model_state import ModelState
+from ..robot import Robot
+from .base import Task, TaskRows
+
+
+def _check_raw(value: Any, name: str) -> Any:
+    """Early checks that need no robot: finite, and a scalar must not be negative."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidTaskError(
+            f"{name} must be a scalar, a vector or a matrix; got {value!r}"
+        ) from exc
+    if not np.all(np.isfinite(arr)):
+        raise InvalidTaskError(f"{name} has non-finite entries")
+    if arr.ndim == 0 and float(arr) < 0:
+        raise InvalidTaskError(f"{name} = {float(arr)} is negative; it must be >= 0")
+    return value
+
+
+class JointImpedance(Task):
+    """Joint-space impedance: ``J = I``, ``a = Omega^-1 (Kq (q_ref - q) - Bq v)``.
+
+    With the default unit inertia this is the conventions page's posture task
+    ``a = Kq (q_ref - q) - Bq v``; ``q_ref - q`` is ``pin.difference(model, q, q_ref)``.
+
+    Args:
+        K: joint stiffness (N m/rad), scalar, length-nv vector or nv x nv PSD matrix.
+        B: joint damping (N m s/rad), same forms.
+        target: the reference configuration (nq,), or ``None`` to latch the first ``q``.
+        inertia: ``None`` (identity, unit inertia), ``"passive"`` (the mass matrix ``M``)
+            or an SPD nv x nv matrix.
+        W: weight in the level (``None`` for identity, or SPD).
+        name: the task's name in reports.
+    """
+
+    def __init__(
+        self,
+        K: Any = 0.0,
+        B: Any = 0.0,
+        *,
+        target: Any = None,
+        inertia: Any = None,
+        W: Any = None,
+        name: str = "posture",
+    ) -> None:
+        self.name = name
+        self._K_raw = _check_raw(K, f"{name}: K")
+        self._B_raw = _check_raw(B, f"{name}: B")
+        if isinstance(inertia, str) and inertia != "passive":
+            raise InvalidTaskError(
+                f"{name}: inertia must be None, 'passive' or an SPD matrix; got {inertia!r}"
+            )
+        self._inertia_raw = (
+            inertia
+            if inertia is None or isinstance(inertia, str)
+            else (_check_raw(inertia, f"{name}: inertia"))
+        )
+        self._W_raw = None if W is None else _check_raw(W, f"{name}: W")
+        self._target_raw = None if target is None else np.asarray(target, dtype=float).copy()
+        self._robot: Robot | None = None
+        self._target: np.ndarray | None = None
+        self._nv = 0
+
+    @property
+    def dim(self) -> int:
+        return self._nv
+
+    @property
+    def target(self) -> np.ndarray | None:
+        """The reference configuration (``None`` until latched or set)."""
+        return None if self._target is None else self._target.copy()
+
+    def bind(self, robot: Robot) -> None:
+        nv = robot.nv
+        self.K = matrix_param(self._K_raw, nv, f"{self.name}: K")
+        self.B = matrix_param(self._B_raw, nv, f"{self.name}: B")
+        if self._inertia_raw is None:
+            self._omega_inv: np.ndarray | None = np.eye(nv)
+        elif isinstance(self._inertia_raw, str):
+            self._omega_inv = None
+        else:
+            inertia = matrix_param(self._inertia_raw, nv, f"{self.name}: inertia", definite=True)
+            self._omega_inv = np.linalg.inv(inertia)
+        self.W = (
+            np.eye(nv)
+            if self._W_raw is None
+            else matrix_param(self._W_raw, nv, f"{self.name}: W", definite=True)
+        )
+        self._robot = robot
+        self._nv = nv
+        if self._target_raw is not None and self._target is None:
+            self.set_target(self._target_raw)
+
+    def set_target(self, target: Any) -> None:
+        """Set the reference configuration (validated; the old one stays if invalid)."""
+        if self._robot is None:
+            self._target_raw = np.asarray(target, dtype=float).copy()
+            return
+        try:
+            q_ref = vector_state(target, self._robot.nq, f"{self.name}: target")
+        except InvalidStateError as exc:
+            raise InvalidTaskError(str(exc)) from None
+        self._target = q_ref
+
+    def rows(self, state: ModelState, wrenches: Mapping[str, np.ndarray]) -> TaskRows:
+        nv = self._nv
+        if self._target is None:
+            self._target = state.q.copy()
+        err = -pin.difference(state.model, state.q, self._target)  # q - q_ref
+        f_star = self.B @ state.v + self.K @ err
+        omega_inv = state.M_inv if self._omega_inv is None else self._omega_inv
+        J = np.eye(nv)
+        return TaskRows(
+            J=J,
+            drift=np.zeros(nv),
+            f_star=f_star,
+            omega_inv=omega_inv,
+            force=np.zeros(nv),
+            W=self.W,
+            a=-(omega_inv @ f_star),
+            passive=self._omega_inv is None,
+            error=err,
+        )
+
+    def __repr__(self) -> str:
+        return f"JointImpedance(name={self.name!r})"
