@@ -9,13 +9,23 @@ import numpy as np
 RANK_RTOL = 1e-9
 
 
-def pinv(A: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
-    """Moore-Penrose pseudo-inverse with a relative singular-value threshold."""
+def cutoff(s_max: float, rtol: float, ref: float | None) -> float:
+    """Singular values at or below this count as zero.
+
+    ``ref`` is the scale the matrix would have without the projection that may have
+    cancelled it (e.g. ``||W^(1/2) J2||`` for ``W^(1/2) J2 N1``): without it, a product
+    that is zero up to round-off would be inverted at its own noise level.
+    """
+    return rtol * max(s_max, ref or 0.0, np.finfo(float).tiny)
+
+
+def pinv(A: np.ndarray, rtol: float = RANK_RTOL, ref: float | None = None) -> np.ndarray:
+    """Moore-Penrose pseudo-inverse with a relative singular-value threshold (:func:`cutoff`)."""
     A = np.asarray(A, dtype=float)
     if A.size == 0:
         return np.zeros((A.shape[1], A.shape[0]))
     U, s, Vt = np.linalg.svd(A, full_matrices=False)
-    keep = s > rtol * s[0] if s.size and s[0] > 0 else np.zeros_like(s, dtype=bool)
+    keep = s > cutoff(s[0], rtol, ref)
     return (Vt[keep].T / s[keep]) @ U[:, keep].T
 
 
@@ -25,19 +35,9 @@ def sqrtm_spd(W: np.ndarray) -> np.ndarray:
     return (V * np.sqrt(np.clip(w, 0.0, None))) @ V.T
 
 
-def pinv_spd(S: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
+def pinv_spd(S: np.ndarray, rtol: float = RANK_RTOL, ref: float | None = None) -> np.ndarray:
     """Pseudo-inverse of a symmetric positive semidefinite matrix (eigenvalue threshold)."""
     w, V = np.linalg.eigh(0.5 * (S + S.T))
-    wmax = w[-1] if w.size else 0.0
-    keep = w > rtol * wmax if wmax > 0 else np.zeros_like(w, dtype=bool)
+    wmax = float(w[-1]) if w.size else 0.0
+    keep = w > cutoff(wmax, rtol, ref)
     return (V[:, keep] / w[keep]) @ V[:, keep].T
-
-
-def null_space(A: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
-    """Orthonormal basis (columns) of the null space of ``A``."""
-    n = A.shape[1]
-    if A.shape[0] == 0:
-        return np.eye(n)
-    _, s, Vt = np.linalg.svd(A, full_matrices=True)
-    rank = int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
-    return Vt[rank:].T.copy()

@@ -3,22 +3,22 @@
 Decision variable: the joint acceleration ``qdd`` (fixed base).  Level ``k`` is posed
 in the null space of the levels above, ``qdd = qdd_{k-1} + Z_{k-1} z``, where the
 columns of ``Z_{k-1}`` are an orthonormal basis of ``{x : J_i x = 0, i < k}`` (the
-exact rows each earlier level achieved stay achieved).  With ``W = L L^T`` it solves::
+rows each earlier level achieved stay achieved exactly).  With ``W = L L^T`` and
+``A = L^T J_k Z_{k-1} = U S V^T`` (SVD, rank ``r``; ``V = [V_r V_f]``), the level solves::
 
-    min_z  1/2 || L^T (J_k (qdd_{k-1} + Z z) - a_k) ||^2
-           + 1/2 eps || z - z0 ||^2 + 1/2 mu || P_free z ||^2
+    min_z  || L^T (J_k (qdd_{k-1} + Z z) - a_k) ||^2 + mu || V_f^T z ||^2
     s.t.   lb <= C (qdd_{k-1} + Z z) <= ub          (every hard constraint)
 
-``z0`` is the level's unconstrained minimum-norm least-squares solution (from an SVD
-of ``A = L^T J_k Z``), and ``P_free`` projects onto the null space of ``A``, the
-directions the level leaves to the levels below (``P_free z0 = 0``).  So with no
-inequality active the optimum is exactly ``z0`` and the cascade reproduces the
-closed-form law (Eq. 15, with the minimum-norm choice in every remaining freedom).
-The two proximal terms (``eps = regularization * sigma_max^2``, default 1e-10, and
-``mu = null_weight * sigma_max^2``, default 1e-6) only keep each QP strictly convex and
-well conditioned; with active inequalities they bias the level's optimum by about
-``mu`` relative, and only through constraints that couple its rows with its free
-directions.  Torque follows from the equation of motion: ``tau_a = M qdd + eta - tau_ext``.
+in the scaled coordinates ``z = V_r S_r^-1 y_r + V_f mu^(-1/2) y_f``, where it becomes a
+least-distance problem ``min 1/2 ||y - y0||^2`` with an identity Hessian: every backend
+sees a perfectly conditioned QP, however rank-deficient the level is.  ``y0`` is the
+level's unconstrained minimum-norm least-squares solution, so with no inequality
+active the result is exactly the closed-form law (Eq. 15).  ``V_f`` spans the
+directions the level leaves free for the levels below; ``mu = null_weight *
+sigma_max^2`` (default 1e-10) only breaks the tie among them, so under active
+inequalities a level's optimum is biased by about that relative amount.  What the
+stack leaves free at the end goes to a final minimum-norm level (``min ||qdd||^2``).
+Torque follows from the equation of motion: ``tau_a = M qdd + eta - tau_ext``.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from ._linalg import RANK_RTOL, sqrtm_spd
+from ._linalg import RANK_RTOL, cutoff, sqrtm_spd
 from .constraints.base import Constraint
 from .controllers import Controller, Wrenches
 from .errors import InfeasibleError, InvalidTaskError, SolverError
@@ -41,6 +41,7 @@ from .stack import Stack
 
 _ACTIVE_TOL = 1e-7
 _VIOLATION_TOL = 1e-6
+_WIDEN = 1e-9
 
 
 @dataclass
@@ -54,7 +55,9 @@ class LevelReport:
         freedom: size of the level's variable ``z`` (the null space left by the levels above).
         rank: rank of the level's rows within that freedom.
         residual: ``|| W^(1/2) (J qdd - a) ||`` at the returned ``qdd``.
-        status: ``"solved"`` or ``"no freedom"`` (nothing left to choose).
+        status: ``"solved"``, ``"no freedom"`` (nothing left to choose), or
+            ``"unsolved (...)"`` when the backend failed below level 1 and the level kept the
+            solution of the levels above (feasible, and exact for them).
         backend_status: the solver's own status.
         iterations: solver iterations.
         time_s: solver wall time (s).
@@ -92,6 +95,11 @@ class CascadeReport:
     active: list[str]
     max_violation: float
 
+    @property
+    def degraded(self) -> bool:
+        """Whether a level below the first kept the solution above it (backend failure)."""
+        return any(r.status.startswith("unsolved") for r in self.levels)
+
 
 def _factor(W: np.ndarray) -> np.ndarray:
     """``L`` with ``W = L L^T`` (Cholesky; a symmetric square root if W is only semidefinite)."""
@@ -110,9 +118,8 @@ class CascadeQP(Controller):
         constraints: hard constraints (``TorqueLimits``, ``JointPositionLimits``, ...),
             applied at every level.
         solver: ``"proxqp"`` (default), ``"osqp"``, ``"daqp"`` or any installed qpsolvers name.
-        regularization: relative weight ``eps / sigma_max^2`` of the proximal term.
-        null_weight: relative weight ``mu / sigma_max^2`` of the extra proximal term on the
-            directions the level leaves free (see the module docstring).
+        null_weight: relative weight ``mu / sigma_max^2`` of the directions a level leaves
+            free (a tie-breaker; see the module docstring).
         rank_rtol: relative singular-value threshold for ranks and null spaces.
         solver_settings: passed to the backend (``eps_abs``, ``max_iter``).
 
@@ -126,8 +133,8 @@ class CascadeQP(Controller):
         constraints: Sequence[Constraint] = (),
         solver: str = "proxqp",
         *,
-        regularization: float = 1e-10,
         null_weight: float = 1e-6,
+        prox_iterations: int = 10,
         rank_rtol: float = RANK_RTOL,
         solver_settings: dict[str, Any] | None = None,
     ) -> None:
@@ -139,16 +146,21 @@ class CascadeQP(Controller):
                     f"constraints must be wbqp constraint objects; got {type(c).__name__}"
                 )
             c.bind(robot)
-        for pname, pval in (("regularization", regularization), ("null_weight", null_weight)):
-            if not (np.isfinite(pval) and pval > 0):
-                raise InvalidTaskError(f"{pname} must be a finite number > 0; got {pval}")
-        self.null_weight = float(null_weight)
+        if not (np.isfinite(null_weight) and null_weight > 0):
+            raise InvalidTaskError(f"null_weight must be a finite number > 0; got {null_weight}")
         self.constraints = constraints
-        self.regularization = float(regularization)
+        self.null_weight = float(null_weight)
+        if int(prox_iterations) < 1:
+            raise InvalidTaskError(f"prox_iterations must be >= 1; got {prox_iterations}")
+        self.prox_iterations = int(prox_iterations)
         self.rank_rtol = float(rank_rtol)
         self.solver_name = solver
-        settings = dict(solver_settings or {})
-        self._solvers: list[QPSolver] = [make_solver(solver, **settings) for _ in stack]
+        self._solver_settings = dict(solver_settings or {})
+        self._solvers: list[QPSolver] = [
+            make_solver(solver, **self._solver_settings) for _ in range(len(stack) + 1)
+        ]
+        self._eye = np.eye(robot.nv)
+        self._zeros = np.zeros(robot.nv)
         self.last: CascadeReport | None = None
 
     def _inequalities(
@@ -184,57 +196,20 @@ class CascadeQP(Controller):
         qdd = np.zeros(nv)
         Z = np.eye(nv)
         reports: list[LevelReport] = []
-        for k, (level, rows) in enumerate(
-            zip(self.stack, self.level_rows(w6), strict=True), start=1
-        ):
+        level_rows = self.level_rows(w6)
+        for k, (level, rows) in enumerate(zip(self.stack, level_rows, strict=True), start=1):
             L = _factor(rows.W)
-            LT_J = L.T @ rows.J
-            n_free = Z.shape[1]
-            if n_free == 0:
-                reports.append(
-                    LevelReport(
-                        k,
-                        level.name,
-                        rows.a.shape[0],
-                        0,
-                        0,
-                        float(np.linalg.norm(L.T @ (rows.J @ qdd - rows.a))),
-                        "no freedom",
-                    )
-                )
-                continue
-            A = LT_J @ Z
-            b = L.T @ rows.a - LT_J @ qdd
-            U, s, Vt = np.linalg.svd(A, full_matrices=True)
-            rank = int(np.sum(s > self.rank_rtol * s[0])) if s.size and s[0] > 0 else 0
-            z0 = Vt[:rank].T @ ((U[:, :rank].T @ b) / s[:rank])
-            scale = s[0] ** 2 if rank else 1.0
-            eps = self.regularization * scale
-            V_null = Vt[rank:].T
-            H = A.T @ A + eps * np.eye(n_free) + (self.null_weight * scale) * (V_null @ V_null.T)
-            g = -(A.T @ b) - eps * z0
-            Cz = C @ Z
-            Cq = C @ qdd
-            res = self._solvers[k - 1].solve(H, g, Cz, lb - Cq, ub - Cq)
-            if not res.ok:
-                self._fail(k, level.name, res.status, res.backend_status, C, lb, ub, labels)
-            qdd = qdd + Z @ res.x
-            reports.append(
-                LevelReport(
-                    level=k,
-                    name=level.name,
-                    rows=rows.a.shape[0],
-                    freedom=n_free,
-                    rank=rank,
-                    residual=float(np.linalg.norm(L.T @ (rows.J @ qdd - rows.a))),
-                    status="solved",
-                    backend_status=res.backend_status,
-                    iterations=res.iterations,
-                    time_s=res.time_s,
-                    active=self._active(C @ qdd, lb, ub, labels),
-                )
+            qdd, Z, rep = self._solve_level(
+                k, level.name, L.T @ rows.J, L.T @ rows.a, qdd, Z, C, lb, ub, labels
             )
-            Z = Z @ V_null
+            reports.append(rep)
+        if Z.shape[1]:
+            # The final minimum-norm level: min ||qdd||^2 over what the stack leaves free.
+            k = len(reports) + 1
+            qdd, Z, rep = self._solve_level(
+                k, "minimum norm", self._eye, self._zeros, qdd, Z, C, lb, ub, labels
+            )
+            reports.append(rep)
         tau = state.M @ qdd + state.eta - tau_ext
         Cq = C @ qdd
         scale = 1.0 + np.maximum(
@@ -256,6 +231,118 @@ class CascadeQP(Controller):
         if not np.all(np.isfinite(tau)):
             raise SolverError("non-finite torque", solver=self.solver_name, status="non-finite")
         return tau
+
+    def _solve_level(
+        self,
+        k: int,
+        name: str,
+        A_full: np.ndarray,
+        b_full: np.ndarray,
+        qdd: np.ndarray,
+        Z: np.ndarray,
+        C: np.ndarray,
+        lb: np.ndarray,
+        ub: np.ndarray,
+        labels: list[str],
+    ) -> tuple[np.ndarray, np.ndarray, LevelReport]:
+        """One level: ``min ||A_full qdd - b_full||^2`` over ``qdd + Z z`` under the constraints.
+
+        Returns the new ``qdd``, the null-space basis left for the next level, and the report.
+        """
+        rows, n_free = A_full.shape[0], Z.shape[1]
+        if n_free == 0:
+            residual = float(np.linalg.norm(A_full @ qdd - b_full))
+            return qdd, Z, LevelReport(k, name, rows, 0, 0, residual, "no freedom")
+        A = A_full @ Z
+        b = b_full - A_full @ qdd
+        U, s, Vt = np.linalg.svd(A, full_matrices=True)
+        tol = cutoff(s[0] if s.size else 0.0, self.rank_rtol, float(np.linalg.norm(A_full)))
+        rank = int(np.sum(s > tol))
+        z0 = Vt[:rank].T @ ((U[:, :rank].T @ b) / s[:rank])
+        V_null = Vt[rank:].T
+        if C.shape[0] == 0:
+            # No inequality at all: the level is an unconstrained least-squares problem and
+            # z0 (its minimum-norm solution, from the SVD) is exact.
+            z, backend, iters, t, status = z0, "unconstrained (SVD)", 0, 0.0, "solved"
+        else:
+            # Scaled coordinates z = D y: the level's QP is min 1/2 ||y - y0||^2.
+            c_free = 1.0 / np.sqrt(self.null_weight * (s[0] ** 2 if rank else 1.0))
+            D = np.hstack([Vt[:rank].T / s[:rank], c_free * V_null])
+            y0 = np.concatenate([U[:, :rank].T @ b, np.zeros(n_free - rank)])
+            Cq = C @ qdd
+            lo, hi = lb - Cq, ub - Cq
+            if k > 1:
+                # z = 0 (the level above's solution) must stay feasible, with a sliver of
+                # interior: a bound that the previous solve met only to within its
+                # tolerance, or holds exactly, is widened to _WIDEN (relative) beyond it.
+                slack = _WIDEN * (1.0 + np.abs(Cq))
+                lo = np.minimum(lo, -slack)
+                hi = np.maximum(hi, slack)
+            # Unit rows: the backend's tolerances become distances in y, whatever the scaling.
+            Cy = (C @ Z) @ D
+            norms = np.linalg.norm(Cy, axis=1)
+            dead = norms <= 1e-300
+            if np.any(dead & ((lo > 0) | (hi < 0))):
+                self._fail(k, name, "infeasible", "constant row", C, lb, ub, labels)
+            norms[dead] = 1.0
+            # ... and a unit-sized problem (y = sy * y'), so absolute tolerances act relatively.
+            sy = max(1.0, float(np.abs(y0).max()))
+            Cy /= norms[:, None]
+            lo /= norms * sy
+            hi /= norms * sy
+            y0 /= sy
+            solver = self._solver(k)
+            H = np.eye(n_free)
+            iters, t, backend, status = 0, 0.0, "", "solved"
+            y = None
+            w_prev = None
+            for _ in range(self.prox_iterations):
+                res = solver.solve(H, -y0, Cy, lo, hi)
+                iters, t, backend = iters + res.iterations, t + res.time_s, res.backend_status
+                if not res.ok:
+                    if y is not None:  # an earlier proximal step was solved: keep it
+                        break
+                    if k == 1:
+                        self._fail(k, name, res.status, res.backend_status, C, lb, ub, labels)
+                    # Below level 1, z = 0 (the levels above's solution) is feasible: keep it,
+                    # and say so in the report rather than return an unconverged answer.
+                    y = np.zeros(n_free)
+                    status = f"unsolved ({res.status}): kept the levels above's solution"
+                    break
+                y, Cy_y = _polish(res.x, res.dual, y0, Cy, lo, hi)
+                w = y[:rank]
+                near = np.any(Cy_y >= hi - 1e-6) or np.any(Cy_y <= lo + 1e-6)
+                if not near or (
+                    w_prev is not None
+                    and np.linalg.norm(w - w_prev) <= 1e-11 * (1.0 + np.linalg.norm(w))
+                ):
+                    break
+                # Proximal-point step: re-centre the free directions where they are now, so
+                # their tie-breaking weight does not bias the level's own rows.
+                y0[rank:] = y[rank:]
+                w_prev = w
+            z = D @ (sy * y)
+        qdd = qdd + Z @ z
+        report = LevelReport(
+            level=k,
+            name=name,
+            rows=rows,
+            freedom=n_free,
+            rank=rank,
+            residual=float(np.linalg.norm(A_full @ qdd - b_full)),
+            status=status,
+            backend_status=backend,
+            iterations=iters,
+            time_s=t,
+            active=self._active(C @ qdd, lb, ub, labels),
+        )
+        return qdd, Z @ V_null, report
+
+    def _solver(self, k: int) -> QPSolver:
+        """The persistent backend of level ``k`` (one more for the final minimum-norm level)."""
+        while len(self._solvers) < k:
+            self._solvers.append(make_solver(self.solver_name, **self._solver_settings))
+        return self._solvers[k - 1]
 
     @staticmethod
     def _active(Cq: np.ndarray, lb: np.ndarray, ub: np.ndarray, labels: list[str]) -> list[str]:
@@ -282,7 +369,7 @@ class CascadeQP(Controller):
     ) -> None:
         """Raise the right error for a failed level: infeasible constraints, or the solver."""
         violation, slack = least_violation(C, lb, ub)
-        if status == INFEASIBLE or violation > _VIOLATION_TOL:
+        if violation > _VIOLATION_TOL:
             order = np.argsort(-slack)
             conflicts = [labels[i] for i in order if slack[i] > _VIOLATION_TOL]
             raise InfeasibleError(
@@ -294,13 +381,58 @@ class CascadeQP(Controller):
                 violation=violation,
                 details={labels[i]: float(slack[i]) for i in order if slack[i] > _VIOLATION_TOL},
             )
+        note = (
+            f" although the constraints can be met (least violation {violation:.2g})"
+            if status == INFEASIBLE
+            else ""
+        )
         raise SolverError(
             f"solver {self.solver_name!r} did not solve level {level} ({name!r}): status "
-            f"{status} ({backend_status}); no torque returned",
+            f"{status} ({backend_status}){note}; no torque returned",
             solver=self.solver_name,
             status=status,
             level=level,
         )
+
+
+def _polish(
+    y: np.ndarray,
+    dual: np.ndarray | None,
+    y0: np.ndarray,
+    C: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Exact solution of ``min 1/2 ||y - y0||^2, lo <= C y <= hi`` on the backend's active set.
+
+    The rows that the backend holds at a bound (nonzero multiplier, or within a small
+    distance) are taken as equalities, each at its nearer bound, and the least-distance
+    problem is solved exactly (a projection onto their affine set).  The result replaces
+    the backend's answer when it is feasible and its multipliers have the right signs
+    (the KKT conditions); otherwise the backend's answer is kept.  This makes iterative
+    backends (ProxQP, OSQP) as exact as an active-set one when their active set is right.
+    """
+    Cy = C @ y
+    near = (Cy >= hi - 1e-7) | (Cy <= lo + 1e-7)
+    candidates = [near]
+    if dual is not None and dual.shape == lo.shape:
+        candidates.insert(0, np.abs(dual) > 1e-9 * max(1.0, float(np.abs(dual).max())))
+    for act in candidates:
+        up = act & (np.abs(hi - Cy) <= np.abs(Cy - lo))
+        if not act.any():
+            cand, lam, up_a = y0, np.zeros(0), np.zeros(0, dtype=bool)
+        else:
+            A = C[act]
+            bA = np.where(up, hi, lo)[act]
+            lam = np.linalg.lstsq(A @ A.T, A @ y0 - bA, rcond=1e-12)[0]
+            cand = y0 - A.T @ lam
+            up_a = up[act]
+        Cc = C @ cand
+        feasible = np.all(Cc <= hi + 1e-10) and np.all(Cc >= lo - 1e-10)
+        signs = np.all(lam[up_a] >= -1e-10) and np.all(lam[~up_a] <= 1e-10)
+        if feasible and signs:
+            return cand, Cc
+    return y, Cy
 
 
 def least_violation(C: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> tuple[float, np.ndarray]:

@@ -5,8 +5,9 @@ Each task ``i`` asks for ``J_i qdd = a_i`` with ``a_i = Omega_i^-1 (f_i - f_i*) 
 Every function returns the command ``u`` (add ``eta`` for the actuator torque).
 
 Pseudo-inverses use a relative singular-value threshold ``rtol`` (default
-:data:`wbqp._linalg.RANK_RTOL`) so that rank-deficient products such as ``J2 N1``
-are handled as the paper's ``(.)^+``.
+:data:`wbqp._linalg.RANK_RTOL`), relative to the unprojected factor's (Frobenius) norm
+for projected products, so that rank-deficient products such as ``J2 N1`` are handled
+as the paper's ``(.)^+`` and a product that vanishes up to round-off counts as zero.
 """
 
 from __future__ import annotations
@@ -53,7 +54,8 @@ def dual_priority_projectors(
         J1p = pinv(S1 @ J1, rtol) @ S1
     N1 = np.eye(n) - J1p @ J1
     S = np.eye(J2.shape[0]) if W is None else sqrtm_spd(W)
-    J2_hat = pinv(S @ J2 @ N1, rtol) @ S
+    SJ2 = S @ J2
+    J2_hat = pinv(SJ2 @ N1, rtol, ref=float(np.linalg.norm(SJ2))) @ S
     N2_hat = np.eye(n) - J2_hat @ J2
     return DualPriorityProjectors(J1p, N1, J2_hat, N2_hat)
 
@@ -161,13 +163,13 @@ def sentis_khatib(
     L1 = pinv_spd(J1 @ M_inv @ J1.T, rtol)
     N_M = np.eye(n) - M_inv @ J1.T @ L1 @ J1
     J21 = J2 @ N_M
-    L21 = pinv_spd(J21 @ M_inv @ J21.T, rtol)
+    L21 = pinv_spd(J21 @ M_inv @ J21.T, rtol, ref=float(np.linalg.norm(J2 @ M_inv @ J2.T)))
     u = J1.T @ (L1 @ a1) + J21.T @ (L21 @ a2)
     if beta is not None:
         Jp = np.vstack([J1, J2])
         Lp = pinv_spd(Jp @ M_inv @ Jp.T, rtol)
         N = np.eye(n) - M_inv @ Jp.T @ Lp @ Jp
-        L3 = pinv_spd(N @ M_inv @ N.T, rtol)
+        L3 = pinv_spd(N @ M_inv @ N.T, rtol, ref=float(np.linalg.norm(M_inv)))
         u = u + N.T @ (L3 @ beta)
     return u
 

@@ -80,19 +80,20 @@ class JointVelocityLimits(Constraint):
 
 
 def _upper_acc_bound(D: np.ndarray, v: np.ndarray, dt: float, A: np.ndarray) -> np.ndarray:
-    """Largest constant acceleration over ``dt`` that keeps the joint stoppable before its limit.
+    """Largest acceleration over ``dt`` that keeps the joint stoppable before its limit.
 
     ``D`` is the distance to the limit, ``A`` the deceleration the joint can count on.
-    With ``v1 = v + dt a`` and ``q1 = q + dt (v + v1)/2`` we require ``q1 <= q_max`` and
-    ``v1^2 <= 2 A (q_max - q1)`` (it can still brake at ``A``), i.e.
-    ``v1^2 + A dt v1 + A dt v - 2 A D <= 0``.  For a state that cannot stop in time any more
-    (or is past the limit) the bound is ``-A``: brake at the allowed rate.
+    The step is predicted as a semi-implicit Euler step (``v1 = v + dt a``,
+    ``q1 = q + dt v1``: the integrator of ``wbqp.sim`` and of most simulators; in
+    continuous time the bound is then conservative for a joint moving toward its
+    limit).  We require ``q1 <= q_max``, i.e. ``v1 <= D / dt``, and that the joint can
+    still brake at ``A`` from the next state: ``v1^2 <= 2 A (q_max - q1)``, i.e.
+    ``v1 <= -A dt + sqrt(A^2 dt^2 + 2 A D)``.  For a state that cannot stop in time any
+    more (or is past the limit) the bound is ``-A``: brake at the allowed rate.
     """
-    pos = 2.0 * (D - dt * v) / dt**2
-    disc = (A * dt) ** 2 + 8.0 * A * D - 4.0 * A * dt * v
-    v1_max = 0.5 * (-A * dt + np.sqrt(np.clip(disc, 0.0, None)))
-    via = np.where(disc >= 0.0, (v1_max - v) / dt, -A)
-    return np.maximum(np.minimum(pos, via), -A)
+    Dp = np.clip(D, 0.0, None)
+    v1_max = np.minimum(Dp / dt, -A * dt + np.sqrt((A * dt) ** 2 + 2.0 * A * Dp))
+    return np.maximum((v1_max - v) / dt, -A)
 
 
 class JointPositionLimits(Constraint):

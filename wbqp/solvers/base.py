@@ -28,6 +28,8 @@ class QPResult:
         backend_status: the backend's own status text.
         iterations: the backend's iteration count.
         time_s: wall time of the backend call (s).
+        dual: multipliers of the constraint rows (``None`` where the backend gives none);
+            nonzero on the rows the backend holds at a bound.
     """
 
     x: np.ndarray
@@ -35,6 +37,7 @@ class QPResult:
     backend_status: str
     iterations: int
     time_s: float
+    dual: np.ndarray | None = None
 
     @property
     def ok(self) -> bool:

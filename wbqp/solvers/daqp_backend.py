@@ -47,4 +47,8 @@ class DAQPSolver(QPSolver):
         x = np.array(x, dtype=float)
         if status == SOLVED and not np.all(np.isfinite(x)):
             status = FAILED
-        return QPResult(x, status, f"exitflag {int(flag)}", int(info.get("iterations", 0)), dt)
+        lam = info.get("lam")
+        dual = np.array(lam, dtype=float)[:m] if lam is not None else None
+        return QPResult(
+            x, status, f"exitflag {int(flag)}", int(info.get("iterations", 0)), dt, dual
+        )

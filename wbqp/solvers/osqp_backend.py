@@ -85,4 +85,5 @@ class OSQPSolver(QPSolver):
         x = np.array(res.x, dtype=float) if res.x is not None else np.full(n, np.nan)
         if status == SOLVED and not np.all(np.isfinite(x)):
             status = FAILED
-        return QPResult(x, status, str(res.info.status), int(res.info.iter), dt)
+        dual = np.array(res.y, dtype=float)[:m] if res.y is not None else None
+        return QPResult(x, status, str(res.info.status), int(res.info.iter), dt, dual)

@@ -34,6 +34,15 @@ class ProxQPSolver(QPSolver):
         s.eps_rel = 0.0
         s.max_iter = self.max_iter
         s.verbose = False
+        # Without the duality-gap test ProxQP can report "solved" at a point whose
+        # multipliers hold an inactive constraint (seen on the arm: 2e-3 off the optimum).
+        s.check_duality_gap = True
+        s.eps_duality_gap_abs = self.eps_abs
+        s.eps_duality_gap_rel = 0.0
+        # The default (1e-4) reports "primal infeasible" on feasible problems whose feasible
+        # set is a thin sliver around the previous level's solution; a real infeasibility
+        # still ends the solve (max_iter at worst) and the cascade then measures it.
+        s.eps_primal_inf = 1e-9
         s.initial_guess = _proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         return qp
 
@@ -59,4 +68,5 @@ class ProxQPSolver(QPSolver):
         x = np.array(self._qp.results.x)
         if status == SOLVED and not np.all(np.isfinite(x)):
             status = FAILED
-        return QPResult(x, status, str(info.status).split(".")[-1], int(info.iter), dt)
+        dual = np.array(self._qp.results.z) if m else np.zeros(0)
+        return QPResult(x, status, str(info.status).split(".")[-1], int(info.iter), dt, dual)

@@ -1,0 +1,372 @@
+"""The cascade against the closed-form laws, hard constraints, reports and failures."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import SOLVERS, paper_stack, random_robot, random_spd, random_state
+from hypothesis import given
+from hypothesis import strategies as st
+
+import wbqp
+from wbqp import laws
+
+REL = 1e-6
+
+
+def rel_err(a, b):
+    return np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-12)
+
+
+def arm_state(arm, seed, spread=0.3, speed=1.0):
+    rng = np.random.default_rng(seed)
+    return arm.q0 + rng.uniform(-spread, spread, arm.nv), rng.uniform(-speed, speed, arm.nv), rng
+
+
+def wide_limits(robot, dt=1e-3, scale=1.0):
+    """Limits of every kind, wide enough to stay inactive (the tests check that they are)."""
+    return [
+        wbqp.TorqueLimits(robot, tau_max=1e4 * scale),
+        wbqp.JointVelocityLimits(robot, dt=dt, v_max=50.0 * scale),
+        wbqp.JointPositionLimits(robot, dt=dt, max_deceleration=1e4 * scale),
+        wbqp.JointAccelerationLimits(robot, a_max=1e5 * scale),
+    ]
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@given(
+    seed=st.integers(0, 2**31),
+    W2=st.sampled_from([None, "passive", "spd"]),
+    desired_inertia=st.booleans(),
+    loads=st.booleans(),
+    posture=st.booleans(),
+)
+def test_cascade_equals_platt(arm, solver, seed, W2, desired_inertia, loads, posture):
+    """No inequality active: CascadeQP == ClosedForm('platt') (Eq. 18) to 1e-6 relative."""
+    q, v, rng = arm_state(arm, seed)
+    W = random_spd(rng, 3, 10.0) if W2 == "spd" else W2
+    inertia1 = np.diag(rng.uniform(0.5, 3.0, 6)) if desired_inertia else "passive"
+    inertia2 = random_spd(rng, 3, 5.0) if desired_inertia else "passive"
+    stack = paper_stack(W2=W, posture=posture, inertia1=inertia1, inertia2=inertia2)
+    cascade = wbqp.CascadeQP(arm, stack, constraints=wide_limits(arm), solver=solver)
+    ref = wbqp.ClosedForm(arm, stack, law="platt")
+    wrenches = (
+        {
+            "por1": rng.uniform(-5, 5, 6),
+            "por2": rng.uniform(-5, 5, 3),
+            "elbow": rng.uniform(-5, 5, 6),
+        }
+        if loads
+        else None
+    )
+    tau = cascade.compute(q, v, wrenches)
+    assert not any(lv.active for lv in cascade.last.levels)  # precondition: none active
+    assert rel_err(tau, ref.compute(q, v, wrenches)) < REL
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@given(seed=st.integers(0, 2**31), W2=st.sampled_from([None, "passive"]))
+def test_cascade_equals_zero_force_law(arm, solver, seed, W2):
+    """Passive inertias, no wrenches: CascadeQP == ClosedForm('platt_zero_force') (Eq. 26)."""
+    q, v, _ = arm_state(arm, seed)
+    stack = paper_stack(W2=W2)
+    cascade = wbqp.CascadeQP(arm, stack, constraints=wide_limits(arm), solver=solver)
+    tau = cascade.compute(q, v)
+    assert not any(lv.active for lv in cascade.last.levels)
+    ref = wbqp.ClosedForm(arm, stack, law="platt_zero_force")
+    assert rel_err(tau, ref.compute(q, v)) < REL
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_no_posture_gives_minimum_norm_eq15(arm, solver):
+    """Fact 6: without a posture level the cascade gives Eq. 15 with beta = 0."""
+    stack = paper_stack(posture=False)
+    cascade = wbqp.CascadeQP(arm, stack, solver=solver)
+    for seed in range(5):
+        q, v, _ = arm_state(arm, seed)
+        tau = cascade.compute(q, v)
+        s = cascade.state
+        J1, J2 = s.frame("por1").J_world, s.frame("por2").J_world[:3]
+        rows = cascade.level_rows({})
+        qdd = laws.dual_priority_acceleration(J1, J2, rows[0].a, rows[1].a)
+        assert rel_err(tau, s.M @ qdd + s.eta) < REL
+        assert rel_err(cascade.last.qdd, qdd) < REL
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@given(seed=st.integers(0, 2**31), n=st.integers(5, 14))
+def test_random_robots_cascade_equals_platt(solver, seed, n):
+    """Robots the suite does not otherwise contain: random trees with random joint axes."""
+    robot = random_robot(seed, n_joints=n, n_branches=2)
+    rng = np.random.default_rng(seed)
+    q, v = random_state(robot, rng)
+    t1 = wbqp.CartesianImpedance(
+        "tip0", K=30.0, B=8.0, axes="position", target=rng.uniform(-0.5, 0.5, 3)
+    )
+    t2 = wbqp.CartesianImpedance(
+        "tip1", K=rng.uniform(1, 40, 6), B=5.0, axes="pose", W="passive", target=pin.SE3.Random()
+    )
+    stack = wbqp.Stack(t1, t2, wbqp.JointImpedance(K=2.0, B=1.0, target=q + 0.1))
+    cascade = wbqp.CascadeQP(robot, stack, solver=solver)
+    ref = wbqp.ClosedForm(robot, stack, law="platt")
+    assert rel_err(cascade.compute(q, v), ref.compute(q, v)) < REL
+
+
+def hierarchical_lstsq(levels, n, rtol=1e-9):
+    """Independent reference: exact lexicographic least squares by null-space projection.
+
+    Ranks follow the documented rule: a singular value of the projected level counts as
+    zero below ``rtol`` times the (Frobenius) norm of the unprojected weighted rows.
+    """
+    x = np.zeros(n)
+    Z = np.eye(n)
+    for J, a, W in levels:
+        if Z.shape[1] == 0:
+            break
+        S = np.linalg.cholesky(W).T
+        A = S @ J @ Z
+        U, s, Vt = np.linalg.svd(A)
+        r = int(np.sum(s > rtol * max(s[0], np.linalg.norm(S @ J))))
+        A_pinv = Vt[:r].T @ np.diag(1.0 / s[:r]) @ U[:, :r].T
+        x = x + Z @ (A_pinv @ (S @ (a - J @ x)))
+        Z = Z @ Vt[r:].T
+    return x
+
+
+LEVELS = [
+    ("por1", "position", [0.9, 0.9, 0.0]),
+    [("por2", "position", [0.96, 1.0, 0.02]), ("palm", "orientation", np.eye(3))],
+    ("por1", "orientation", np.eye(3)),
+    ("forearm", "position", [1.0, 0.6, 0.3]),
+]
+
+
+def make_levels(spec, rng):
+    def task(frame, axes, target):
+        return wbqp.CartesianImpedance(
+            frame,
+            K=rng.uniform(1, 30),
+            B=rng.uniform(0.5, 5),
+            axes=axes,
+            W=rng.uniform(0.5, 2.0),
+            target=target,
+        )
+
+    out = []
+    for lvl in spec:
+        out.append([task(*t) for t in lvl] if isinstance(lvl, list) else task(*lvl))
+    out.append(wbqp.JointImpedance(K=1.0, B=1.0, W=random_spd(rng, 10, 5.0)))
+    return out
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize("with_limits", [False, True])
+def test_any_number_of_levels_matches_lexicographic_least_squares(arm, solver, with_limits):
+    """Five levels, two tasks in one of them: each level optimal under the ones above."""
+    rng = np.random.default_rng(5)
+    stack = wbqp.Stack(*make_levels(LEVELS, rng))
+    constraints = wide_limits(arm, scale=100.0) if with_limits else []
+    cascade = wbqp.CascadeQP(arm, stack, constraints, solver=solver)
+    for seed in range(3):
+        q, v, _ = arm_state(arm, seed)
+        cascade.compute(q, v)
+        assert not cascade.last.active
+        rows = cascade.level_rows({})
+        ref = hierarchical_lstsq([(r.J, r.a, r.W) for r in rows], arm.nv)
+        assert rel_err(cascade.last.qdd, ref) < REL
+        assert len(cascade.last.levels) == 5
+
+
+def test_a_task_repeating_a_higher_one_gets_no_rank(arm):
+    """Two levels asking for the same direction: the lower one has rank 0, nothing blows up."""
+    rng = np.random.default_rng(0)
+    spec = [("por1", "position", [0.9, 0.9, 0.0]), ("por1", "position", [0.5, 0.5, 0.5])]
+    cascade = wbqp.CascadeQP(arm, wbqp.Stack(*make_levels(spec, rng)), [wbqp.TorqueLimits(arm)])
+    q, v, _ = arm_state(arm, 1)
+    tau = cascade.compute(q, v)
+    assert cascade.last.levels[1].rank == 0
+    assert np.all(np.isfinite(tau))
+    without = wbqp.CascadeQP(
+        arm,
+        wbqp.Stack(*[make_levels(spec, np.random.default_rng(0))[i] for i in (0, 2)]),
+        [wbqp.TorqueLimits(arm)],
+    )
+    assert rel_err(tau, without.compute(q, v)) < REL
+
+
+def test_reports_show_the_arm_kinematics(arm):
+    """Level freedoms follow the arm: 10 joints, POR 1 takes 6, POR 2 gets rank 2 of 3 (a plane)."""
+    cascade = wbqp.CascadeQP(arm, paper_stack(), constraints=[wbqp.TorqueLimits(arm)])
+    cascade.compute(arm.q0, np.zeros(arm.nv))
+    lv = cascade.last.levels
+    assert [(r.freedom, r.rank) for r in lv] == [(10, 6), (4, 2), (2, 2)]
+    assert all(r.status == "solved" for r in lv)
+    assert lv[0].residual < 1e-8
+    assert lv[1].residual > 1e-3  # POR 2 cannot follow its reference out of the plane
+    assert cascade.last.max_violation < 0
+
+
+def test_solver_objects_persist_across_ticks(arm):
+    cascade = wbqp.CascadeQP(arm, paper_stack(), constraints=[wbqp.TorqueLimits(arm)])
+    cascade.compute(arm.q0, np.zeros(arm.nv))
+    first = [s._qp for s in cascade._solvers]
+    for seed in range(3):
+        q, v, _ = arm_state(arm, seed, 0.01, 0.1)
+        cascade.compute(q, v)
+    assert [s._qp for s in cascade._solvers] == first
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_torque_limit_kept_where_closed_form_exceeds_it(arm, solver):
+    """ClosedForm exceeds a torque limit; the cascade keeps it and still meets level 1."""
+    q, v, _ = arm_state(arm, 11, 0.05, 0.5)
+    stack = paper_stack(target2=(1.1, 1.2, -0.1))
+    tau_ref = wbqp.ClosedForm(arm, stack, law="platt").compute(q, v)
+    # the joint that levels 2 and 3 push hardest against, relative to level 1 alone
+    tau_1 = wbqp.CascadeQP(arm, wbqp.Stack(stack[0].tasks[0])).compute(q, v)
+    j = int(np.argmax(np.abs(tau_ref - tau_1)))
+    tau_max = np.full(arm.nv, 500.0)
+    tau_max[j] = 0.5 * abs(tau_ref[j]) + 0.5 * abs(tau_1[j])
+    assert abs(tau_ref[j]) > tau_max[j]  # the closed form violates it
+    cascade = wbqp.CascadeQP(arm, stack, [wbqp.TorqueLimits(arm, tau_max=tau_max)], solver=solver)
+    tau = cascade.compute(q, v)
+    assert np.all(np.abs(tau) <= tau_max * (1 + 1e-6))
+    assert any(f"[{arm.dof_names[j]}]" in a for a in cascade.last.active)
+    s = cascade.state
+    rows = cascade.level_rows({})
+    qdd = np.linalg.solve(s.M, tau - s.eta)
+    assert rel_err(rows[0].J @ qdd, rows[0].a) < 1e-5  # level 1 still met
+    assert cascade.last.levels[0].residual < 1e-5 * np.linalg.norm(rows[0].a)
+
+
+def simulate(robot, controller, q, v, steps, dt=1e-3):
+    model, data = robot.model, robot.model.createData()
+    qs, vs = [q.copy()], [v.copy()]
+    for _ in range(steps):
+        tau = controller.compute(q, v)
+        a = pin.aba(model, data, q, v, tau)
+        v = v + dt * a
+        q = pin.integrate(model, q, dt * v)
+        qs.append(q.copy())
+        vs.append(v.copy())
+    return np.array(qs), np.array(vs)
+
+
+def test_joint_position_limits_stop_the_joint_before_its_limit(arm):
+    """A posture that pulls a joint past its limit: with the constraint it stops inside."""
+    j = arm.dof_names.index("finger2_joint2")
+    q0 = arm.q0.copy()
+    upper = arm.upper_position_limit[j]
+    q_ref = q0.copy()
+    q_ref[j] = upper + 1.0
+    stack = wbqp.Stack(wbqp.JointImpedance(K=400.0, B=5.0, target=q_ref))
+    free = wbqp.CascadeQP(arm, stack)
+    qs, _ = simulate(arm, free, q0, np.zeros(arm.nv), 400)
+    assert qs[:, j].max() > upper  # without the constraint the joint goes through its limit
+    limited = wbqp.CascadeQP(
+        arm, stack, [wbqp.JointPositionLimits(arm, dt=1e-3, max_deceleration=200.0)]
+    )
+    qs, vs = simulate(arm, limited, q0, np.zeros(arm.nv), 800)
+    assert qs[:, j].max() <= upper + 1e-9  # exact for the semi-implicit Euler step it predicts
+    assert qs[-1, j] > upper - 0.05  # it does get close: the bound is not just a wall far inside
+    assert abs(vs[-1, j]) < 0.05
+
+
+def test_joint_velocity_limits_hold_in_closed_loop(arm):
+    stack = wbqp.Stack(wbqp.JointImpedance(K=200.0, B=1.0, target=arm.q0 + 0.8))
+    v_max = 0.5
+    c = wbqp.CascadeQP(arm, stack, [wbqp.JointVelocityLimits(arm, dt=1e-3, v_max=v_max)])
+    _, vs = simulate(arm, c, arm.q0, np.zeros(arm.nv), 300)
+    assert np.abs(vs).max() <= v_max + 1e-6
+    free = wbqp.CascadeQP(arm, stack)
+    _, vs_free = simulate(arm, free, arm.q0, np.zeros(arm.nv), 300)
+    assert np.abs(vs_free).max() > v_max
+
+
+def test_joint_acceleration_limits(arm):
+    stack = paper_stack()
+    c = wbqp.CascadeQP(arm, stack, [wbqp.JointAccelerationLimits(arm, a_max=0.5)])
+    q, v, _ = arm_state(arm, 3)
+    c.compute(q, v)
+    assert np.abs(c.last.qdd).max() <= 0.5 + 1e-7
+    assert c.last.active
+
+
+def test_infeasible_constraints_raise_and_name_the_rows(arm):
+    """Gravity cannot be held with 1 N m at the shoulder while qdd is boxed near zero."""
+    tau_max = np.full(arm.nv, 200.0)
+    tau_max[arm.dof_names.index("shoulder_pitch")] = 1.0
+    c = wbqp.CascadeQP(
+        arm,
+        paper_stack(),
+        [wbqp.TorqueLimits(arm, tau_max=tau_max), wbqp.JointAccelerationLimits(arm, a_max=1e-3)],
+    )
+    with pytest.raises(wbqp.InfeasibleError) as info:
+        c.compute(arm.q0, np.zeros(arm.nv))
+    err = info.value
+    assert err.level == 1
+    assert any("TorqueLimits[shoulder_pitch]" in name for name in err.conflicts)
+    assert "TorqueLimits[shoulder_pitch]" in str(err)
+    assert err.violation > 1.0
+
+
+def test_unconverged_solver_is_an_error_not_an_answer(arm):
+    c = wbqp.CascadeQP(
+        arm,
+        paper_stack(),
+        [wbqp.TorqueLimits(arm)],
+        solver_settings={"max_iter": 1, "eps_abs": 1e-14},
+    )
+    q, v, _ = arm_state(arm, 1)
+    with pytest.raises(wbqp.SolverError) as info:
+        c.compute(q, v)
+    assert info.value.status == "max_iter"
+    assert "level 1" in str(info.value)
+
+
+def test_unknown_solver_lists_installed():
+    with pytest.raises(wbqp.UnknownSolverError) as info:
+        wbqp.CascadeQP(wbqp.robots.load("bifurcated"), paper_stack(), solver="nope")
+    for name in wbqp.available_solvers():
+        assert name in str(info.value)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@given(seed=st.integers(0, 2**31), speed=st.sampled_from([0.5, 2.0, 5.0]))
+def test_tight_limits_torque_within_limits_or_clear_error(arm, solver, seed, speed):
+    """Random states under the URDF's torque limits and joint limits: a finite torque that
+    meets every hard constraint (checked here, independently), or a WBQPError."""
+    q, v, _ = arm_state(arm, seed, 0.4, speed)
+    constraints = [
+        wbqp.TorqueLimits(arm),
+        wbqp.JointVelocityLimits(arm, dt=1e-3, v_max=10.0),
+        wbqp.JointPositionLimits(arm, dt=1e-3, max_deceleration=50.0),
+    ]
+    cascade = wbqp.CascadeQP(arm, paper_stack(), constraints, solver=solver)
+    try:
+        tau = cascade.compute(q, v)
+    except wbqp.WBQPError:
+        return
+    assert np.all(np.isfinite(tau))
+    assert np.all(np.abs(tau) <= arm.effort_limit * (1 + 1e-6) + 1e-6)
+    s = cascade.state
+    qdd = np.linalg.solve(s.M, tau - s.eta)
+    assert np.all(np.abs(v + 1e-3 * qdd) <= 10.0 + 1e-6)
+    np.testing.assert_allclose(qdd, cascade.last.qdd, rtol=1e-6, atol=1e-6)
+
+
+@pytest.mark.parametrize("solver", [s for s in SOLVERS if s != "daqp"])
+def test_backends_agree_when_limits_are_active(arm, solver):
+    """Active torque limits: every backend gives DAQP's (exact active-set) answer."""
+    agree = 0
+    for seed in range(12):
+        q, v, _ = arm_state(arm, seed)
+        stack = paper_stack(posture=bool(seed % 2))
+        ref = wbqp.CascadeQP(arm, stack, [wbqp.TorqueLimits(arm)], solver="daqp")
+        other = wbqp.CascadeQP(arm, stack, [wbqp.TorqueLimits(arm)], solver=solver)
+        tau_ref, tau = ref.compute(q, v), other.compute(q, v)
+        if ref.last.active:
+            agree += 1
+            assert rel_err(tau, tau_ref) < 1e-6, seed
+    assert agree >= 2  # the comparison did cover active cases

@@ -1,0 +1,171 @@
+"""Finite-difference checks of every task's Jacobian and drift, stepping with pin.integrate."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import random_robot, random_state
+from hypothesis import given
+from hypothesis import strategies as st
+
+import wbqp
+from wbqp.model_state import ModelState
+
+
+def pose(robot, q, frame):
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    return data.oMf[robot.frame_id(frame)].copy()
+
+
+def task_value(robot, q, frame):
+    """Position and rotation of a frame (independent of wbqp's ModelState)."""
+    M = pose(robot, q, frame)
+    return M.translation.copy(), M.rotation.copy()
+
+
+def fd_jacobian(robot, q, frame, h=1e-6):
+    """6 x nv: [dp/dq ; omega/dq] by central differences with pin.integrate."""
+    J = np.zeros((6, robot.nv))
+    for i in range(robot.nv):
+        dq = np.zeros(robot.nv)
+        dq[i] = h
+        p_plus, R_plus = task_value(robot, pin.integrate(robot.model, q, dq), frame)
+        p_minus, R_minus = task_value(robot, pin.integrate(robot.model, q, -dq), frame)
+        J[:3, i] = (p_plus - p_minus) / (2 * h)
+        J[3:, i] = pin.log3(R_plus @ R_minus.T) / (2 * h)
+    return J
+
+
+def fd_drift(robot, q, v, frame, h=1e-6):
+    """Classical acceleration at qdd = 0: d/dt (J(q(t)) v) with q(t) = q (+) t v and v fixed."""
+    st_ = ModelState(robot)
+
+    def twist(qq):
+        st_.update(qq, v)
+        return st_.frame(frame).J_world @ v
+
+    return (
+        twist(pin.integrate(robot.model, q, h * v)) - twist(pin.integrate(robot.model, q, -h * v))
+    ) / (2 * h)
+
+
+def check_frame(robot, q, v, frame):
+    st_ = ModelState(robot)
+    st_.update(q, v)
+    fq = st_.frame(frame)
+    J_fd = fd_jacobian(robot, q, frame)
+    np.testing.assert_allclose(fq.J_world, J_fd, atol=1e-6 * max(1.0, np.abs(J_fd).max()))
+    drift_fd = fd_drift(robot, q, v, frame)
+    np.testing.assert_allclose(
+        fq.drift_world, drift_fd, atol=2e-5 * max(1.0, np.abs(drift_fd).max())
+    )
+    # The pose stored per tick is the frame's pose at q.
+    M = pose(robot, q, frame)
+    np.testing.assert_allclose(fq.pose.homogeneous, M.homogeneous, atol=1e-12)
+    return fq
+
+
+@pytest.mark.parametrize("frame", ["por1", "por2"])
+@given(seed=st.integers(0, 2**31))
+def test_arm_jacobian_and_drift_match_finite_differences(arm, frame, seed):
+    rng = np.random.default_rng(seed)
+    q = arm.q0 + rng.uniform(-0.5, 0.5, arm.nv)
+    v = rng.uniform(-2.0, 2.0, arm.nv)
+    check_frame(arm, q, v, frame)
+
+
+@given(seed=st.integers(0, 2**31), n=st.integers(2, 12))
+def test_random_robot_jacobian_and_drift(seed, n):
+    robot = random_robot(seed, n_joints=n, n_branches=2 if n >= 4 else 1)
+    q, v = random_state(robot, np.random.default_rng(seed + 1))
+    for frame in [f for f in robot.frames if f.startswith("tip")]:
+        check_frame(robot, q, v, frame)
+
+
+def test_spatial_acceleration_is_not_the_drift(arm):
+    """The classic bug: dJ v from getFrameJacobianTimeVariation (spatial) is not the drift."""
+    rng = np.random.default_rng(1)
+    q = arm.q0 + rng.uniform(-0.3, 0.3, arm.nv)
+    v = rng.uniform(-2.0, 2.0, arm.nv)
+    fq = check_frame(arm, q, v, "por2")
+    data = arm.model.createData()
+    pin.computeJointJacobiansTimeVariation(arm.model, data, q, v)
+    pin.updateFramePlacements(arm.model, data)
+    dJ_local = pin.getFrameJacobianTimeVariation(
+        arm.model, data, arm.frame_id("por2"), pin.ReferenceFrame.LOCAL
+    )
+    R = fq.pose.rotation
+    spatial_world = np.concatenate([R @ (dJ_local @ v)[:3], R @ (dJ_local @ v)[3:]])
+    # Angular parts agree; linear parts differ by the omega x v term of the spatial acceleration.
+    np.testing.assert_allclose(spatial_world[3:], fq.drift_world[3:], atol=1e-9)
+    w_local = fq.pose.rotation.T @ fq.twist_world[3:]
+    v_local = fq.pose.rotation.T @ fq.twist_world[:3]
+    np.testing.assert_allclose(
+        spatial_world[:3] + R @ np.cross(w_local, v_local), fq.drift_world[:3], atol=1e-9
+    )
+    assert np.linalg.norm(spatial_world[:3] - fq.drift_world[:3]) > 1e-3
+
+
+@given(seed=st.integers(0, 2**31))
+def test_task_rows_follow_the_conventions(arm, seed):
+    """a = Omega^-1 (f - f*) - dJ v, f* = B xd + K x_err, x_err = [p - p_ref; log3(R R_ref^T)]."""
+    rng = np.random.default_rng(seed)
+    q = arm.q0 + rng.uniform(-0.3, 0.3, arm.nv)
+    v = rng.uniform(-1.0, 1.0, arm.nv)
+    ref = pin.SE3(pin.exp3(rng.uniform(-0.5, 0.5, 3)), rng.uniform(0.5, 1.0, 3))
+    K = np.diag(rng.uniform(1, 50, 6))
+    B = np.diag(rng.uniform(1, 20, 6))
+    Om = np.diag(rng.uniform(0.5, 3.0, 6))
+    task = wbqp.CartesianImpedance("por1", K=K, B=B, axes="pose", inertia=Om, target=ref)
+    task.bind(arm)
+    st_ = ModelState(arm)
+    st_.update(q, v)
+    f = rng.standard_normal(6)
+    rows = task.rows(st_, {"por1": f})
+    p, R = task_value(arm, q, "por1")
+    x_err = np.concatenate([p - ref.translation, pin.log3(R @ ref.rotation.T)])
+    xd = fd_jacobian(arm, q, "por1") @ v
+    f_star = B @ xd + K @ x_err
+    np.testing.assert_allclose(rows.f_star, f_star, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(
+        rows.a, np.linalg.solve(Om, f - f_star) - fd_drift(arm, q, v, "por1"), rtol=1e-4, atol=1e-4
+    )
+    # Passive inertia: Omega^-1 = J M^-1 J^T, no inversion.
+    pos = wbqp.CartesianImpedance("por2", K=5.0, B=1.0, axes="position")
+    pos.bind(arm)
+    r2 = pos.rows(st_, {})
+    J = st_.frame("por2").J_world[:3]
+    np.testing.assert_allclose(r2.omega_inv, J @ np.linalg.inv(st_.M) @ J.T, rtol=1e-9, atol=1e-12)
+    # Orientation-only uses the angular rows.
+    ori = wbqp.CartesianImpedance("por2", K=5.0, B=1.0, axes="orientation")
+    ori.bind(arm)
+    np.testing.assert_allclose(ori.rows(st_, {}).J, st_.frame("por2").J_world[3:])
+
+
+def test_stiffness_pulls_toward_the_target(arm):
+    """Sign check: with v = 0 the commanded task acceleration points from the pose to the target."""
+    st_ = ModelState(arm)
+    q = arm.q0.copy()
+    st_.update(q, np.zeros(arm.nv))
+    p = st_.frame("por2").pose.translation
+    target = p + np.array([0.05, -0.02, 0.01])
+    task = wbqp.CartesianImpedance("por2", K=20.0, B=5.0, axes="position", target=target)
+    task.bind(arm)
+    r = task.rows(st_, {})
+    xdd = r.a + r.drift  # desired acceleration of the point
+    assert np.dot(xdd, target - p) > 0
+
+
+def test_joint_impedance_rows(arm):
+    rng = np.random.default_rng(2)
+    q_ref = arm.q0 + 0.1
+    post = wbqp.JointImpedance(K=3.0, B=[0.5] * arm.nv, target=q_ref)
+    post.bind(arm)
+    st_ = ModelState(arm)
+    q, v = arm.q0 + rng.uniform(-0.1, 0.1, arm.nv), rng.uniform(-1, 1, arm.nv)
+    st_.update(q, v)
+    r = post.rows(st_, {})
+    np.testing.assert_allclose(r.a, 3.0 * (q_ref - q) - 0.5 * v, atol=1e-12)
+    np.testing.assert_array_equal(r.J, np.eye(arm.nv))
