@@ -75,10 +75,15 @@ def test_fact2_eq15_optimal_for_level2_and_min_norm(seed, d):
     a1, a2 = a_of(P, 1), a_of(P, 2)
     J1, J2, W = P["J1"], P["J2"], P["W"]
     N1 = np.eye(n) - np.linalg.pinv(J1) @ J1
+    G = N1 @ J2.T @ W
     for beta in (P["beta"], None):
         qdd = laws.dual_priority_acceleration(J1, J2, a1, a2, W, beta)
         assert close(J1 @ qdd, a1)
-        assert close(N1 @ J2.T @ W @ (J2 @ qdd - a2), np.zeros(n))
+        # the gradient vanishes, relative to the size of its two terms
+        grad = G @ (J2 @ qdd - a2)
+        assert np.linalg.norm(grad) <= 1e-9 * (
+            np.linalg.norm(G @ J2 @ qdd) + np.linalg.norm(G @ a2)
+        )
     # Independent minimum-norm optimum: the optimal set is {J1 x = a1, N1 J2^T W (J2 x - a2) = 0}.
     A = np.vstack([J1, N1 @ J2.T @ W @ J2])
     b = np.concatenate([a1, N1 @ J2.T @ W @ a2])

@@ -6,12 +6,12 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidTaskError
+from ..errors import InvalidTaskError, ModelError
 from ..model_state import ModelState
 from ..robot import Robot
-from .base import Constraint, Inequalities, positive_vector
+from .base import _NO_LIMIT, Constraint, Inequalities, positive_vector
 
-_NO_LIMIT = 1e9
+_NO_POSITION_LIMIT = 1e9
 
 
 def _check_dt(dt: float, name: str) -> float:
@@ -65,6 +65,12 @@ class JointVelocityLimits(Constraint):
         self.dt = _check_dt(dt, "JointVelocityLimits")
         if v_max is None:
             v_max = robot.velocity_limit
+            bad = [robot.dof_names[i] for i in np.flatnonzero(~((v_max > 0) & (v_max < _NO_LIMIT)))]
+            if bad:
+                raise ModelError(
+                    f"JointVelocityLimits: the model has no positive velocity limit for {bad}; "
+                    "set <limit velocity=...> in the URDF or pass v_max"
+                )
         self.v_max = positive_vector(v_max, robot.nv, "JointVelocityLimits: v_max")
         self._C = np.eye(robot.nv)
         self._labels = [f"JointVelocityLimits[{n}]" for n in robot.dof_names]
@@ -127,7 +133,10 @@ class JointPositionLimits(Constraint):
         lo = robot.lower_position_limit[iq] + margin
         hi = robot.upper_position_limit[iq] - margin
         finite = (
-            (np.abs(lo) < _NO_LIMIT) & (np.abs(hi) < _NO_LIMIT) & np.isfinite(lo) & np.isfinite(hi)
+            (np.abs(lo) < _NO_POSITION_LIMIT)
+            & (np.abs(hi) < _NO_POSITION_LIMIT)
+            & np.isfinite(lo)
+            & np.isfinite(hi)
         )
         iv, iq, lo, hi = iv[finite], iq[finite], lo[finite], hi[finite]
         if np.any(lo >= hi):

@@ -9,7 +9,7 @@ import numpy as np
 from ..errors import InvalidTaskError, ModelError
 from ..model_state import ModelState
 from ..robot import Robot
-from .base import Constraint, Inequalities, positive_vector
+from .base import _NO_LIMIT, Constraint, Inequalities, positive_vector
 
 
 class TorqueLimits(Constraint):
@@ -33,7 +33,7 @@ class TorqueLimits(Constraint):
         nv = robot.nv
         if tau_max is None:
             eff = robot.effort_limit
-            bad = [robot.dof_names[i] for i in np.flatnonzero(~(eff > 0) | ~np.isfinite(eff))]
+            bad = [robot.dof_names[i] for i in np.flatnonzero(~((eff > 0) & (eff < _NO_LIMIT)))]
             if bad:
                 raise ModelError(
                     f"TorqueLimits: the model has no positive effort limit for {bad}; "
