@@ -1,0 +1,75 @@
+"""The command line and the demo scripts run to completion headless."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(*args, timeout=600):
+    return subprocess.run(
+        [sys.executable, *map(str, args)], capture_output=True, text=True, timeout=timeout, cwd=ROOT
+    )
+
+
+def wbqp(*args):
+    return run("-m", "wbqp.cli", *args)
+
+
+def test_help_explains_every_command():
+    out = wbqp("--help")
+    assert out.returncode == 0 and "demo" in out.stdout and "compare" in out.stdout
+    for cmd in ("demo", "compare"):
+        out = wbqp(cmd, "--help")
+        assert out.returncode == 0
+        assert "--duration" in out.stdout
+
+
+def test_demo_headless_writes_replay_and_plot(tmp_path):
+    html, png = tmp_path / "r.html", tmp_path / "r.png"
+    out = wbqp("demo", "regrasp", "--headless", "--duration", "0.2", "--html", html, "--plot", png)
+    assert out.returncode == 0, out.stderr
+    assert html.stat().st_size > 100_000
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "single_priority" in out.stdout  # the comparison table
+
+
+def test_compare_writes_a_plot_and_a_table(tmp_path):
+    png = tmp_path / "c.png"
+    out = wbqp("compare", "--laws", "platt,single_priority", "--duration", "0.2", "--plot", png)
+    assert out.returncode == 0, out.stderr
+    assert png.exists()
+    lines = [ln for ln in out.stdout.splitlines() if ln.startswith(("platt", "single_priority"))]
+    assert len(lines) == 2
+
+
+def test_bad_arguments_fail_with_a_message():
+    out = wbqp("compare", "--laws", "platt,nonsense")
+    assert out.returncode == 2 and "nonsense" in out.stderr
+    out = wbqp("demo", "regrasp", "--duration", "-1")
+    assert out.returncode == 2 and "positive" in out.stderr
+
+
+@pytest.mark.parametrize(
+    "script, args",
+    [
+        ("regrasp.py", ["--headless", "--steps", "200"]),
+        ("compare_laws.py", ["--headless", "--steps", "200", "--laws", "platt,cascade"]),
+        ("torque_limits.py", ["--headless", "--steps", "200"]),
+        ("quickstart.py", ["--steps", "1"]),
+    ],
+)
+def test_demo_scripts_run(tmp_path, script, args):
+    extra = []
+    if script == "regrasp.py":
+        extra = ["--html", tmp_path / "r.html"]
+    if script == "compare_laws.py":
+        extra = ["--plot", tmp_path / "c.png"]
+    out = run(ROOT / "demos" / script, *args, *extra)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip()

@@ -1,0 +1,88 @@
+"""Comparison plots of the laws on a scenario, in the spirit of the paper's Fig. 3 and Fig. 4.
+
+Needs matplotlib (``pip install 'wbqp[plot]'``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ModelError
+from .sim import SimLog
+
+_COLORS = ("black", "tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
+
+
+def _pyplot():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as exc:
+        raise ModelError("plots need matplotlib: pip install 'wbqp[plot]'") from exc
+    return plt
+
+
+def compare(
+    logs: Mapping[str, SimLog],
+    out: str | Path,
+    *,
+    por1: str = "por1",
+    por2: str = "por2",
+    target2: Sequence[float] | None = None,
+    nearest2: Sequence[float] | None = None,
+    title: str = "",
+) -> Path:
+    """Write a PNG: POR 1's position and orientation errors and POR 2's position against time.
+
+    Args:
+        logs: label -> log, one line (colour) per law.
+        out: the PNG path.
+        por1, por2: the frames to plot (POR 1's task error is read from ``log.errors``).
+        target2: POR 2's reference, drawn dashed.
+        nearest2: the allowed point nearest POR 2's reference, drawn dotted.
+    """
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 3, figsize=(15, 7.5))
+    (a, b, c), row2 = axes
+    for k, (label, log) in enumerate(logs.items()):
+        color = _COLORS[k % len(_COLORS)]
+        err1 = next((e for name, e in log.errors.items() if name.startswith(por1)), None)
+        if err1 is not None and err1.shape[1] == 6:
+            a.plot(log.t, 1e3 * np.linalg.norm(err1[:, :3], axis=1), color=color, label=label)
+            b.plot(log.t, np.linalg.norm(err1[:, 3:], axis=1), color=color, label=label)
+        p2 = log.positions[por2]
+        if nearest2 is not None:
+            dist = 1e3 * np.linalg.norm(p2 - np.asarray(nearest2), axis=1)
+            c.semilogy(log.t, np.maximum(dist, 1e-4), color=color, label=label)
+        for i, ax in enumerate(row2):
+            ax.plot(log.t, p2[:, i], color=color, label=label)
+    for i, ax in enumerate(row2):
+        axis = "xyz"[i]
+        if target2 is not None:
+            ax.axhline(target2[i], color="gray", ls="--", lw=1, label="reference")
+        if nearest2 is not None:
+            ax.axhline(nearest2[i], color="tab:red", ls=":", lw=1, label="nearest allowed")
+        ax.set(title=f"({'def'[i]}) POR 2 {axis}", xlabel="t (s)", ylabel=f"{axis} (m)")
+    a.set(title="(a) POR 1 position error", xlabel="t (s)", ylabel="|p1 - p1*| (mm)")
+    b.set(title="(b) POR 1 orientation error", xlabel="t (s)", ylabel="|log(R1 R1*^T)| (rad)")
+    c.set(title="(c) POR 2 distance to the nearest allowed point", xlabel="t (s)", ylabel="mm")
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+    a.legend(fontsize=8)
+    row2[0].legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+__all__ = ["compare"]

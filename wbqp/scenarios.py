@@ -1,0 +1,222 @@
+"""The paper's regrasp scenario (Section V, Table I) on the shipped bifurcated arm.
+
+POR 1 (a fingertip, first priority) holds its initial pose with a pose impedance;
+POR 2 (the other fingertip, second priority) has a position impedance whose reference
+jumps to ``(0.96, 1.016, 0)`` at ``t = 0``; a joint posture impedance takes the rest
+(the paper's free term ``beta``/``gamma``, and the joint damping of the
+single-priority law).  With POR 1's pose held, POR 2 can move only within a plane, so
+the new reference is not fully reachable: the laws differ in what they give up.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from . import robots
+from .cascade import CascadeQP
+from .closed_form import LAWS, ClosedForm
+from .constraints import TorqueLimits
+from .controllers import Controller
+from .errors import InvalidStackError
+from .model_state import ModelState
+from .robot import Robot
+from .sim import Contact, PlaneContact, SimLog, Simulator
+from .stack import Stack
+from .tasks import CartesianImpedance, JointImpedance
+
+#: Controllers a scenario can run: the cascade and every closed-form law.
+CONTROLLERS: tuple[str, ...] = ("cascade", *LAWS)
+
+#: Section V's gains (SI units) and POR 2's new reference.
+K1_POSITION, B1_POSITION = 45.0, 25.0  # N/m, N s/m
+K1_ROTATION, B1_ROTATION = 10.0, 5.0  # N m/rad, N m s/rad
+K2_POSITION, B2_POSITION = 20.0, 25.0  # N/m, N s/m
+TARGET2 = (0.96, 1.016, 0.0)  # m
+
+
+@dataclass
+class Scenario:
+    """A ready-to-run setup: the robot, the tasks, the controller and the simulation settings."""
+
+    name: str
+    robot: Robot
+    stack: Stack
+    controller: Controller
+    por1: CartesianImpedance
+    por2: CartesianImpedance
+    posture: JointImpedance
+    duration: float
+    dt: float = 1e-3
+    integrator: str = "semi-implicit"
+    contacts: list[Contact] = field(default_factory=list)
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def simulator(self) -> Simulator:
+        return Simulator(
+            self.robot,
+            self.controller,
+            dt=self.dt,
+            integrator=self.integrator,  # type: ignore[arg-type]
+            contacts=self.contacts,
+        )
+
+    def run(
+        self, duration: float | None = None, progress: bool | None = None, **kwargs: Any
+    ) -> SimLog:
+        """Simulate from the robot's initial configuration at rest.
+
+        ``kwargs`` go to :meth:`wbqp.sim.Simulator.run` (``observer``, ``realtime``, ``events``).
+        """
+        log = self.simulator().run(
+            self.duration if duration is None else duration, progress=progress, **kwargs
+        )
+        log.meta.update({"scenario": self.name, **{k: str(v) for k, v in self.meta.items()}})
+        return log
+
+
+def initial_poses(robot: Robot) -> dict[str, pin.SE3]:
+    """World poses of ``por1`` and ``por2`` at ``robot.q0``."""
+    state = ModelState(robot)
+    state.update(robot.q0, np.zeros(robot.nv))
+    return {f: state.frame(f).pose.copy() for f in ("por1", "por2")}
+
+
+def regrasp(
+    law: str = "cascade",
+    *,
+    W2: Any = "passive",
+    duration: float = 10.0,
+    dt: float = 1e-3,
+    contact: bool = False,
+    press_depth: float = 0.005,
+    tau_max: Any = None,
+    solver: str = "proxqp",
+    integrator: str = "semi-implicit",
+    posture_K: float = 1.0,
+    posture_B: float = 2.0,
+    robot: Robot | None = None,
+) -> Scenario:
+    """Section V's regrasp on the bifurcated arm.
+
+    Args:
+        law: ``"cascade"`` (CascadeQP) or a closed-form law (``"platt"``,
+            ``"platt_zero_force"``, ``"sentis_khatib"``, ``"single_priority"``).
+        W2: level 2's weight.  ``"passive"`` (``Lambda2``) makes the level-2 criterion's
+            metric Euclidean for passive inertia, so the paper's law comes to rest at the
+            allowed point nearest POR 2's reference (conventions page); ``None`` is ``W = I``.
+        duration: simulated time (s); about 10 s brings the arm to rest at these gains.
+        dt: control and integration period (s).
+        contact: the variant where POR 1 presses lightly on an object: a plane through
+            POR 1's initial position, facing it, and POR 1's reference ``press_depth`` (m)
+            inside it, so that its impedance pushes with about ``K1 * press_depth`` (0.2 N).
+        tau_max: torque limits for the cascade (scalar or per joint); ``None`` uses the
+            URDF's effort limits.  The closed-form laws have no limits.
+        solver: the cascade's QP backend.
+        integrator: ``"semi-implicit"`` or ``"rk4"``.
+        posture_K, posture_B: the posture impedance (N m/rad, N m s/rad).
+        robot: the arm (default: ``wbqp.robots.load("bifurcated")``).
+    """
+    if law not in CONTROLLERS:
+        raise InvalidStackError(
+            f"unknown controller {law!r}; choose one of {', '.join(CONTROLLERS)}"
+        )
+    robot = robot or robots.load("bifurcated")
+    poses = initial_poses(robot)
+    ref1 = poses["por1"].copy()
+    contacts: list[Contact] = []
+    if contact:
+        # The object sits between the fingertips; POR 1 touches its face.
+        inward = poses["por2"].translation - poses["por1"].translation
+        inward /= np.linalg.norm(inward)
+        contacts.append(
+            PlaneContact("por1", poses["por1"].translation, -inward, stiffness=2000.0, damping=20.0)
+        )
+        ref1.translation = ref1.translation + press_depth * inward
+    por1 = CartesianImpedance(
+        "por1",
+        K=[K1_POSITION] * 3 + [K1_ROTATION] * 3,
+        B=[B1_POSITION] * 3 + [B1_ROTATION] * 3,
+        axes="pose",
+        target=ref1,
+    )
+    por2 = CartesianImpedance(
+        "por2", K=K2_POSITION, B=B2_POSITION, axes="position", W=W2, target=list(TARGET2)
+    )
+    posture = JointImpedance(K=posture_K, B=posture_B, target=robot.q0)
+    stack = Stack(por1, por2, posture)
+    if law == "cascade":
+        limits = TorqueLimits(robot) if tau_max is None else TorqueLimits(robot, tau_max=tau_max)
+        controller: Controller = CascadeQP(robot, stack, [limits], solver=solver)
+    else:
+        controller = ClosedForm(robot, stack, law=law)  # type: ignore[arg-type]
+    return Scenario(
+        name="regrasp" + ("+contact" if contact else ""),
+        robot=robot,
+        stack=stack,
+        controller=controller,
+        por1=por1,
+        por2=por2,
+        posture=posture,
+        duration=duration,
+        dt=dt,
+        integrator=integrator,
+        contacts=contacts,
+        meta={"law": law, "W2": W2 if isinstance(W2, str) or W2 is None else "matrix"},
+    )
+
+
+def tight_torque_limits(robot: Robot, margin_Nm: float = 0.6) -> np.ndarray:
+    """Torque limits ``|g(q0)| + margin`` per joint: tight enough that the closed-form laws
+    exceed them when POR 2's reference jumps (the shoulder joints), loose enough that the
+    arm can hold itself and POR 1.  (With a 0.3 N m margin the posture's damping is
+    starved under saturation and the null-space motion grows: a strict hierarchy gives
+    up its lowest level first.)"""
+    g = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), robot.q0)
+    return np.abs(g) + float(margin_Nm)
+
+
+def nearest_allowed_point(
+    robot: Robot, target: Sequence[float] = TARGET2, q_start: Any = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The point nearest ``target`` that POR 2 can reach while POR 1 keeps its pose at ``q_start``.
+
+    Solved with SLSQP over the joint angles (POR 1's pose error ``log6 = 0`` as equality,
+    joint limits as bounds).  Returns the point and the joint configuration.
+    """
+    from scipy.optimize import minimize
+
+    q_start = robot.q0 if q_start is None else np.asarray(q_start, dtype=float)
+    model, data = robot.model, robot.model.createData()
+    f1, f2 = robot.frame_id("por1"), robot.frame_id("por2")
+    pin.framesForwardKinematics(model, data, q_start)
+    ref1 = data.oMf[f1].copy()
+    target = np.asarray(target, dtype=float)
+
+    def fk(q: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
+        pin.framesForwardKinematics(model, data, q)
+        return data.oMf[f1], data.oMf[f2].translation.copy()
+
+    res = minimize(
+        lambda q: float(np.sum((fk(q)[1] - target) ** 2)),
+        q_start,
+        method="SLSQP",
+        constraints=[{"type": "eq", "fun": lambda q: pin.log6(ref1.actInv(fk(q)[0])).vector}],
+        bounds=list(zip(robot.lower_position_limit, robot.upper_position_limit, strict=True)),
+        options={"ftol": 1e-14, "maxiter": 500},
+    )
+    return fk(res.x)[1], res.x
+
+
+__all__ = [
+    "CONTROLLERS",
+    "TARGET2",
+    "Scenario",
+    "initial_poses",
+    "nearest_allowed_point",
+    "regrasp",
+]
