@@ -311,18 +311,89 @@ def test_infeasible_constraints_raise_and_name_the_rows(arm):
     assert err.violation > 1.0
 
 
+class _Broken(wbqp.solvers.QPSolver):
+    """A backend that never converges and returns garbage."""
+
+    name = "broken"
+
+    def solve(self, H, g, C, lb, ub):
+        from wbqp.solvers.base import QPResult
+
+        return QPResult(np.full(H.shape[0], np.nan), "max_iter", "broken", 1, 0.0)
+
+
 def test_unconverged_solver_is_an_error_not_an_answer(arm):
-    c = wbqp.CascadeQP(
-        arm,
-        paper_stack(),
-        [wbqp.TorqueLimits(arm)],
-        solver_settings={"max_iter": 1, "eps_abs": 1e-14},
-    )
+    """A backend that fails where a limit is active: no torque, an error that says why.
+    (Where no limit is active the unconstrained optimum is feasible and certified, whatever
+    the backend says: that is checked too.)"""
     q, v, _ = arm_state(arm, 1)
+    c = wbqp.CascadeQP(arm, paper_stack(), [wbqp.TorqueLimits(arm)])
+    c._solvers = [_Broken() for _ in c._solvers]
+    reference = wbqp.ClosedForm(arm, paper_stack(), "platt")
+    assert rel_err(c.compute(q, v), reference.compute(q, v)) < 1e-9
+    # a limit that binds level 1's own least-squares solution: level 1 needs the backend
+    level1 = wbqp.CascadeQP(arm, wbqp.Stack(paper_stack()[0].tasks[0]))
+    tau_1 = level1.compute(q, v)
+    j = int(np.argmax(np.abs(tau_1 - level1.state.eta)))
+    tau_max = np.full(arm.nv, 200.0)
+    tau_max[j] = abs(tau_1[j]) - 0.1 * abs(tau_1[j] - level1.state.eta[j])
+    c = wbqp.CascadeQP(arm, paper_stack(), [wbqp.TorqueLimits(arm, tau_max=tau_max)])
+    c._solvers = [_Broken() for _ in c._solvers]
     with pytest.raises(wbqp.SolverError) as info:
         c.compute(q, v)
     assert info.value.status == "max_iter"
     assert "level 1" in str(info.value)
+
+
+def test_a_failed_lower_level_keeps_the_levels_above_and_says_so(arm):
+    """Below level 1 a failed, uncertifiable solve keeps the solution above: feasible, exact for
+    the levels above, and flagged in the report."""
+    q, v, _ = arm_state(arm, 1)
+    free = wbqp.CascadeQP(arm, paper_stack()).compute(q, v)
+    tau_max = np.where(np.abs(free) > np.median(np.abs(free)), 0.6 * np.abs(free), 500.0)
+    c = wbqp.CascadeQP(arm, paper_stack(), [wbqp.TorqueLimits(arm, tau_max=tau_max)])
+    exact = wbqp.CascadeQP(arm, paper_stack(), [wbqp.TorqueLimits(arm, tau_max=tau_max)], "daqp")
+    exact.compute(q, v)
+    c._solvers = [c._solvers[0]] + [_Broken() for _ in c._solvers[1:]]
+    tau = c.compute(q, v)
+    if not c.last.degraded:  # every lower level was certified without its backend
+        assert rel_err(tau, exact.last.tau) < 1e-6
+        return
+    assert any(r.status.startswith("unsolved") for r in c.last.levels[1:])
+    assert np.all(np.abs(tau) <= tau_max * (1 + 1e-6))
+    assert c.last.levels[0].residual == pytest.approx(exact.last.levels[0].residual, abs=1e-6)
+
+
+class _Hasty(wbqp.solvers.QPSolver):
+    """DAQP's answer, perturbed by 1e-6 and reported unconverged (with its multipliers)."""
+
+    name = "hasty"
+
+    def __init__(self):
+        super().__init__()
+        self.exact = wbqp.solvers.make_solver("daqp")
+
+    def solve(self, H, g, C, lb, ub):
+        from wbqp.solvers.base import QPResult
+
+        r = self.exact.solve(H, g, C, lb, ub)
+        x = r.x + 1e-6 * np.random.default_rng(0).standard_normal(r.x.shape)
+        return QPResult(x, "max_iter", "hasty", 1, 0.0, r.dual)
+
+
+def test_an_unconverged_answer_is_used_only_when_certified(arm):
+    """An unconverged answer whose active set is right is polished into the exact KKT point:
+    the torque equals the exact active-set solver's, and nothing is flagged."""
+    q, v, _ = arm_state(arm, 4)
+    free = wbqp.CascadeQP(arm, paper_stack()).compute(q, v)
+    tight = np.where(np.abs(free) > np.median(np.abs(free)), 0.5 * np.abs(free), 500.0)
+    limits = [wbqp.TorqueLimits(arm, tau_max=tight)]
+    hasty = wbqp.CascadeQP(arm, paper_stack(), limits)
+    hasty._solvers = [_Hasty() for _ in hasty._solvers]
+    exact = wbqp.CascadeQP(arm, paper_stack(), limits, solver="daqp")
+    tau = hasty.compute(q, v)
+    assert hasty.last.active and not hasty.last.degraded
+    assert rel_err(tau, exact.compute(q, v)) < 1e-9
 
 
 def test_unknown_solver_lists_installed():

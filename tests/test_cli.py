@@ -73,3 +73,34 @@ def test_demo_scripts_run(tmp_path, script, args):
     out = run(ROOT / "demos" / script, *args, *extra)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip()
+
+
+def test_live_demo_prints_the_url_and_stops_on_ctrl_c():
+    """The main job: serves the viewer on 127.0.0.1, plays, keeps serving until SIGINT."""
+    import signal
+    import time
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "wbqp.cli", "demo", "regrasp", "--duration", "0.3"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
+    try:
+        lines = []
+        deadline = time.time() + 120
+        while time.time() < deadline:
+            line = proc.stdout.readline()
+            lines.append(line)
+            if "still serving" in line:
+                break
+        text = "".join(lines)
+        assert "meshcat viewer: http://127.0.0.1:" in text
+        assert "still serving" in text
+        assert proc.poll() is None  # it keeps serving
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()

@@ -15,8 +15,13 @@ sees a perfectly conditioned QP, however rank-deficient the level is.  ``y0`` is
 level's unconstrained minimum-norm least-squares solution, so with no inequality
 active the result is exactly the closed-form law (Eq. 15).  ``V_f`` spans the
 directions the level leaves free for the levels below; ``mu = null_weight *
-sigma_max^2`` (default 1e-10) only breaks the tie among them, so under active
-inequalities a level's optimum is biased by about that relative amount.  What the
+sigma_max^2`` (default 1e-6) only breaks the tie among them; under active inequalities
+the free directions are re-centred where the last solve put them (proximal-point
+steps) until the level's rows stop moving, so the tie-breaker does not bias the level.
+Each backend answer is polished on its active set into an exact KKT point when it can
+be (see :func:`_polish`).  Lower levels may exceed a bound that the levels above hold
+exactly by ``_WIDEN`` = 1e-9 (relative): the room the backends need to see a sliver as
+feasible.  What the
 stack leaves free at the end goes to a final minimum-norm level (``min ||qdd||^2``).
 Torque follows from the equation of motion: ``tau_a = M qdd + eta - tau_ext``.
 """
@@ -28,6 +33,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.optimize import nnls
 
 from ._linalg import RANK_RTOL, cutoff, sqrtm_spd
 from .constraints.base import Constraint
@@ -271,11 +277,13 @@ class CascadeQP(Controller):
             y0 = np.concatenate([U[:, :rank].T @ b, np.zeros(n_free - rank)])
             Cq = C @ qdd
             lo, hi = lb - Cq, ub - Cq
+            held = np.zeros(lo.shape, dtype=bool)
             if k > 1:
                 # z = 0 (the level above's solution) must stay feasible, with a sliver of
                 # interior: a bound that the previous solve met only to within its
                 # tolerance, or holds exactly, is widened to _WIDEN (relative) beyond it.
                 slack = _WIDEN * (1.0 + np.abs(Cq))
+                held = (hi <= slack) | (lo >= -slack)
                 lo = np.minimum(lo, -slack)
                 hi = np.maximum(hi, slack)
             # Unit rows: the backend's tolerances become distances in y, whatever the scaling.
@@ -294,22 +302,30 @@ class CascadeQP(Controller):
             solver = self._solver(k)
             H = np.eye(n_free)
             iters, t, backend, status = 0, 0.0, "", "solved"
-            y = None
+            y: np.ndarray | None = None
+            if k > 1:
+                # When the levels above leave no real room (a sliver around z = 0, common with
+                # several torque limits active), the optimum is usually the projection of y0
+                # onto the rows held at z = 0: certify that first, without a backend call.
+                cand, certified = _vertex(y0, Cy, lo, hi, held)
+                if certified:
+                    y, backend = cand, "certified at the levels above's solution"
             w_prev = None
-            for _ in range(self.prox_iterations):
+            for _ in range(self.prox_iterations if y is None else 0):
                 res = solver.solve(H, -y0, Cy, lo, hi)
                 iters, t, backend = iters + res.iterations, t + res.time_s, res.backend_status
-                if not res.ok:
+                cand, Cy_y, certified = _polish(res.x, res.dual, y0, Cy, lo, hi, held)
+                if not (res.ok or certified):
                     if y is not None:  # an earlier proximal step was solved: keep it
                         break
                     if k == 1:
                         self._fail(k, name, res.status, res.backend_status, C, lb, ub, labels)
-                    # Below level 1, z = 0 (the levels above's solution) is feasible: keep it,
-                    # and say so in the report rather than return an unconverged answer.
+                    # Below level 1, z = 0 (the levels above's solution) is feasible and exact
+                    # for them: keep it, and say so in the report.
                     y = np.zeros(n_free)
                     status = f"unsolved ({res.status}): kept the levels above's solution"
                     break
-                y, Cy_y = _polish(res.x, res.dual, y0, Cy, lo, hi)
+                y = cand
                 w = y[:rank]
                 near = np.any(Cy_y >= hi - 1e-6) or np.any(Cy_y <= lo + 1e-6)
                 if not near or (
@@ -395,6 +411,33 @@ class CascadeQP(Controller):
         )
 
 
+def _vertex(
+    y0: np.ndarray, C: np.ndarray, lo: np.ndarray, hi: np.ndarray, held: np.ndarray
+) -> tuple[np.ndarray, bool]:
+    """The optimum near ``y = 0`` when the rows ``held`` by the levels above pass through it.
+
+    The feasible directions at ``y = 0`` form the cone ``{d : As d <= 0}`` of the held rows
+    (outward normals ``As``); the least-distance step is ``y0``'s projection onto it,
+    ``d = y0 - As^T lam`` with ``lam = NNLS(As^T, y0)`` (Moreau).  If ``d`` is negligible the
+    levels above left no room and ``y = 0`` is the optimum; if ``d`` meets every row it is
+    the optimum.  Returns ``(y, certified)``.
+    """
+    if not held.any():
+        return y0, False
+    A = C[held]
+    up = (np.abs(hi) <= np.abs(lo))[held]
+    As = np.where(up, 1.0, -1.0)[:, None] * A
+    d = y0 - As.T @ nnls(As.T, y0)[0]
+    if np.linalg.norm(d) <= 1e-9 * (1.0 + np.linalg.norm(y0)):
+        return np.zeros_like(y0), True
+    Cd = C @ d
+    if np.all(Cd <= hi + 1e-10 * (1.0 + np.abs(hi))) and np.all(
+        Cd >= lo - 1e-10 * (1.0 + np.abs(lo))
+    ):
+        return d, True
+    return y0, False
+
+
 def _polish(
     y: np.ndarray,
     dual: np.ndarray | None,
@@ -402,37 +445,51 @@ def _polish(
     C: np.ndarray,
     lo: np.ndarray,
     hi: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Exact solution of ``min 1/2 ||y - y0||^2, lo <= C y <= hi`` on the backend's active set.
+    held: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Exact solution of ``min 1/2 ||y - y0||^2, lo <= C y <= hi`` on a guessed active set.
 
-    The rows that the backend holds at a bound (nonzero multiplier, or within a small
-    distance) are taken as equalities, each at its nearer bound, and the least-distance
-    problem is solved exactly (a projection onto their affine set).  The result replaces
-    the backend's answer when it is feasible and its multipliers have the right signs
-    (the KKT conditions); otherwise the backend's answer is kept.  This makes iterative
-    backends (ProxQP, OSQP) as exact as an active-set one when their active set is right.
+    The rows that the guess ``y`` holds at a bound (nonzero multiplier in ``dual``, within a
+    small distance, or ``held`` by the levels above) are taken as the active set, each at
+    its nearer bound, and the least-distance problem on them is solved exactly: a point
+    of their affine set, then the projection onto their polyhedral cone (NNLS).  If the
+    result is feasible and its multipliers have the right signs, it satisfies the KKT
+    conditions: it is the exact optimum, and the third value is ``True``.  Otherwise the
+    guess is returned unchanged with ``False``.  This makes iterative backends (ProxQP,
+    OSQP) as exact as an active-set one when their active set is right, and certifies
+    (or not) an answer whatever the backend's status says.
     """
     Cy = C @ y
     near = (Cy >= hi - 1e-7) | (Cy <= lo + 1e-7)
     candidates = [near]
-    if dual is not None and dual.shape == lo.shape:
+    if held is not None and held.any():
+        candidates.append(near | held)
+    if dual is not None and dual.shape == lo.shape and np.all(np.isfinite(dual)):
         candidates.insert(0, np.abs(dual) > 1e-9 * max(1.0, float(np.abs(dual).max())))
     for act in candidates:
-        up = act & (np.abs(hi - Cy) <= np.abs(Cy - lo))
         if not act.any():
-            cand, lam, up_a = y0, np.zeros(0), np.zeros(0, dtype=bool)
+            cand = y0
         else:
+            up = (np.abs(hi - Cy) <= np.abs(Cy - lo))[act]
             A = C[act]
-            bA = np.where(up, hi, lo)[act]
-            lam = np.linalg.lstsq(A @ A.T, A @ y0 - bA, rcond=1e-12)[0]
-            cand = y0 - A.T @ lam
-            up_a = up[act]
+            bA = np.where(up, hi[act], lo[act])
+            # A point on the active rows' affine set, nearest y0 ...
+            yp = y0 + np.linalg.lstsq(A, bA - A @ y0, rcond=1e-12)[0]
+            if np.abs(A @ yp - bA).max() > 1e-9 * (1.0 + np.abs(bA).max()):
+                continue  # the guessed rows cannot all be held at once
+            # ... then project y0 onto the polyhedral cone of those rows at yp (outward
+            # normals As, multipliers >= 0 by NNLS): exact even when the rows are dependent.
+            As = np.where(up, 1.0, -1.0)[:, None] * A
+            lam = nnls(As.T, y0 - yp)[0]
+            cand = y0 - As.T @ lam
         Cc = C @ cand
-        feasible = np.all(Cc <= hi + 1e-10) and np.all(Cc >= lo - 1e-10)
-        signs = np.all(lam[up_a] >= -1e-10) and np.all(lam[~up_a] <= 1e-10)
-        if feasible and signs:
-            return cand, Cc
-    return y, Cy
+        if (
+            np.all(np.isfinite(cand))
+            and np.all(Cc <= hi + 1e-10 * (1.0 + np.abs(hi)))
+            and np.all(Cc >= lo - 1e-10 * (1.0 + np.abs(lo)))
+        ):
+            return cand, Cc, True
+    return y, Cy, False
 
 
 def least_violation(C: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> tuple[float, np.ndarray]:

@@ -90,9 +90,11 @@ def _upper_acc_bound(D: np.ndarray, v: np.ndarray, dt: float, A: np.ndarray) -> 
 
     ``D`` is the distance to the limit, ``A`` the deceleration the joint can count on.
     The step is predicted as a semi-implicit Euler step (``v1 = v + dt a``,
-    ``q1 = q + dt v1``: the integrator of ``wbqp.sim`` and of most simulators; in
-    continuous time the bound is then conservative for a joint moving toward its
-    limit).  We require ``q1 <= q_max``, i.e. ``v1 <= D / dt``, and that the joint can
+    ``q1 = q + dt v1``: the integrator of ``wbqp.sim`` and of most simulators), for which
+    the bound is exact: the joint never passes its limit.  Under exact continuous-time
+    integration of a held acceleration the joint can pass it by up to about
+    ``0.6 A dt^2`` (6e-6 rad at dt = 1 ms, A = 10 rad/s^2); a ``margin`` of ``A dt^2``
+    covers that.  We require ``q1 <= q_max``, i.e. ``v1 <= D / dt``, and that the joint can
     still brake at ``A`` from the next state: ``v1^2 <= 2 A (q_max - q1)``, i.e.
     ``v1 <= -A dt + sqrt(A^2 dt^2 + 2 A D)``.  For a state that cannot stop in time any
     more (or is past the limit) the bound is ``-A``: brake at the allowed rate.

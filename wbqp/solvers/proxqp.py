@@ -22,7 +22,7 @@ class ProxQPSolver(QPSolver):
 
     name = "proxqp"
 
-    def __init__(self, *, eps_abs: float = 1e-10, max_iter: int = 10000) -> None:
+    def __init__(self, *, eps_abs: float = 1e-10, max_iter: int = 2000) -> None:
         super().__init__(eps_abs=eps_abs, max_iter=max_iter)
         self._qp: _proxqp.dense.QP | None = None
         self._dims: tuple[int, int] = (-1, -1)

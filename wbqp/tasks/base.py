@@ -8,7 +8,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._linalg import pinv_spd
 from ..model_state import ModelState
 from ..robot import Robot
 
@@ -80,8 +79,21 @@ class Task(ABC):
         return ()
 
 
+#: Relative damping of the passive weight's inverse (see :func:`weight_matrix`).
+PASSIVE_W_DAMPING = 1e-9
+
+
 def weight_matrix(W: np.ndarray | str, J: np.ndarray, M_inv: np.ndarray) -> np.ndarray:
-    """The numeric weight: a fixed matrix, or ``Lambda = (J M^-1 J^T)^-1`` for ``"passive"``."""
+    """The numeric weight: a fixed matrix, or ``Lambda`` for ``"passive"``.
+
+    ``Lambda = (J M^-1 J^T + d I)^-1`` with ``d = PASSIVE_W_DAMPING * ||J M^-1 J^T||``:
+    the task's kinetic metric, kept positive definite and continuous through a singular
+    configuration (a pseudo-inverse would drop a direction abruptly, and with it the task's
+    rows in that direction).  Away from singularities it differs from the exact inverse by
+    about ``1e-9`` relative.
+    """
     if isinstance(W, str):
-        return pinv_spd(J @ M_inv @ J.T)
+        w, V = np.linalg.eigh(J @ M_inv @ J.T)
+        d = PASSIVE_W_DAMPING * max(float(w[-1]), np.finfo(float).tiny)
+        return (V / (np.clip(w, 0.0, None) + d)) @ V.T
     return W
