@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 import tempfile
@@ -21,9 +20,7 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 def screenshot(html: Path, out: Path) -> np.ndarray:
     """Render a page in headless Chromium (SwiftShader WebGL) and return its pixels."""
     if CHROMIUM is None:
-        if os.environ.get("CI") == "true":
-            pytest.fail("chromium is missing in CI: .ci/run installs it")
-        pytest.skip("chromium is not installed (apt-get install chromium)")
+        pytest.fail("this test needs Debian's chromium: apt-get install chromium (.ci/run does)")
     with tempfile.TemporaryDirectory() as profile:
         subprocess.run(
             [

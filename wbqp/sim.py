@@ -345,7 +345,6 @@ class Simulator:
         wr = {c.frame: np.zeros((n, 6)) for c in self.contacts}
         pending = sorted(events, key=lambda e: e[0])
         uses_ff = bool(getattr(self.controller, "uses_force_feedback", False))
-        state = self._state
         wall0 = time.perf_counter()
         for i in range(n):
             t = t_arr[i]
@@ -363,7 +362,17 @@ class Simulator:
             for f, arr in w.items():
                 wr[f][i] = arr
             if self.log_frames or errs:
-                state.update(q, v)
+                # reuse the controller's model quantities when it computed them at this state
+                shared = getattr(self.controller, "state", None)
+                if (
+                    isinstance(shared, ModelState)
+                    and shared.robot is robot
+                    and (np.array_equal(shared.q, q) and np.array_equal(shared.v, v))
+                ):
+                    state = shared
+                else:
+                    state = self._state
+                    state.update(q, v)
                 for f in self.log_frames:
                     pose = state.frame(f).pose
                     pos[f][i] = pose.translation

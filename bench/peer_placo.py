@@ -1,0 +1,149 @@
+"""PlaCo peer for the regrasp benchmark: one ``placo.DynamicsSolver`` step on wbqp's scenario.
+
+Checked against PlaCo 0.10.2 (PyPI ``placo``, which pins ``pin==3.8.0``).
+
+The PlaCo problem (one QP over ``qdd`` (16,), no contacts):
+
+* robot: ``placo.RobotWrapper(urdf, Flags.ignore_collisions)``; PlaCo always adds a free-flyer
+  root, so ``nq = 17``, ``nv = 16``; the floating base is held at identity with zero velocity.
+* ``mask_fbase(True)``: adds the hard constraint ``qdd[0:6] == 0`` and *drops*
+  ``tau[0:6] == 0``, so the base wrench is free and the arm behaves as fixed-base (the
+  actuated block of ``M`` and of ``g`` equals ``pinocchio.buildModelFromUrdf``'s).
+* ``tau = M(q) qdd + h(q, v)`` (``nonLinearEffects``; ``solver.damping = 0``).
+* POR 1 frame task, **hard** (6 equalities), target its pose at ``q0``: position ``kp = 45``,
+  orientation ``kp = 10``.
+* POR 2 position task, **soft**, weight 1, target ``target2``, ``kp = 20``.
+* joints (posture) task, **soft**, weight 1e-3, target ``q0``, ``kp = 1``.
+* damping: PlaCo's critical damping on every task (``kd < 0``, the default:
+  ``kd = 2 sqrt(kp)`` i.e. 13.4, 6.3, 8.9 and 2).  PlaCo's gains are acceleration-level
+  (``a_des = kp e + kd de``), not wbqp's force-level impedances, so the numbers are
+  "comparable", not identical, to wbqp's ``K``/``B``.
+* torque limits ``|tau[6:]| <= model.effortLimit[6:]``, i.e. the URDF ``effort`` values,
+  read by ``enable_torque_limits(True)``.
+* PlaCo's built-in torque regularisation: ``tau[6:] == 0`` soft with ``torque_cost = 1e-3``
+  (its default, left unchanged).
+
+Per control tick (:meth:`PlacoPeer.step`): ``robot.update_kinematics()`` (forward kinematics,
+joint Jacobians and their time variation from ``state.q``/``state.qd``; the solver itself
+recomputes ``M`` and ``h`` but NOT the frame placements/Jacobians), then
+``solver.solve(False)``.  ``solve(True)`` would also integrate ``state`` by ``dt``; this peer
+never does, so repeated steps are from the same state and the timing is one step from the
+state given by :meth:`PlacoPeer.set_state`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import placo
+
+#: Actuated joints in wbqp's (pinocchio's fixed-base) order.
+JOINTS: tuple[str, ...] = (
+    "shoulder_yaw",
+    "shoulder_pitch",
+    "shoulder_roll",
+    "elbow",
+    "wrist_pitch",
+    "wrist_yaw",
+    "finger1_joint1",
+    "finger1_joint2",
+    "finger2_joint1",
+    "finger2_joint2",
+)
+
+
+class PlacoPeer:
+    """PlaCo's ``DynamicsSolver`` set up as wbqp's regrasp scenario (see the module docstring)."""
+
+    def __init__(
+        self,
+        urdf_path: str,
+        q0: np.ndarray,
+        target2: tuple[float, float, float] = (0.96, 1.016, 0.0),
+        dt: float = 1e-3,
+        torque_limits: bool = True,
+    ) -> None:
+        q0 = np.asarray(q0, dtype=float)
+        if q0.shape != (len(JOINTS),):
+            raise ValueError(f"q0 must have shape ({len(JOINTS)},), got {q0.shape}")
+        self.robot = placo.RobotWrapper(urdf_path, placo.Flags.ignore_collisions)
+        if tuple(self.robot.joint_names()) != JOINTS:
+            raise ValueError(f"unexpected joints {self.robot.joint_names()}")
+        # Index maps into PlaCo's state vectors (free-flyer first: 7 in q, 6 in v).
+        self._iq = np.array([self.robot.get_joint_offset(j) for j in JOINTS])
+        self._iv = np.array([self.robot.get_joint_v_offset(j) for j in JOINTS])
+        self._q = np.zeros(self.robot.model.nq)
+        self._q[6] = 1.0  # identity quaternion (x, y, z, w)
+        self._v = np.zeros(self.robot.model.nv)
+
+        self.solver = placo.DynamicsSolver(self.robot)
+        self.solver.mask_fbase(True)
+        self.solver.enable_torque_limits(torque_limits)
+        self.solver.dt = dt
+
+        self.set_state(q0, np.zeros(len(JOINTS)))
+        self.robot.update_kinematics()
+        self.por1 = self.solver.add_frame_task("por1", self.robot.get_T_world_frame("por1"))
+        self.por1.configure("por1", "hard", 1.0, 1.0)
+        self.por1.position().kp = 45.0
+        self.por1.orientation().kp = 10.0
+        self.por2 = self.solver.add_position_task("por2", np.asarray(target2, dtype=float))
+        self.por2.configure("por2", "soft", 1.0)
+        self.por2.kp = 20.0
+        self.posture = self.solver.add_joints_task()
+        self.posture.set_joints({j: float(v) for j, v in zip(JOINTS, q0, strict=True)})
+        self.posture.configure("posture", "soft", 1e-3)
+        self.posture.kp = 1.0
+        # kd stays at PlaCo's default (< 0): critical damping 2 sqrt(kp) on every task.
+
+    def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Write joint positions/velocities (10,) into PlaCo's state (base: identity, at rest)."""
+        self._q[self._iq] = q
+        self._v[self._iv] = v
+        self.robot.state.q = self._q
+        self.robot.state.qd = self._v
+
+    def step(self) -> np.ndarray:
+        """One control step from the current state; returns the 10 joint torques (wbqp order)."""
+        self.robot.update_kinematics()
+        result = self.solver.solve(False)  # False: do not integrate the state
+        if not result.success:
+            raise RuntimeError("PlaCo DynamicsSolver: QP failed")
+        return np.asarray(result.tau)[self._iv]
+
+
+if __name__ == "__main__":
+    import gc
+    import time
+    from importlib.metadata import version
+    from pathlib import Path
+
+    import pinocchio as pin
+
+    urdf = str(Path(__file__).resolve().parents[1] / "robots" / "bifurcated" / "bifurcated.urdf")
+    q0 = np.array([0.214, 1.705, 0.648, 1.548, -0.332, 0.65, 0.5, -0.9, -0.5, 0.9])
+    peer = PlacoPeer(urdf, q0)
+    peer.set_state(q0, np.zeros(10))
+    tau0 = peer.step()
+
+    n = 2000
+    times = np.empty(n)
+    gc.disable()
+    try:
+        for k in range(n):
+            t = time.perf_counter()
+            peer.step()
+            times[k] = time.perf_counter() - t
+    finally:
+        gc.enable()
+    us = times * 1e6
+    print(
+        f"placo {version('placo')} (pinocchio {pin.__version__}): {n} steps, "
+        f"median {np.median(us):.1f} us, p99 {np.percentile(us, 99):.1f} us"
+    )
+
+    model = pin.buildModelFromUrdf(urdf)
+    g = pin.computeGeneralizedGravity(model, model.createData(), q0)
+    print(f"{'joint':16s} {'placo tau':>10s} {'gravity g':>10s}")
+    for name, a, b in zip(JOINTS, tau0, g, strict=True):
+        print(f"{name:16s} {a:10.3f} {b:10.3f}")
+    print(f"max |tau - g| = {np.max(np.abs(tau0 - g)):.3f} N m")
