@@ -331,13 +331,14 @@ def test_unconverged_solver_is_an_error_not_an_answer(arm):
     c._solvers = [_Broken() for _ in c._solvers]
     reference = wbqp.ClosedForm(arm, paper_stack(), "platt")
     assert rel_err(c.compute(q, v), reference.compute(q, v)) < 1e-9
-    # a limit that binds level 1's own least-squares solution: level 1 needs the backend
-    level1 = wbqp.CascadeQP(arm, wbqp.Stack(paper_stack()[0].tasks[0]))
+    # one level, and a limit that binds its least-squares solution: it needs the backend
+    stack1 = wbqp.Stack(paper_stack()[0].tasks[0])
+    level1 = wbqp.CascadeQP(arm, stack1)
     tau_1 = level1.compute(q, v)
     j = int(np.argmax(np.abs(tau_1 - level1.state.eta)))
     tau_max = np.full(arm.nv, 200.0)
     tau_max[j] = abs(tau_1[j]) - 0.1 * abs(tau_1[j] - level1.state.eta[j])
-    c = wbqp.CascadeQP(arm, paper_stack(), [wbqp.TorqueLimits(arm, tau_max=tau_max)])
+    c = wbqp.CascadeQP(arm, stack1, [wbqp.TorqueLimits(arm, tau_max=tau_max)])
     c._solvers = [_Broken() for _ in c._solvers]
     with pytest.raises(wbqp.SolverError) as info:
         c.compute(q, v)
@@ -441,3 +442,19 @@ def test_backends_agree_when_limits_are_active(arm, solver):
             agree += 1
             assert rel_err(tau, tau_ref) < 1e-6, seed
     assert agree >= 2  # the comparison did cover active cases
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@given(seed=st.integers(0, 2**31))
+def test_qp_levels_agree_with_the_unconstrained_shortcut(arm, solver, seed):
+    """With no inequality active the cascade returns its unconstrained solution without a QP;
+    every backend, made to solve the levels as QPs under the same inactive limits, agrees."""
+    q, v, _ = arm_state(arm, seed)
+    c = wbqp.CascadeQP(arm, paper_stack(), wide_limits(arm), solver=solver)
+    c.compute(q, v)
+    assert all("meets every constraint" in lv.backend_status for lv in c.last.levels)
+    C, lb, ub, labels = c._inequalities(c.tau_ext)
+    qdd_qp, reports = c._cascade(c.level_rows({}), C, lb, ub, labels)
+    assert all(r.status == "solved" for r in reports)
+    assert any(r.iterations > 0 or "certified" in r.backend_status for r in reports)
+    assert rel_err(qdd_qp, c.last.qdd) < REL

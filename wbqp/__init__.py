@@ -5,7 +5,7 @@ every control tick with :class:`CascadeQP`; the paper's closed-form laws ship as
 :class:`ClosedForm` and as pure functions in :mod:`wbqp.laws`.
 """
 
-from . import laws, robots
+from . import laws, robots, scenarios, sim
 from .cascade import CascadeQP, CascadeReport, LevelReport
 from .closed_form import LAWS, ClosedForm
 from .constraints import (
@@ -67,4 +67,6 @@ __all__ = [
     "available_solvers",
     "laws",
     "robots",
+    "scenarios",
+    "sim",
 ]

@@ -107,12 +107,32 @@ class CascadeReport:
         return any(r.status.startswith("unsolved") for r in self.levels)
 
 
-def _factor(W: np.ndarray) -> np.ndarray:
-    """``L`` with ``W = L L^T`` (Cholesky; a symmetric square root if W is only semidefinite)."""
-    try:
-        return np.linalg.cholesky(W)
-    except np.linalg.LinAlgError:
-        return sqrtm_spd(W)
+def _factor(
+    W: np.ndarray, cache: dict[int, tuple[np.ndarray, np.ndarray]] | None = None
+) -> np.ndarray:
+    """``L`` with ``W = L L^T`` (Cholesky; a symmetric square root if W is only semidefinite).
+
+    The identity is its own factor.  With a ``cache`` (keyed by the level), the factor of a
+    weight equal to the one seen last time (a task's fixed ``W``) is reused.
+    """
+    key = id(W)
+    if cache is not None:
+        hit = cache.get(key)
+        if hit is not None and hit[0].shape == W.shape and np.array_equal(hit[0], W):
+            return hit[1]
+    n = W.shape[0]
+    if np.array_equal(W, np.eye(n)):
+        L = W
+    else:
+        try:
+            L = np.linalg.cholesky(W)
+        except np.linalg.LinAlgError:
+            L = sqrtm_spd(W)
+    if cache is not None:
+        if len(cache) > 64:
+            cache.clear()
+        cache[key] = (W.copy(), L)
+    return L
 
 
 class CascadeQP(Controller):
@@ -167,6 +187,9 @@ class CascadeQP(Controller):
         ]
         self._eye = np.eye(robot.nv)
         self._zeros = np.zeros(robot.nv)
+        self._no_rows = np.zeros((0, robot.nv))
+        self._factors: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._nothing = np.zeros(0)
         self.last: CascadeReport | None = None
 
     def _inequalities(
@@ -197,25 +220,21 @@ class CascadeQP(Controller):
         """
         w6, tau_ext = self._begin(q, v, wrenches)
         state = self.state
-        nv = self.robot.nv
         C, lb, ub, labels = self._inequalities(tau_ext)
-        qdd = np.zeros(nv)
-        Z = np.eye(nv)
-        reports: list[LevelReport] = []
         level_rows = self.level_rows(w6)
-        for k, (level, rows) in enumerate(zip(self.stack, level_rows, strict=True), start=1):
-            L = _factor(rows.W)
-            qdd, Z, rep = self._solve_level(
-                k, level.name, L.T @ rows.J, L.T @ rows.a, qdd, Z, C, lb, ub, labels
-            )
-            reports.append(rep)
-        if Z.shape[1]:
-            # The final minimum-norm level: min ||qdd||^2 over what the stack leaves free.
-            k = len(reports) + 1
-            qdd, Z, rep = self._solve_level(
-                k, "minimum norm", self._eye, self._zeros, qdd, Z, C, lb, ub, labels
-            )
-            reports.append(rep)
+        # First the cascade without inequalities (SVDs only, exact).  If its answer meets
+        # every hard constraint with room to spare, it is also the constrained lexicographic
+        # optimum (each level's unconstrained optimal set then meets the feasible set), and
+        # no QP is needed; otherwise the levels are solved as QPs under the constraints.
+        qdd, reports = self._cascade(level_rows, self._no_rows, self._nothing, self._nothing, [])
+        if C.shape[0]:
+            Cq = C @ qdd
+            room = _ACTIVE_TOL * (1.0 + np.abs(Cq))
+            if np.all(Cq <= ub - room) and np.all(Cq >= lb + room):
+                for rep in reports:
+                    rep.backend_status = "unconstrained optimum meets every constraint"
+            else:
+                qdd, reports = self._cascade(level_rows, C, lb, ub, labels)
         tau = state.M @ qdd + state.eta - tau_ext
         Cq = C @ qdd
         scale = 1.0 + np.maximum(
@@ -237,6 +256,34 @@ class CascadeQP(Controller):
         if not np.all(np.isfinite(tau)):
             raise SolverError("non-finite torque", solver=self.solver_name, status="non-finite")
         return tau
+
+    def _cascade(
+        self,
+        level_rows: list,
+        C: np.ndarray,
+        lb: np.ndarray,
+        ub: np.ndarray,
+        labels: list[str],
+    ) -> tuple[np.ndarray, list[LevelReport]]:
+        """Every level in priority order, then the final minimum-norm level."""
+        nv = self.robot.nv
+        qdd = np.zeros(nv)
+        Z = self._eye
+        reports: list[LevelReport] = []
+        for k, (level, rows) in enumerate(zip(self.stack, level_rows, strict=True), start=1):
+            L = _factor(rows.W, self._factors)
+            qdd, Z, rep = self._solve_level(
+                k, level.name, L.T @ rows.J, L.T @ rows.a, qdd, Z, C, lb, ub, labels
+            )
+            reports.append(rep)
+        if Z.shape[1]:
+            # The final minimum-norm level: min ||qdd||^2 over what the stack leaves free.
+            k = len(reports) + 1
+            qdd, Z, rep = self._solve_level(
+                k, "minimum norm", self._eye, self._zeros, qdd, Z, C, lb, ub, labels
+            )
+            reports.append(rep)
+        return qdd, reports
 
     def _solve_level(
         self,
@@ -362,14 +409,13 @@ class CascadeQP(Controller):
 
     @staticmethod
     def _active(Cq: np.ndarray, lb: np.ndarray, ub: np.ndarray, labels: list[str]) -> list[str]:
-        out = []
-        for i, lab in enumerate(labels):
-            tol_u = _ACTIVE_TOL * (1.0 + abs(ub[i])) if np.isfinite(ub[i]) else 0.0
-            tol_l = _ACTIVE_TOL * (1.0 + abs(lb[i])) if np.isfinite(lb[i]) else 0.0
-            if np.isfinite(ub[i]) and Cq[i] >= ub[i] - tol_u:
-                out.append(f"{lab} upper")
-            elif np.isfinite(lb[i]) and Cq[i] <= lb[i] + tol_l:
-                out.append(f"{lab} lower")
+        if not labels:
+            return []
+        with np.errstate(invalid="ignore"):
+            upper = Cq >= ub - _ACTIVE_TOL * (1.0 + np.abs(ub))
+            lower = ~upper & (Cq <= lb + _ACTIVE_TOL * (1.0 + np.abs(lb)))
+        out = [f"{labels[i]} upper" for i in np.flatnonzero(upper & np.isfinite(ub))]
+        out += [f"{labels[i]} lower" for i in np.flatnonzero(lower & np.isfinite(lb))]
         return out
 
     def _fail(

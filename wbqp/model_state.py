@@ -48,6 +48,7 @@ class ModelState:
         self.M_inv = np.zeros((robot.nv, robot.nv))
         self.eta = np.zeros(robot.nv)
         self._zero_a = np.zeros(robot.nv)
+        self._lower = np.tril_indices(robot.nv, -1)
         self._frames: dict[str, FrameQuantities] = {}
         self.tick = 0
 
@@ -56,12 +57,13 @@ class ModelState:
         model, data = self.model, self.data
         self.q[:] = q
         self.v[:] = v
+        # crba and computeMinverse fill only the upper triangle: mirror it.
         pin.crba(model, data, q)
-        M = data.M
-        self.M[:] = np.triu(M) + np.triu(M, 1).T
+        self.M[:] = data.M
+        self.M[self._lower] = self.M.T[self._lower]
         pin.computeMinverse(model, data, q)
-        Mi = data.Minv
-        self.M_inv[:] = np.triu(Mi) + np.triu(Mi, 1).T
+        self.M_inv[:] = data.Minv
+        self.M_inv[self._lower] = self.M_inv.T[self._lower]
         self.eta[:] = pin.nonLinearEffects(model, data, q, v)
         # Last, so that data.oMi, data.v and data.a describe (q, v, qdd = 0).
         pin.forwardKinematics(model, data, q, v, self._zero_a)

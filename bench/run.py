@@ -1,0 +1,335 @@
+"""The wbqp benchmark: per-tick ``compute`` time along real trajectories, side by side.
+
+    python bench/run.py            # full run (a few minutes), writes bench/results.md
+    python bench/run.py --quick    # fewer ticks, for a smoke test
+
+Every row replays the same recorded states (a closed-loop run of the scenario with the
+paper's law), so each controller is timed on identical inputs: warm-up first, then
+``--ticks`` calls with garbage collection disabled; the table gives the median and the
+99th percentile.  Rows:
+
+- wbqp: ``ClosedForm`` platt; ``CascadeQP`` with 2 levels, 3 levels (posture), and 3 levels
+  plus torque, joint position and velocity limits, for each native solver;
+- the peer: PlaCo's ``DynamicsSolver`` on the same robot and targets (``bench/peer_placo.py``;
+  skipped with a note when placo is not installed: ``pip install placo``);
+- a naive cascade: ``qpsolvers.solve_qp`` per level in the full ``qdd`` space, with fresh
+  matrices every tick and the earlier levels as equality constraints;
+- the floor: pinocchio's ``computeAllTerms`` plus one warm-started dense ProxQP solve of the
+  size of the 3-level problem with limits.
+
+The machine is shared and noisy: compare ratios from one run, not numbers across runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import platform
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import proxsuite
+import qpsolvers
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent))
+
+from models import chained_arms  # noqa: E402
+
+import wbqp  # noqa: E402
+from wbqp.sim import Simulator  # noqa: E402
+
+Row = dict[str, object]
+
+
+def stack_for(robot: wbqp.Robot, levels: int, target2: np.ndarray) -> wbqp.Stack:
+    t1 = wbqp.CartesianImpedance("por1", K=[45] * 3 + [10] * 3, B=[25] * 3 + [5] * 3)
+    t2 = wbqp.CartesianImpedance("por2", K=20, B=25, axes="position", W="passive", target=target2)
+    tasks = [t1, t2] + ([wbqp.JointImpedance(K=1.0, B=2.0, target=robot.q0)] if levels == 3 else [])
+    return wbqp.Stack(*tasks)
+
+
+def limits(robot: wbqp.Robot) -> list[wbqp.Constraint]:
+    return [
+        wbqp.TorqueLimits(robot),
+        wbqp.JointPositionLimits(robot, dt=1e-3, max_deceleration=50.0),
+        wbqp.JointVelocityLimits(robot, dt=1e-3),
+    ]
+
+
+def trajectory(robot: wbqp.Robot, target2: np.ndarray, ticks: int) -> tuple[np.ndarray, np.ndarray]:
+    """States of a closed-loop run with the paper's law (Eq. 18)."""
+    ref = wbqp.ClosedForm(robot, stack_for(robot, 3, target2), "platt")
+    log = Simulator(robot, ref, log_frames=[]).run((ticks - 1) * 1e-3)
+    return log.q, log.v
+
+
+def time_calls(f: Callable[[int], object], n: int, warmup: int) -> np.ndarray:
+    for i in range(warmup):
+        f(i)
+    out = np.empty(n)
+    gc.collect()
+    gc.disable()
+    try:
+        for i in range(n):
+            t0 = time.perf_counter()
+            f(i)
+            out[i] = time.perf_counter() - t0
+    finally:
+        gc.enable()
+    return out * 1e6
+
+
+class NaiveCascade:
+    """What a first attempt looks like: one ``qpsolvers.solve_qp`` per level, fresh matrices,
+    the full qdd space, earlier levels as equality constraints, torque limits as rows."""
+
+    def __init__(self, robot: wbqp.Robot, stack: wbqp.Stack, tau_max: np.ndarray) -> None:
+        self.ctrl = wbqp.CascadeQP(robot, stack)  # only for its task rows and model quantities
+        self.tau_max = tau_max
+
+    def compute(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        c = self.ctrl
+        c._begin(q, v, None)
+        s = c.state
+        n = len(v)
+        G = np.vstack([s.M, -s.M])
+        h = np.concatenate([self.tau_max - s.eta, self.tau_max + s.eta])
+        A_eq, b_eq = np.zeros((0, n)), np.zeros(0)
+        x = np.zeros(n)
+        for rows in c.level_rows({}):
+            P = rows.J.T @ rows.W @ rows.J + 1e-6 * np.eye(n)
+            qv = -rows.J.T @ rows.W @ rows.a
+            x = qpsolvers.solve_qp(
+                P,
+                qv,
+                G,
+                h,
+                A_eq if len(b_eq) else None,
+                b_eq if len(b_eq) else None,
+                solver="proxqp",
+            )
+            if x is None:
+                raise RuntimeError("naive cascade: no solution")
+            A_eq = np.vstack([A_eq, rows.J])
+            b_eq = np.concatenate([b_eq, rows.J @ x])
+        return s.M @ x + s.eta
+
+
+class Floor:
+    """pinocchio's computeAllTerms and one warm-started dense ProxQP solve of size (n, m)."""
+
+    def __init__(self, robot: wbqp.Robot, m: int) -> None:
+        self.model, self.data = robot.model, robot.model.createData()
+        n = robot.nv
+        self.qp = proxsuite.proxqp.dense.QP(n, 0, m)
+        rng = np.random.default_rng(0)
+        self.C = rng.standard_normal((m, n))
+        self.H = np.eye(n)
+        self.qp.settings.initial_guess = (
+            proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        )
+        self.lo, self.hi = -np.ones(m), np.ones(m)
+        self.qp.init(self.H, np.zeros(n), None, None, self.C, self.lo, self.hi)
+
+    def compute(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        pin.computeAllTerms(self.model, self.data, q, v)
+        g = np.array(self.data.nle)
+        self.qp.update(H=self.H, g=g, C=self.C, l=self.lo, u=self.hi)
+        self.qp.solve()
+        return self.qp.results.x
+
+
+def bench_robot(
+    name: str,
+    robot: wbqp.Robot,
+    target2: np.ndarray,
+    ticks: int,
+    warmup: int,
+    solvers: list[str],
+    with_peers: bool,
+) -> list[Row]:
+    Q, V = trajectory(robot, target2, ticks + warmup)
+    N = len(Q)
+    rows: list[Row] = []
+
+    def add(label: str, ctrl: object, group: str) -> None:
+        ts = time_calls(lambda i: ctrl.compute(Q[i % N], V[i % N]), ticks, warmup)  # type: ignore[attr-defined]
+        rows.append(
+            {
+                "robot": name,
+                "controller": label,
+                "group": group,
+                "median": float(np.median(ts)),
+                "p99": float(np.percentile(ts, 99)),
+            }
+        )
+        print(
+            f"  {name:<13} {label:<44} median {rows[-1]['median']:9.1f} us"
+            f"   p99 {rows[-1]['p99']:9.1f} us",
+            flush=True,
+        )
+
+    add("ClosedForm platt", wbqp.ClosedForm(robot, stack_for(robot, 3, target2), "platt"), "wbqp")
+    for solver in solvers:
+        add(
+            f"CascadeQP 2 levels [{solver}]",
+            wbqp.CascadeQP(robot, stack_for(robot, 2, target2), solver=solver),
+            "wbqp",
+        )
+        add(
+            f"CascadeQP 3 levels [{solver}]",
+            wbqp.CascadeQP(robot, stack_for(robot, 3, target2), solver=solver),
+            "wbqp",
+        )
+        add(
+            f"CascadeQP 3 levels + limits [{solver}]",
+            wbqp.CascadeQP(robot, stack_for(robot, 3, target2), limits(robot), solver=solver),
+            "wbqp-limits",
+        )
+    if with_peers:
+        add(
+            "naive cascade (qpsolvers, fresh matrices)",
+            NaiveCascade(robot, stack_for(robot, 3, target2), robot.effort_limit),
+            "naive",
+        )
+        m = 3 * robot.nv  # torque, position and velocity rows
+        add("floor (computeAllTerms + 1 dense QP)", Floor(robot, m), "floor")
+    return rows
+
+
+def placo_rows(ticks: int, warmup: int) -> tuple[list[Row], str]:
+    try:
+        from peer_placo import PlacoPeer
+    except ImportError as exc:
+        return [], f"PlaCo not measured: {exc} (pip install placo)"
+    arm = wbqp.robots.load("bifurcated")
+    Q, V = trajectory(arm, np.array(wbqp.scenarios.TARGET2), ticks + warmup)
+    peer = PlacoPeer(str(arm.urdf_path), arm.q0, dt=1e-3, torque_limits=True)
+    N = len(Q)
+
+    def step(i: int) -> None:
+        peer.set_state(Q[i % N], V[i % N])
+        peer.step()
+
+    ts = time_calls(step, ticks, warmup)
+    row = {
+        "robot": "bifurcated",
+        "controller": "PlaCo DynamicsSolver (hard POR1, soft POR2, torque limits)",
+        "group": "peer",
+        "median": float(np.median(ts)),
+        "p99": float(np.percentile(ts, 99)),
+    }
+    print(
+        f"  bifurcated    {row['controller']:<44} median {row['median']:9.1f} us"
+        f"   p99 {row['p99']:9.1f} us",
+        flush=True,
+    )
+    import placo
+
+    return [row], f"PlaCo {getattr(placo, '__version__', '?')}"
+
+
+def machine() -> str:
+    cpu = platform.processor() or ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import os
+
+    import numpy
+
+    return (
+        f"{cpu}, {os.cpu_count()} cores; Python {platform.python_version()}, numpy "
+        f"{numpy.__version__}, pinocchio {pin.__version__}, proxsuite "
+        f"{getattr(proxsuite, '__version__', '?')}"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--ticks", type=int, default=3000, help="timed calls per row (default 3000)")
+    p.add_argument("--warmup", type=int, default=300)
+    p.add_argument("--quick", action="store_true", help="300 ticks, arm only")
+    p.add_argument("--out", type=Path, default=HERE / "results.md")
+    args = p.parse_args(argv)
+    ticks = 300 if args.quick else args.ticks
+    solvers = wbqp.solvers.native_solvers()
+    arm = wbqp.robots.load("bifurcated")
+    print(f"machine: {machine()}")
+    rows = bench_robot(
+        "bifurcated",
+        arm,
+        np.array(wbqp.scenarios.TARGET2),
+        ticks,
+        args.warmup,
+        solvers,
+        with_peers=True,
+    )
+    peer, peer_note = placo_rows(ticks, args.warmup)
+    rows += peer
+    if not args.quick:
+        big = chained_arms()
+        s = wbqp.model_state.ModelState(big)
+        s.update(big.q0, np.zeros(big.nv))
+        target2 = s.frame("por2").pose.translation + np.array([0.05, 0.03, -0.02])
+        rows += bench_robot(
+            "chained_arms", big, target2, ticks, args.warmup, solvers, with_peers=True
+        )
+    write(args.out, rows, peer_note, ticks)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def write(path: Path, rows: list[Row], peer_note: str, ticks: int) -> None:
+    def find(robot: str, label: str) -> Row | None:
+        return next((r for r in rows if r["robot"] == robot and r["controller"] == label), None)
+
+    lines = [
+        "# wbqp benchmark results",
+        "",
+        f"Machine: {machine()}. {peer_note}.",
+        f"Each row: {ticks} timed `compute` calls along one recorded closed-loop trajectory of the",
+        "scenario (1 ms ticks), after warm-up, garbage collection disabled. Times in microseconds.",
+        "Written by `python bench/run.py`; compare ratios within this file only.",
+        "",
+        "| robot | controller | median (us) | p99 (us) | p99 / median |",
+        "|---|---|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['robot']} | {r['controller']} | {r['median']:.1f} | {r['p99']:.1f} | "
+            f"{r['p99'] / r['median']:.2f} |"
+        )
+    lines += ["", "## Ratios (same run)", ""]
+    placo = find(
+        "bifurcated", next((str(r["controller"]) for r in rows if r["group"] == "peer"), "")
+    )
+    for robot in sorted({str(r["robot"]) for r in rows}):
+        naive = find(robot, "naive cascade (qpsolvers, fresh matrices)")
+        floor = find(robot, "floor (computeAllTerms + 1 dense QP)")
+        for r in rows:
+            if r["robot"] != robot or r["group"] != "wbqp-limits":
+                continue
+            parts = [f"- {robot}, {r['controller']}:"]
+            if placo is not None and robot == "bifurcated":
+                parts.append(f"wbqp / PlaCo = {r['median'] / placo['median']:.2f}")
+            if floor is not None:
+                parts.append(f"wbqp / floor = {r['median'] / floor['median']:.1f}")
+            if naive is not None:
+                parts.append(f"naive / wbqp = {naive['median'] / r['median']:.2f}")
+            lines.append(" ".join(parts))
+    path.write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
