@@ -85,6 +85,22 @@ def time_calls(f: Callable[[int], object], n: int, warmup: int) -> np.ndarray:
     return out * 1e6
 
 
+def summarise(robot: str, label: str, group: str, ts: np.ndarray) -> Row:
+    """One table row (median and p99 in microseconds), also printed as it is measured."""
+    row: Row = {
+        "robot": robot,
+        "controller": label,
+        "group": group,
+        "median": float(np.median(ts)),
+        "p99": float(np.percentile(ts, 99)),
+    }
+    print(
+        f"  {robot:<13} {label:<44} median {row['median']:9.1f} us   p99 {row['p99']:9.1f} us",
+        flush=True,
+    )
+    return row
+
+
 class NaiveCascade:
     """What a first attempt looks like: one ``qpsolvers.solve_qp`` per level, fresh matrices,
     the full qdd space, earlier levels as equality constraints, torque limits as rows."""
@@ -160,20 +176,7 @@ def bench_robot(
 
     def add(label: str, ctrl: object, group: str) -> None:
         ts = time_calls(lambda i: ctrl.compute(Q[i % N], V[i % N]), ticks, warmup)  # type: ignore[attr-defined]
-        rows.append(
-            {
-                "robot": name,
-                "controller": label,
-                "group": group,
-                "median": float(np.median(ts)),
-                "p99": float(np.percentile(ts, 99)),
-            }
-        )
-        print(
-            f"  {name:<13} {label:<44} median {rows[-1]['median']:9.1f} us"
-            f"   p99 {rows[-1]['p99']:9.1f} us",
-            flush=True,
-        )
+        rows.append(summarise(name, label, group, ts))
 
     add("ClosedForm platt", wbqp.ClosedForm(robot, stack_for(robot, 3, target2), "platt"), "wbqp")
     for solver in solvers:
@@ -217,19 +220,8 @@ def placo_rows(ticks: int, warmup: int) -> tuple[list[Row], str]:
         peer.set_state(Q[i % N], V[i % N])
         peer.step()
 
-    ts = time_calls(step, ticks, warmup)
-    row = {
-        "robot": "bifurcated",
-        "controller": "PlaCo DynamicsSolver (hard POR1, soft POR2, torque limits)",
-        "group": "peer",
-        "median": float(np.median(ts)),
-        "p99": float(np.percentile(ts, 99)),
-    }
-    print(
-        f"  bifurcated    {row['controller']:<44} median {row['median']:9.1f} us"
-        f"   p99 {row['p99']:9.1f} us",
-        flush=True,
-    )
+    label = "PlaCo DynamicsSolver (hard POR1, soft POR2, torque limits)"
+    row = summarise("bifurcated", label, "peer", time_calls(step, ticks, warmup))
     import placo
 
     return [row], f"PlaCo {getattr(placo, '__version__', '?')}"
@@ -259,10 +251,10 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--ticks", type=int, default=3000, help="timed calls per row (default 3000)")
     p.add_argument("--warmup", type=int, default=300)
-    p.add_argument("--quick", action="store_true", help="300 ticks, arm only")
+    p.add_argument("--quick", action="store_true", help="at most 300 ticks, the arm only")
     p.add_argument("--out", type=Path, default=HERE / "results.md")
     args = p.parse_args(argv)
-    ticks = 300 if args.quick else args.ticks
+    ticks = min(args.ticks, 300) if args.quick else args.ticks
     solvers = wbqp.solvers.native_solvers()
     arm = wbqp.robots.load("bifurcated")
     print(f"machine: {machine()}")
