@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.linalg.lapack import dpotrf
 from scipy.optimize import nnls
 
 from ._linalg import RANK_RTOL, cutoff, sqrtm_spd
@@ -124,9 +125,9 @@ def _factor(
     if np.array_equal(W, np.eye(n)):
         L = W
     else:
-        try:
-            L = np.linalg.cholesky(W)
-        except np.linalg.LinAlgError:
+        # LAPACK directly: numpy's cholesky costs ~10x more on these small matrices.
+        L, info = dpotrf(W, lower=1, clean=1)
+        if info != 0:
             L = sqrtm_spd(W)
     if cache is not None:
         if len(cache) > 64:

@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dpotrf, dpotri
 
 from ..model_state import ModelState
 from ..robot import Robot
@@ -79,6 +80,17 @@ class Task(ABC):
         return ()
 
 
+_LOWER: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _lower_indices(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Strictly-lower-triangle indices of an n x n matrix (cached: numpy's are slow to make)."""
+    idx = _LOWER.get(n)
+    if idx is None:
+        idx = _LOWER[n] = np.tril_indices(n, -1)
+    return idx
+
+
 #: Relative damping of the passive weight's inverse (see :func:`weight_matrix`).
 PASSIVE_W_DAMPING = 1e-9
 
@@ -86,14 +98,24 @@ PASSIVE_W_DAMPING = 1e-9
 def weight_matrix(W: np.ndarray | str, J: np.ndarray, M_inv: np.ndarray) -> np.ndarray:
     """The numeric weight: a fixed matrix, or ``Lambda`` for ``"passive"``.
 
-    ``Lambda = (J M^-1 J^T + d I)^-1`` with ``d = PASSIVE_W_DAMPING * ||J M^-1 J^T||``:
+    ``Lambda = (J M^-1 J^T + d I)^-1`` with ``d = PASSIVE_W_DAMPING * trace(J M^-1 J^T)``:
     the task's kinetic metric, kept positive definite and continuous through a singular
     configuration (a pseudo-inverse would drop a direction abruptly, and with it the task's
     rows in that direction).  Away from singularities it differs from the exact inverse by
     about ``1e-9`` relative.
     """
     if isinstance(W, str):
-        w, V = np.linalg.eigh(J @ M_inv @ J.T)
-        d = PASSIVE_W_DAMPING * max(float(w[-1]), np.finfo(float).tiny)
-        return (V / (np.clip(w, 0.0, None) + d)) @ V.T
+        S = J @ M_inv @ J.T
+        d = PASSIVE_W_DAMPING * max(float(np.trace(S)), np.finfo(float).tiny)
+        n = S.shape[0]
+        S.flat[:: n + 1] += d
+        c, info = dpotrf(S, lower=0, clean=1)
+        if info == 0:
+            inv, info = dpotri(c, lower=0)
+            if info == 0:
+                low = _lower_indices(n)
+                inv[low] = inv.T[low]  # dpotri fills the upper triangle only
+                return inv
+        w, V = np.linalg.eigh(S)  # not reached for a positive definite S: a safe fallback
+        return (V / np.clip(w, d, None)) @ V.T
     return W
