@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -9,11 +10,21 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+# the subprocesses import this checkout's wbqp, installed or not
+ENV = {
+    **os.environ,
+    "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])),
+}
 
 
 def run(*args, timeout=600):
     return subprocess.run(
-        [sys.executable, *map(str, args)], capture_output=True, text=True, timeout=timeout, cwd=ROOT
+        [sys.executable, *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=ROOT,
+        env=ENV,
     )
 
 
@@ -86,6 +97,7 @@ def test_live_demo_prints_the_url_and_stops_on_ctrl_c():
         stderr=subprocess.PIPE,
         text=True,
         cwd=ROOT,
+        env=ENV,
     )
     try:
         lines = []

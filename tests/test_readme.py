@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -9,6 +10,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
+ENV = {
+    **os.environ,
+    "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])),
+}
 
 
 def test_readme_example_runs():
@@ -33,6 +38,7 @@ def test_quickstart_demo_runs():
         text=True,
         timeout=120,
         cwd=ROOT,
+        env=ENV,
     )
     assert out.returncode == 0, out.stderr
     diff = float(re.search(r"relative difference ([0-9.e+-]+)", out.stdout).group(1))
