@@ -458,3 +458,22 @@ def test_qp_levels_agree_with_the_unconstrained_shortcut(arm, solver, seed):
     assert all(r.status == "solved" for r in reports)
     assert any(r.iterations > 0 or "certified" in r.backend_status for r in reports)
     assert rel_err(qdd_qp, c.last.qdd) < REL
+
+
+def test_generic_qpsolvers_fallback_gives_the_same_answer(arm):
+    """The qpsolvers fallback (used for names without a native backend), exercised here through
+    qpsolvers' own proxqp and osqp wrappers, on a tick with active torque limits."""
+    from wbqp.solvers.generic import QpsolversSolver
+
+    q, v, _ = arm_state(arm, 4)
+    free = wbqp.CascadeQP(arm, paper_stack()).compute(q, v)
+    tight = np.where(np.abs(free) > np.median(np.abs(free)), 0.5 * np.abs(free), 500.0)
+    limits = [wbqp.TorqueLimits(arm, tau_max=tight)]
+    exact = wbqp.CascadeQP(arm, paper_stack(), limits, solver="daqp")
+    tau_ref = exact.compute(q, v)
+    assert exact.last.active
+    for name in ("proxqp", "osqp"):
+        c = wbqp.CascadeQP(arm, paper_stack(), limits)
+        c._solvers = [QpsolversSolver(name) for _ in c._solvers]
+        assert rel_err(c.compute(q, v), tau_ref) < 1e-6, name
+        assert not c.last.degraded

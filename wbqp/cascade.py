@@ -49,6 +49,8 @@ from .stack import Stack
 _ACTIVE_TOL = 1e-7
 _VIOLATION_TOL = 1e-6
 _WIDEN = 1e-9
+#: An uncertified backend answer must meet every row to this (relative, unit-row) tolerance.
+_FEASIBLE_TOL = 1e-8
 
 
 @dataclass
@@ -363,15 +365,21 @@ class CascadeQP(Controller):
                 res = solver.solve(H, -y0, Cy, lo, hi)
                 iters, t, backend = iters + res.iterations, t + res.time_s, res.backend_status
                 cand, Cy_y, certified = _polish(res.x, res.dual, y0, Cy, lo, hi, held)
-                if not (res.ok or certified):
+                usable = certified or (
+                    res.ok
+                    and np.all(Cy_y <= hi + _FEASIBLE_TOL * (1.0 + np.abs(hi)))
+                    and np.all(Cy_y >= lo - _FEASIBLE_TOL * (1.0 + np.abs(lo)))
+                )
+                if not usable:
+                    why = res.status if not res.ok else "answer outside the constraints"
                     if y is not None:  # an earlier proximal step was solved: keep it
                         break
                     if k == 1:
-                        self._fail(k, name, res.status, res.backend_status, C, lb, ub, labels)
+                        self._fail(k, name, why, res.backend_status, C, lb, ub, labels)
                     # Below level 1, z = 0 (the levels above's solution) is feasible and exact
                     # for them: keep it, and say so in the report.
                     y = np.zeros(n_free)
-                    status = f"unsolved ({res.status}): kept the levels above's solution"
+                    status = f"unsolved ({why}): kept the levels above's solution"
                     break
                 y = cand
                 w = y[:rank]

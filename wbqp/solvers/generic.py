@@ -11,6 +11,16 @@ from .base import FAILED, SOLVED, QPResult, QPSolver
 
 _FINITE = 1e19
 
+# Tolerance keywords of the solvers whose names qpsolvers passes through; others keep their
+# defaults (the cascade rejects an answer that is not feasible to its own tolerance).
+_TOLERANCES = {
+    "proxqp": lambda eps: {"eps_abs": eps, "eps_rel": 0.0},
+    "osqp": lambda eps: {"eps_abs": eps, "eps_rel": eps, "polishing": False, "max_iter": 50000},
+    "daqp": lambda eps: {"primal_tol": eps},
+    "clarabel": lambda eps: {"tol_feas": eps, "tol_gap_abs": eps, "tol_gap_rel": eps},
+    "piqp": lambda eps: {"eps_abs": eps, "eps_rel": 0.0},
+}
+
 
 class QpsolversSolver(QPSolver):
     """A generic fallback through ``qpsolvers.solve_problem``."""
@@ -35,7 +45,8 @@ class QpsolversSolver(QPSolver):
         problem = qpsolvers.Problem(P=H, q=g, G=G, h=h)
         x0 = self._x if self._x is not None and self._x.shape == (n,) else None
         t0 = time.perf_counter()
-        sol = qpsolvers.solve_problem(problem, solver=self.solver, initvals=x0)
+        tol = _TOLERANCES.get(self.solver, lambda eps: {})(self.eps_abs)
+        sol = qpsolvers.solve_problem(problem, solver=self.solver, initvals=x0, **tol)
         dt = time.perf_counter() - t0
         if sol.found and sol.x is not None and np.all(np.isfinite(sol.x)):
             self._x = np.array(sol.x, dtype=float)
