@@ -7,6 +7,12 @@ import numpy as np
 #: Relative rank threshold: singular values below ``RANK_RTOL * sigma_max`` count as zero.
 #: The closed-form laws and the cascade use the same value, so they agree on ranks.
 RANK_RTOL = 1e-9
+_TINY = float(np.finfo(float).tiny)
+
+
+def fro(A: np.ndarray) -> float:
+    """Frobenius (or Euclidean) norm, without ``np.linalg.norm``'s per-call overhead."""
+    return float(np.sqrt(np.vdot(A, A)))
 
 
 def cutoff(s_max: float, rtol: float, ref: float | None) -> float:
@@ -16,7 +22,7 @@ def cutoff(s_max: float, rtol: float, ref: float | None) -> float:
     cancelled it (e.g. ``||W^(1/2) J2||`` for ``W^(1/2) J2 N1``): without it, a product
     that is zero up to round-off would be inverted at its own noise level.
     """
-    return rtol * max(s_max, ref or 0.0, np.finfo(float).tiny)
+    return rtol * max(s_max, ref or 0.0, _TINY)
 
 
 def pinv(A: np.ndarray, rtol: float = RANK_RTOL, ref: float | None = None) -> np.ndarray:

@@ -36,7 +36,7 @@ import numpy as np
 from scipy.linalg.lapack import dpotrf
 from scipy.optimize import nnls
 
-from ._linalg import RANK_RTOL, cutoff, sqrtm_spd
+from ._linalg import RANK_RTOL, cutoff, fro, sqrtm_spd
 from .constraints.base import Constraint
 from .controllers import Controller, Wrenches
 from .errors import InfeasibleError, InvalidTaskError, SolverError
@@ -115,13 +115,12 @@ def _factor(
 ) -> np.ndarray:
     """``L`` with ``W = L L^T`` (Cholesky; a symmetric square root if W is only semidefinite).
 
-    The identity is its own factor.  With a ``cache`` (keyed by the level), the factor of a
-    weight equal to the one seen last time (a task's fixed ``W``) is reused.
+    The identity is its own factor.  With a ``cache``, the factor of the same weight array as
+    last time (a task's fixed ``W``; task parameters are read-only) is reused.
     """
-    key = id(W)
     if cache is not None:
-        hit = cache.get(key)
-        if hit is not None and hit[0].shape == W.shape and np.array_equal(hit[0], W):
+        hit = cache.get(id(W))
+        if hit is not None and hit[0] is W:
             return hit[1]
     n = W.shape[0]
     if np.array_equal(W, np.eye(n)):
@@ -134,7 +133,7 @@ def _factor(
     if cache is not None:
         if len(cache) > 64:
             cache.clear()
-        cache[key] = (W.copy(), L)
+        cache[id(W)] = (W, L)  # holding W keeps its id from being reused
     return L
 
 
@@ -307,12 +306,12 @@ class CascadeQP(Controller):
         """
         rows, n_free = A_full.shape[0], Z.shape[1]
         if n_free == 0:
-            residual = float(np.linalg.norm(A_full @ qdd - b_full))
+            residual = fro(A_full @ qdd - b_full)
             return qdd, Z, LevelReport(k, name, rows, 0, 0, residual, "no freedom")
         A = A_full @ Z
         b = b_full - A_full @ qdd
         U, s, Vt = np.linalg.svd(A, full_matrices=True)
-        tol = cutoff(s[0] if s.size else 0.0, self.rank_rtol, float(np.linalg.norm(A_full)))
+        tol = cutoff(s[0] if s.size else 0.0, self.rank_rtol, fro(A_full))
         rank = int(np.sum(s > tol))
         z0 = Vt[:rank].T @ ((U[:, :rank].T @ b) / s[:rank])
         V_null = Vt[rank:].T
@@ -401,7 +400,7 @@ class CascadeQP(Controller):
             rows=rows,
             freedom=n_free,
             rank=rank,
-            residual=float(np.linalg.norm(A_full @ qdd - b_full)),
+            residual=fro(A_full @ qdd - b_full),
             status=status,
             backend_status=backend,
             iterations=iters,

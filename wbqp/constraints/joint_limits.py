@@ -146,6 +146,7 @@ class JointPositionLimits(Constraint):
             raise InvalidTaskError(f"JointPositionLimits: empty range after the margin for {bad}")
         self._iv, self._iq, self.q_min, self.q_max = iv, iq, lo, hi
         self._A = A[iv]
+        self._A2 = np.concatenate([self._A, self._A])
         self._C = np.zeros((iv.size, robot.nv))
         self._C[np.arange(iv.size), iv] = 1.0
         self._labels = [f"JointPositionLimits[{robot.dof_names[i]}]" for i in iv]
@@ -153,6 +154,12 @@ class JointPositionLimits(Constraint):
     def inequalities(self, state: ModelState, tau_ext: np.ndarray) -> Inequalities:
         q = state.q[self._iq]
         v = state.v[self._iv]
-        ub = _upper_acc_bound(self.q_max - q, v, self.dt, self._A)
-        lb = -_upper_acc_bound(q - self.q_min, -v, self.dt, self._A)
-        return Inequalities(C=self._C, lb=lb, ub=ub, labels=self._labels)
+        # both sides in one vectorised call: the lower bound is the upper one of (-q, -v)
+        both = _upper_acc_bound(
+            np.concatenate([self.q_max - q, q - self.q_min]),
+            np.concatenate([v, -v]),
+            self.dt,
+            self._A2,
+        )
+        k = q.shape[0]
+        return Inequalities(C=self._C, lb=-both[k:], ub=both[:k], labels=self._labels)
