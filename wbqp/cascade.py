@@ -392,7 +392,8 @@ class CascadeQP(Controller):
                 # their tie-breaking weight does not bias the level's own rows.
                 y0[rank:] = y[rank:]
                 w_prev = w
-            z = D @ (sy * y)
+            y_final = y if y is not None else np.zeros(n_free)
+            z = D @ (sy * y_final)
         qdd = qdd + Z @ z
         report = LevelReport(
             level=k,

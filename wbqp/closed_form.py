@@ -119,7 +119,8 @@ class ClosedForm(Controller):
             J = np.vstack([l1.J, l2.J])
             f_star = np.concatenate([_cat(l1, "f_star"), _cat(l2, "f_star")])
             dJv = np.concatenate([_cat(l1, "drift"), _cat(l2, "drift")])
-            Bj = self.stack[2].tasks[0].B if len(rows) == 3 else None
+            posture = self.stack[2].tasks[0] if len(rows) == 3 else None
+            Bj = posture.B if isinstance(posture, JointImpedance) else None
             u = laws.single_priority(M, J, f_star, dJv, Bj=Bj, v=self.state.v, rtol=rt)
         self.qdd = self.state.M_inv @ (u + tau_ext)
         return u + eta

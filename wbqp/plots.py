@@ -33,8 +33,8 @@ def compare(
     *,
     por1: str = "por1",
     por2: str = "por2",
-    target2: Sequence[float] | None = None,
-    nearest2: Sequence[float] | None = None,
+    target2: Sequence[float] | np.ndarray | None = None,
+    nearest2: Sequence[float] | np.ndarray | None = None,
     title: str = "",
 ) -> Path:
     """Write a PNG: POR 1's position and orientation errors and POR 2's position against time.

@@ -53,7 +53,7 @@ class Robot:
         self.nv = int(model.nv)
         self.urdf_path = Path(urdf_path) if urdf_path is not None else None
         self.frames: list[str] = [f.name for f in model.frames]
-        self._frame_ids = {}
+        self._frame_ids: dict[str, int] = {}
         for i, frame in enumerate(model.frames):
             self._frame_ids.setdefault(frame.name, i)
         self.dof_names: list[str] = []

@@ -195,14 +195,14 @@ def nearest_allowed_point(
     f1, f2 = robot.frame_id("por1"), robot.frame_id("por2")
     pin.framesForwardKinematics(model, data, q_start)
     ref1 = data.oMf[f1].copy()
-    target = np.asarray(target, dtype=float)
+    goal = np.asarray(target, dtype=float)
 
     def fk(q: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
         pin.framesForwardKinematics(model, data, q)
         return data.oMf[f1], data.oMf[f2].translation.copy()
 
     res = minimize(
-        lambda q: float(np.sum((fk(q)[1] - target) ** 2)),
+        lambda q: float(np.sum((fk(q)[1] - goal) ** 2)),
         q_start,
         method="SLSQP",
         constraints=[{"type": "eq", "fun": lambda q: pin.log6(ref1.actInv(fk(q)[0])).vector}],

@@ -157,7 +157,7 @@ class SimLog:
         keys = sorted(self.meta)
         arrays["meta_keys"] = np.array(keys, dtype=str)
         arrays["meta_values"] = np.array([str(self.meta[k]) for k in keys], dtype=str)
-        np.savez_compressed(path, **arrays)
+        np.savez_compressed(path, **arrays)  # type: ignore[arg-type]
         return path if path.suffix == ".npz" else path.with_suffix(path.suffix + ".npz")
 
     @classmethod

@@ -8,6 +8,7 @@ Native backends (persistent, warm-started): ``"proxqp"`` (default), ``"osqp"``,
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 from ..errors import UnknownSolverError
 from .base import QPResult, QPSolver
@@ -53,7 +54,7 @@ def available_solvers() -> list[str]:
     return native_solvers() + [n for n in _qpsolvers_names() if n not in _NATIVE]
 
 
-def make_solver(name: str, **settings: float) -> QPSolver:
+def make_solver(name: str, **settings: Any) -> QPSolver:
     """A new backend instance by name.
 
     Raises:

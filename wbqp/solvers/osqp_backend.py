@@ -21,14 +21,17 @@ _STATUS = {
 def _dense_csc(A: np.ndarray, upper: bool = False) -> sparse.csc_matrix:
     """A CSC matrix that stores every entry (or every upper-triangular one), zeros included."""
     n_rows, n_cols = A.shape
-    indices, indptr, data = [], [0], []
+    indices: list[int] = []
+    indptr: list[int] = [0]
+    data: list[float] = []
     for j in range(n_cols):
         rows = range(j + 1) if upper else range(n_rows)
         indices.extend(rows)
         data.extend(A[i, j] for i in rows)
         indptr.append(len(indices))
     return sparse.csc_matrix(
-        (np.array(data, dtype=float), np.array(indices), np.array(indptr)), shape=A.shape
+        (np.asarray(data, dtype=np.float64), np.asarray(indices), np.asarray(indptr)),
+        shape=A.shape,
     )
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 import proxsuite
@@ -24,10 +25,10 @@ class ProxQPSolver(QPSolver):
 
     def __init__(self, *, eps_abs: float = 1e-10, max_iter: int = 2000) -> None:
         super().__init__(eps_abs=eps_abs, max_iter=max_iter)
-        self._qp: _proxqp.dense.QP | None = None
+        self._qp: Any = None  # proxsuite.proxqp.dense.QP
         self._dims: tuple[int, int] = (-1, -1)
 
-    def _new(self, n: int, m: int) -> _proxqp.dense.QP:
+    def _new(self, n: int, m: int) -> Any:
         qp = _proxqp.dense.QP(n, 0, m)
         s = qp.settings
         s.eps_abs = self.eps_abs
