@@ -105,11 +105,12 @@ def test_live_demo_prints_the_url_and_stops_on_ctrl_c():
         while time.time() < deadline:
             line = proc.stdout.readline()
             lines.append(line)
-            if "still serving" in line:
+            if "still serving" in line or (not line and proc.poll() is not None):
                 break
         text = "".join(lines)
-        assert "meshcat viewer: http://127.0.0.1:" in text
-        assert "still serving" in text
+        err = "" if proc.poll() is None else proc.stderr.read()
+        assert "meshcat viewer: http://127.0.0.1:" in text, err
+        assert "still serving" in text, err
         assert proc.poll() is None  # it keeps serving
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=30) == 0

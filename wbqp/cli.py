@@ -115,6 +115,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     player = LivePlayer(viewer)
     try:
         log = sc.run(progress=True, observer=player.push, realtime=True)
+        player.close()  # the meshcat socket is not thread-safe: stop the player before using it
         viewer.show(log.q[-1])
         viewer.draw_trails(log, ["por1", "por2"])
         print("done; still serving the viewer (Ctrl-C to stop)", flush=True)

@@ -203,7 +203,8 @@ class LivePlayer:
     """Shows configurations pushed from a control loop, in a thread of its own.
 
     ``push(t, q)`` only copies ``q`` into a one-slot queue (the newest frame wins), so
-    the loop never waits for meshcat.
+    the loop never waits for meshcat.  meshcat's socket is not thread-safe: call
+    :meth:`close` before using the viewer from another thread again.
     """
 
     def __init__(self, viewer: Viewer, fps: float = 30.0) -> None:
