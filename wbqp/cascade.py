@@ -36,6 +36,7 @@ import numpy as np
 from scipy.linalg.lapack import dpotrf
 from scipy.optimize import nnls
 
+from ._kernels import lexicographic_ls
 from ._linalg import RANK_RTOL, cutoff, fro, sqrtm_spd
 from .constraints.base import Constraint
 from .controllers import Controller, Wrenches
@@ -48,6 +49,7 @@ from .stack import Stack
 
 _ACTIVE_TOL = 1e-7
 _VIOLATION_TOL = 1e-6
+_NO_BOUND = 1e300
 _WIDEN = 1e-9
 #: An uncertified backend answer must meet every row to this (relative, unit-row) tolerance.
 _FEASIBLE_TOL = 1e-8
@@ -111,19 +113,24 @@ class CascadeReport:
 
 
 def _factor(
-    W: np.ndarray, cache: dict[int, tuple[np.ndarray, np.ndarray]] | None = None
+    W: np.ndarray, cache: dict[int, tuple[np.ndarray, np.ndarray, bool]] | None = None
 ) -> np.ndarray:
-    """``L`` with ``W = L L^T`` (Cholesky; a symmetric square root if W is only semidefinite).
+    """``L`` with ``W = L L^T`` (Cholesky; a symmetric square root if W is only semidefinite)."""
+    return _factor_flag(W, cache)[0]
 
-    The identity is its own factor.  With a ``cache``, the factor of the same weight array as
-    last time (a task's fixed ``W``; task parameters are read-only) is reused.
-    """
+
+def _factor_flag(
+    W: np.ndarray, cache: dict[int, tuple[np.ndarray, np.ndarray, bool]] | None = None
+) -> tuple[np.ndarray, bool]:
+    """``(L, is_identity)``.  With a ``cache``, the factor of the same weight array as last time
+    (a task's fixed ``W``; task parameters are read-only) is reused."""
     if cache is not None:
         hit = cache.get(id(W))
         if hit is not None and hit[0] is W:
-            return hit[1]
+            return hit[1], hit[2]
     n = W.shape[0]
-    if np.array_equal(W, np.eye(n)):
+    identity = bool(np.array_equal(W, np.eye(n)))
+    if identity:
         L = W
     else:
         # LAPACK directly: numpy's cholesky costs ~10x more on these small matrices.
@@ -133,8 +140,8 @@ def _factor(
     if cache is not None:
         if len(cache) > 64:
             cache.clear()
-        cache[id(W)] = (W, L)  # holding W keeps its id from being reused
-    return L
+        cache[id(W)] = (W, L, identity)  # holding W keeps its id from being reused
+    return L, identity
 
 
 class CascadeQP(Controller):
@@ -190,7 +197,22 @@ class CascadeQP(Controller):
         self._eye = np.eye(robot.nv)
         self._zeros = np.zeros(robot.nv)
         self._no_rows = np.zeros((0, robot.nv))
-        self._factors: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        dims = [sum(t.dim for t in level.tasks) for level in stack]
+        self._breaks = np.concatenate([[0], np.cumsum(dims)]).astype(np.int64)
+        m_total, m_max, nv = int(self._breaks[-1]), max(dims), robot.nv
+        self._B = np.zeros((m_total, nv))
+        self._c = np.zeros(m_total)
+        self._ws = {
+            "x": np.zeros(nv),
+            "P": np.zeros((nv, nv)),
+            "A": np.zeros((m_max, nv)),
+            "Wt": np.zeros((nv, m_max)),
+            "V": np.zeros((m_max, m_max)),
+            "s": np.zeros(m_max),
+            "rank": np.zeros(len(dims), dtype=np.int64),
+            "freedom": np.zeros(len(dims), dtype=np.int64),
+        }
+        self._factors: dict[int, tuple[np.ndarray, np.ndarray, bool]] = {}
         self._nothing = np.zeros(0)
         self.last: CascadeReport | None = None
 
@@ -209,6 +231,9 @@ class CascadeQP(Controller):
         if not keep.all():
             C, lb, ub = C[keep], lb[keep], ub[keep]
             labels = [lab for lab, k in zip(labels, keep, strict=True) if k]
+        # A missing side becomes a huge finite bound, so relative slacks stay numbers.
+        np.clip(lb, -_NO_BOUND, _NO_BOUND, out=lb)
+        np.clip(ub, -_NO_BOUND, _NO_BOUND, out=ub)
         return C, lb, ub, labels
 
     def compute(self, q: Any, v: Any, wrenches: Wrenches | None = None) -> np.ndarray:
@@ -224,29 +249,28 @@ class CascadeQP(Controller):
         state = self.state
         C, lb, ub, labels = self._inequalities(tau_ext)
         level_rows = self.level_rows(w6)
-        # First the cascade without inequalities (SVDs only, exact).  If its answer meets
+        # First the cascade without inequalities (compiled kernel, exact).  If its answer meets
         # every hard constraint with room to spare, it is also the constrained lexicographic
         # optimum (each level's unconstrained optimal set then meets the feasible set), and
         # no QP is needed; otherwise the levels are solved as QPs under the constraints.
-        qdd, reports = self._cascade(level_rows, self._no_rows, self._nothing, self._nothing, [])
+        qdd, reports = self._unconstrained(level_rows)
+        active: list[str] = []
+        viol = self._nothing
         if C.shape[0]:
-            Cq = C @ qdd
-            room = _ACTIVE_TOL * (1.0 + np.abs(Cq))
-            if np.all(Cq <= ub - room) and np.all(Cq >= lb + room):
+            Cq = C @ qdd  # relative slack of each row (a missing side is a huge finite bound)
+            slack = np.minimum((ub - Cq) / (1.0 + np.abs(ub)), (Cq - lb) / (1.0 + np.abs(lb)))
+            if np.all(slack > _ACTIVE_TOL):  # no row active: nothing can bind
                 for rep in reports:
                     rep.backend_status = "unconstrained optimum meets every constraint"
+                viol = -slack
             else:
                 qdd, reports = self._cascade(level_rows, C, lb, ub, labels)
+                Cq = C @ qdd
+                viol = -np.minimum((ub - Cq) / (1.0 + np.abs(ub)), (Cq - lb) / (1.0 + np.abs(lb)))
+                active = self._active(Cq, lb, ub, labels)
         tau = state.M @ qdd + state.eta - tau_ext
-        Cq = C @ qdd
-        scale = 1.0 + np.maximum(
-            np.abs(np.where(np.isfinite(lb), lb, 0)), np.abs(np.where(np.isfinite(ub), ub, 0))
-        )
-        viol = np.maximum(lb - Cq, Cq - ub) / scale if C.shape[0] else np.zeros(0)
         max_violation = float(viol.max()) if viol.size else -np.inf
-        self.last = CascadeReport(
-            reports, qdd, tau.copy(), self._active(Cq, lb, ub, labels), max_violation
-        )
+        self.last = CascadeReport(reports, qdd, tau.copy(), active, max_violation)
         if max_violation > _VIOLATION_TOL:
             worst = labels[int(np.argmax(viol))]
             raise SolverError(
@@ -258,6 +282,67 @@ class CascadeQP(Controller):
         if not np.all(np.isfinite(tau)):
             raise SolverError("non-finite torque", solver=self.solver_name, status="non-finite")
         return tau
+
+    def _unconstrained(self, level_rows: list) -> tuple[np.ndarray, list[LevelReport]]:
+        """The cascade without inequalities, in the compiled kernel (exact; SVD rank rule)."""
+        nv = self.robot.nv
+        B, c, breaks = self._B, self._c, self._breaks
+        for k, rows in enumerate(level_rows):
+            L, identity = _factor_flag(rows.W, self._factors)
+            r0, r1 = breaks[k], breaks[k + 1]
+            if identity:
+                B[r0:r1] = rows.J
+                c[r0:r1] = rows.a
+            else:
+                np.matmul(L.T, rows.J, out=B[r0:r1])
+                np.matmul(L.T, rows.a, out=c[r0:r1])
+        ws = self._ws
+        free = lexicographic_ls(
+            B,
+            c,
+            breaks,
+            self.rank_rtol,
+            ws["x"],
+            ws["P"],
+            ws["A"],
+            ws["Wt"],
+            ws["V"],
+            ws["s"],
+            ws["rank"],
+            ws["freedom"],
+        )
+        qdd = ws["x"].copy()
+        res = B @ qdd - c
+        reports = []
+        for k, level in enumerate(self.stack):
+            r0, r1 = breaks[k], breaks[k + 1]
+            f = int(ws["freedom"][k])
+            reports.append(
+                LevelReport(
+                    level=k + 1,
+                    name=level.name,
+                    rows=int(r1 - r0),
+                    freedom=f,
+                    rank=int(ws["rank"][k]),
+                    residual=fro(res[r0:r1]),
+                    status="solved" if f else "no freedom",
+                    backend_status="unconstrained (compiled kernel)",
+                )
+            )
+        if free:
+            reports.append(
+                LevelReport(
+                    len(reports) + 1,
+                    "minimum norm",
+                    nv,
+                    int(free),
+                    int(free),
+                    fro(qdd),
+                    "solved",
+                    "unconstrained (compiled kernel)",
+                )
+            )
+        return qdd, reports
 
     def _cascade(
         self,
