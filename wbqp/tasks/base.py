@@ -95,17 +95,19 @@ def _lower_indices(n: int) -> tuple[np.ndarray, np.ndarray]:
 PASSIVE_W_DAMPING = 1e-9
 
 
-def weight_matrix(W: np.ndarray | str, J: np.ndarray, M_inv: np.ndarray) -> np.ndarray:
+def weight_matrix(
+    W: np.ndarray | str, J: np.ndarray, M_inv: np.ndarray, S: np.ndarray | None = None
+) -> np.ndarray:
     """The numeric weight: a fixed matrix, or ``Lambda`` for ``"passive"``.
 
     ``Lambda = (J M^-1 J^T + d I)^-1`` with ``d = PASSIVE_W_DAMPING * trace(J M^-1 J^T)``:
     the task's kinetic metric, kept positive definite and continuous through a singular
     configuration (a pseudo-inverse would drop a direction abruptly, and with it the task's
     rows in that direction).  Away from singularities it differs from the exact inverse by
-    about ``1e-9`` relative.
+    about ``1e-9`` relative.  ``S`` is ``J M^-1 J^T`` when the caller has it already.
     """
     if isinstance(W, str):
-        S = J @ M_inv @ J.T
+        S = J @ M_inv @ J.T if S is None else S.copy()
         d = PASSIVE_W_DAMPING * max(float(np.trace(S)), np.finfo(float).tiny)
         n = S.shape[0]
         S.flat[:: n + 1] += d

@@ -101,6 +101,9 @@ class CartesianImpedance(Task):
             self.W = "passive"
         else:
             self.W = matrix_param(W, self._dim, f"{self.name}: W", definite=True)
+        self.W_passive = isinstance(self.W, str)
+        self._no_force = np.zeros(self._dim)
+        self._no_force.flags.writeable = False
         self._target: pin.SE3 | None = None
         if target is not None:
             self.set_target(target)
@@ -165,12 +168,18 @@ class CartesianImpedance(Task):
 
     def error(self, pose: pin.SE3) -> np.ndarray:
         """The task error ``x_err`` (rows selected by ``axes``) of a frame pose."""
-        if self._target is None:
+        target = self._target
+        if target is None:
             return np.zeros(self._dim)
+        if self.axes == "position":
+            return pose.translation - target.translation
+        rot = pin.log3(pose.rotation @ target.rotation.T)
+        if self.axes == "orientation":
+            return rot
         err = np.empty(6)
-        err[:3] = pose.translation - self._target.translation
-        err[3:] = pin.log3(pose.rotation @ self._target.rotation.T)
-        return err[self._sel]
+        err[:3] = pose.translation - target.translation
+        err[3:] = rot
+        return err
 
     def rows(self, state: ModelState, wrenches: Mapping[str, np.ndarray]) -> TaskRows:
         fq = state.frame(self.frame)
@@ -181,17 +190,27 @@ class CartesianImpedance(Task):
         drift = fq.drift_world[sel]
         err = self.error(fq.pose)
         f_star = self.B @ fq.twist_world[sel] + self.K @ err
-        omega_inv = J @ state.M_inv @ J.T if self._omega_inv is None else self._omega_inv
+        # J M^-1 J^T: the passive inertia's inverse, and the base of the passive weight
+        S: np.ndarray | None
+        if self._omega_inv is None:
+            S = omega_inv = J @ state.M_inv @ J.T
+        else:
+            omega_inv = self._omega_inv
+            S = J @ state.M_inv @ J.T if self.W_passive else None
         wrench = wrenches.get(self.frame)
-        force = np.zeros(self._dim) if wrench is None else wrench[sel].copy()
-        a = omega_inv @ (force - f_star) - drift
+        if wrench is None:
+            a = -(omega_inv @ f_star) - drift
+            force = self._no_force
+        else:
+            force = wrench[sel].copy()
+            a = omega_inv @ (force - f_star) - drift
         return TaskRows(
             J=J,
             drift=drift,
             f_star=f_star,
             omega_inv=omega_inv,
             force=force,
-            W=weight_matrix(self.W, J, state.M_inv),
+            W=weight_matrix(self.W, J, state.M_inv, S),
             a=a,
             passive=self._omega_inv is None,
             error=err,

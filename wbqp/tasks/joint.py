@@ -101,6 +101,11 @@ class JointImpedance(Task):
         )
         self._robot = robot
         self._nv = nv
+        # constant rows, shared read-only by every tick
+        self._J = np.eye(nv)
+        self._zero = np.zeros(nv)
+        self._J.flags.writeable = False
+        self._zero.flags.writeable = False
         if self._target_raw is not None and self._target is None:
             self.set_target(self._target_raw)
 
@@ -116,19 +121,17 @@ class JointImpedance(Task):
         self._target = q_ref
 
     def rows(self, state: ModelState, wrenches: Mapping[str, np.ndarray]) -> TaskRows:
-        nv = self._nv
         if self._target is None:
             self._target = state.q.copy()
         err = -pin.difference(state.model, state.q, self._target)  # q - q_ref
         f_star = self.B @ state.v + self.K @ err
         omega_inv = state.M_inv if self._omega_inv is None else self._omega_inv
-        J = np.eye(nv)
         return TaskRows(
-            J=J,
-            drift=np.zeros(nv),
+            J=self._J,
+            drift=self._zero,
             f_star=f_star,
             omega_inv=omega_inv,
-            force=np.zeros(nv),
+            force=self._zero,
             W=self.W,
             a=-(omega_inv @ f_star),
             passive=self._omega_inv is None,
