@@ -45,7 +45,8 @@ def test_kernel_matches_the_svd_cascade(seed, n, levels):
     x, P = np.zeros(n), np.zeros((n, n))
     ws = [np.zeros((m_max, n)), np.zeros((n, m_max)), np.zeros((m_max, m_max)), np.zeros(m_max)]
     rank, freedom = np.zeros(levels, dtype=np.int64), np.zeros(levels, dtype=np.int64)
-    free = lexicographic_ls(B, c, breaks, 1e-9, x, P, *ws, rank, freedom)
+    identity = np.zeros(levels, dtype=np.int64)
+    free = lexicographic_ls(B, c, breaks, 1e-9, x, P, *ws, rank, freedom, identity)
     x_ref, ranks_ref, free_ref = svd_reference(B, c, breaks)
     assert list(rank) == ranks_ref
     assert free == free_ref
@@ -54,3 +55,21 @@ def test_kernel_matches_the_svd_cascade(seed, n, levels):
     # P is the projector onto what is left free
     np.testing.assert_allclose(P @ P, P, atol=1e-9)
     assert abs(np.trace(P) - free) < 1e-9
+
+
+@given(seed=st.integers(0, 2**31), n=st.integers(2, 12))
+def test_identity_level_shortcut(seed, n):
+    """A last level of identity rows (a posture with W = I): the shortcut equals the SVD path."""
+    rng = np.random.default_rng(seed)
+    B = np.vstack([rng.standard_normal((min(3, n - 1) or 1, n)), np.eye(n)])
+    c = rng.standard_normal(B.shape[0])
+    breaks = np.array([0, B.shape[0] - n, B.shape[0]], dtype=np.int64)
+    x, P = np.zeros(n), np.zeros((n, n))
+    ws = [np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n)]
+    rank, freedom = np.zeros(2, dtype=np.int64), np.zeros(2, dtype=np.int64)
+    free = lexicographic_ls(
+        B, c, breaks, 1e-9, x, P, *ws, rank, freedom, np.array([0, 1], dtype=np.int64)
+    )
+    x_ref, ranks_ref, free_ref = svd_reference(B, c, breaks)
+    assert free == free_ref == 0 and list(rank) == ranks_ref
+    assert np.linalg.norm(x - x_ref) <= 1e-9 * max(1.0, np.linalg.norm(x_ref))

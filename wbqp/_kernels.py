@@ -78,6 +78,7 @@ def lexicographic_ls(
     s: np.ndarray,
     rank: np.ndarray,
     freedom: np.ndarray,
+    identity: np.ndarray,
 ) -> int:
     """The unconstrained cascade: ``x`` = the lexicographic minimum-norm solution.
 
@@ -87,6 +88,8 @@ def lexicographic_ls(
         rtol: the relative rank threshold.
         x, P, A, Wt, V, s: workspace (outputs ``x`` and the final projector ``P``).
         rank, freedom: per level, its rank and the dimension left to it by the levels above.
+        identity: per level, 1 if its rows are the identity (a joint task with W = I): then
+            the step is ``P (c - x)`` and nothing is left free (no SVD needed).
 
     Returns the dimension left free after the last level.
     """
@@ -102,6 +105,19 @@ def lexicographic_ls(
         freedom[k] = free
         rank[k] = 0
         if free == 0 or m == 0:
+            continue
+        if identity[k] and m == n:
+            for i in range(n):
+                acc = 0.0
+                for j in range(n):
+                    acc += P[i, j] * (c[r0 + j] - x[j])
+                A[0, i] = acc
+            for i in range(n):
+                x[i] += A[0, i]
+                for j in range(n):
+                    P[i, j] = 0.0
+            rank[k] = free
+            free = 0
             continue
         ref = 0.0
         for i in range(m):

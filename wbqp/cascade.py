@@ -46,6 +46,7 @@ from .solvers import make_solver
 from .solvers.base import INFEASIBLE, QPSolver
 from .solvers.proxqp import ProxQPSolver
 from .stack import Stack
+from .tasks.joint import JointImpedance
 
 _ACTIVE_TOL = 1e-7
 _VIOLATION_TOL = 1e-6
@@ -198,6 +199,10 @@ class CascadeQP(Controller):
         self._zeros = np.zeros(robot.nv)
         self._no_rows = np.zeros((0, robot.nv))
         dims = [sum(t.dim for t in level.tasks) for level in stack]
+        # levels whose rows are J = I (one joint-space task): with W = I no SVD is needed
+        self._joint_level = [
+            len(level.tasks) == 1 and isinstance(level.tasks[0], JointImpedance) for level in stack
+        ]
         self._breaks = np.concatenate([[0], np.cumsum(dims)]).astype(np.int64)
         m_total, m_max, nv = int(self._breaks[-1]), max(dims), robot.nv
         self._B = np.zeros((m_total, nv))
@@ -211,6 +216,7 @@ class CascadeQP(Controller):
             "s": np.zeros(m_max),
             "rank": np.zeros(len(dims), dtype=np.int64),
             "freedom": np.zeros(len(dims), dtype=np.int64),
+            "identity": np.zeros(len(dims), dtype=np.int64),
         }
         self._factors: dict[int, tuple[np.ndarray, np.ndarray, bool]] = {}
         self._nothing = np.zeros(0)
@@ -290,6 +296,7 @@ class CascadeQP(Controller):
         for k, rows in enumerate(level_rows):
             L, identity = _factor_flag(rows.W, self._factors)
             r0, r1 = breaks[k], breaks[k + 1]
+            self._ws["identity"][k] = identity and self._joint_level[k]
             if identity:
                 B[r0:r1] = rows.J
                 c[r0:r1] = rows.a
@@ -310,6 +317,7 @@ class CascadeQP(Controller):
             ws["s"],
             ws["rank"],
             ws["freedom"],
+            ws["identity"],
         )
         qdd = ws["x"].copy()
         res = B @ qdd - c
