@@ -51,6 +51,9 @@ from .tasks.joint import JointImpedance
 _ACTIVE_TOL = 1e-7
 _VIOLATION_TOL = 1e-6
 _NO_BOUND = 1e300
+#: Rows whose relative slack at the unconstrained solution is below this enter the QPs.
+_SCREEN = 1e-3
+_SCREEN_ROUNDS = 8
 _WIDEN = 1e-9
 #: An uncertified backend answer must meet every row to this (relative, unit-row) tolerance.
 _FEASIBLE_TOL = 1e-8
@@ -270,10 +273,8 @@ class CascadeQP(Controller):
                     rep.backend_status = "unconstrained optimum meets every constraint"
                 viol = -slack
             else:
-                qdd, reports = self._cascade(level_rows, C, lb, ub, labels)
-                Cq = C @ qdd
-                viol = -np.minimum((ub - Cq) / (1.0 + np.abs(ub)), (Cq - lb) / (1.0 + np.abs(lb)))
-                active = self._active(Cq, lb, ub, labels)
+                qdd, reports, viol = self._screened(level_rows, C, lb, ub, labels, slack)
+                active = self._active(C @ qdd, lb, ub, labels)
         tau = state.M @ qdd + state.eta - tau_ext
         max_violation = float(viol.max()) if viol.size else -np.inf
         self.last = CascadeReport(reports, qdd, tau.copy(), active, max_violation)
@@ -288,6 +289,40 @@ class CascadeQP(Controller):
         if not np.all(np.isfinite(tau)):
             raise SolverError("non-finite torque", solver=self.solver_name, status="non-finite")
         return tau
+
+    def _screened(
+        self,
+        level_rows: list,
+        C: np.ndarray,
+        lb: np.ndarray,
+        ub: np.ndarray,
+        labels: list[str],
+        slack: np.ndarray,
+    ) -> tuple[np.ndarray, list[LevelReport], np.ndarray]:
+        """The constrained cascade on a working set of rows, grown until every row holds.
+
+        The QPs see only the rows that bind or nearly bind at the unconstrained solution
+        (``slack`` below ``_SCREEN``), plus any row a later answer violates.  A lexicographic
+        optimum of fewer rows that meets all of them is the optimum with all of them (each
+        level's optimal value can only rise with more rows, and this point attains the
+        lower one), so the result is the same as with every row, with far smaller QPs.
+        """
+        work = slack < _SCREEN
+        for _ in range(_SCREEN_ROUNDS):
+            idx = np.flatnonzero(work)
+            qdd, reports = self._cascade(
+                level_rows, C[idx], lb[idx], ub[idx], [labels[i] for i in idx]
+            )
+            Cq = C @ qdd
+            viol = -np.minimum((ub - Cq) / (1.0 + np.abs(ub)), (Cq - lb) / (1.0 + np.abs(lb)))
+            missing = (viol > _WIDEN) & ~work
+            if not missing.any():
+                return qdd, reports, viol
+            work |= missing | (viol > -_SCREEN)
+        qdd, reports = self._cascade(level_rows, C, lb, ub, labels)
+        Cq = C @ qdd
+        viol = -np.minimum((ub - Cq) / (1.0 + np.abs(ub)), (Cq - lb) / (1.0 + np.abs(lb)))
+        return qdd, reports, viol
 
     def _unconstrained(self, level_rows: list) -> tuple[np.ndarray, list[LevelReport]]:
         """The cascade without inequalities, in the compiled kernel (exact; SVD rank rule)."""
