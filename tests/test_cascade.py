@@ -477,3 +477,23 @@ def test_generic_qpsolvers_fallback_gives_the_same_answer(arm):
         c._solvers = [QpsolversSolver(name) for _ in c._solvers]
         assert rel_err(c.compute(q, v), tau_ref) < 1e-6, name
         assert not c.last.degraded
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_screened_rows_give_the_all_rows_answer(arm, solver):
+    """The QPs see only the rows that (nearly) bind; the answer equals the one with every row."""
+    checked = 0
+    for seed in range(8):
+        q, v, _ = arm_state(arm, seed)
+        free = wbqp.CascadeQP(arm, paper_stack()).compute(q, v)
+        tight = np.where(np.abs(free) > np.median(np.abs(free)), 0.6 * np.abs(free), 500.0)
+        limits = [wbqp.TorqueLimits(arm, tau_max=tight), *wide_limits(arm)[1:]]
+        c = wbqp.CascadeQP(arm, paper_stack(), limits, solver=solver)
+        c.compute(q, v)
+        if not c.last.active:
+            continue
+        C, lb, ub, labels = c._inequalities(c.tau_ext)
+        qdd_all, _ = c._cascade(c.level_rows({}), C, lb, ub, labels)
+        assert rel_err(c.last.qdd, qdd_all) < 1e-6, seed
+        checked += 1
+    assert checked >= 3
