@@ -116,6 +116,11 @@ class CascadeReport:
         return any(r.status.startswith("unsolved") for r in self.levels)
 
 
+def _violation(Cq: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    """Relative violation of each row (negative: the slack); a missing side is a huge bound."""
+    return -np.minimum((ub - Cq) / (1.0 + np.abs(ub)), (Cq - lb) / (1.0 + np.abs(lb)))
+
+
 def _factor(
     W: np.ndarray, cache: dict[int, tuple[np.ndarray, np.ndarray, bool]] | None = None
 ) -> np.ndarray:
@@ -266,8 +271,7 @@ class CascadeQP(Controller):
         active: list[str] = []
         viol = self._nothing
         if C.shape[0]:
-            Cq = C @ qdd  # relative slack of each row (a missing side is a huge finite bound)
-            slack = np.minimum((ub - Cq) / (1.0 + np.abs(ub)), (Cq - lb) / (1.0 + np.abs(lb)))
+            slack = -_violation(C @ qdd, lb, ub)
             if np.all(slack > _ACTIVE_TOL):  # no row active: nothing can bind
                 for rep in reports:
                     rep.backend_status = "unconstrained optimum meets every constraint"
@@ -313,16 +317,13 @@ class CascadeQP(Controller):
             qdd, reports = self._cascade(
                 level_rows, C[idx], lb[idx], ub[idx], [labels[i] for i in idx]
             )
-            Cq = C @ qdd
-            viol = -np.minimum((ub - Cq) / (1.0 + np.abs(ub)), (Cq - lb) / (1.0 + np.abs(lb)))
+            viol = _violation(C @ qdd, lb, ub)
             missing = (viol > _WIDEN) & ~work
             if not missing.any():
                 return qdd, reports, viol
             work |= missing | (viol > -_SCREEN)
         qdd, reports = self._cascade(level_rows, C, lb, ub, labels)
-        Cq = C @ qdd
-        viol = -np.minimum((ub - Cq) / (1.0 + np.abs(ub)), (Cq - lb) / (1.0 + np.abs(lb)))
-        return qdd, reports, viol
+        return qdd, reports, _violation(C @ qdd, lb, ub)
 
     def _unconstrained(self, level_rows: list) -> tuple[np.ndarray, list[LevelReport]]:
         """The cascade without inequalities, in the compiled kernel (exact; SVD rank rule)."""
