@@ -24,6 +24,12 @@ exactly by ``_WIDEN`` = 1e-9 (relative): the room the backends need to see a sli
 feasible.  What the
 stack leaves free at the end goes to a final minimum-norm level (``min ||qdd||^2``).
 Torque follows from the equation of motion: ``tau_a = M qdd + eta - tau_ext``.
+
+Per tick, the cascade is first solved without inequalities in a compiled kernel
+(:func:`wbqp._kernels.lexicographic_ls`, the same rank rule); if that solution leaves every
+hard constraint with room (relative slack above 1e-7), it is the constrained optimum too
+and no QP runs.  Otherwise the QPs above are solved on a working set of rows (those whose
+slack is below 1e-3 at the unconstrained solution), grown until every row holds.
 """
 
 from __future__ import annotations
