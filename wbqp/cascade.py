@@ -211,7 +211,6 @@ class CascadeQP(Controller):
         ]
         self._eye = np.eye(robot.nv)
         self._zeros = np.zeros(robot.nv)
-        self._no_rows = np.zeros((0, robot.nv))
         dims = [sum(t.dim for t in level.tasks) for level in stack]
         # levels whose rows are J = I (one joint-space task): with W = I no SVD is needed
         self._joint_level = [
@@ -448,87 +447,81 @@ class CascadeQP(Controller):
         U, s, Vt = np.linalg.svd(A, full_matrices=True)
         tol = cutoff(s[0] if s.size else 0.0, self.rank_rtol, fro(A_full))
         rank = int(np.sum(s > tol))
-        z0 = Vt[:rank].T @ ((U[:, :rank].T @ b) / s[:rank])
         V_null = Vt[rank:].T
-        if C.shape[0] == 0:
-            # No inequality at all: the level is an unconstrained least-squares problem and
-            # z0 (its minimum-norm solution, from the SVD) is exact.
-            z, backend, iters, t, status = z0, "unconstrained (SVD)", 0, 0.0, "solved"
-        else:
-            # Scaled coordinates z = D y: the level's QP is min 1/2 ||y - y0||^2.
-            c_free = 1.0 / np.sqrt(self.null_weight * (s[0] ** 2 if rank else 1.0))
-            D = np.hstack([Vt[:rank].T / s[:rank], c_free * V_null])
-            y0 = np.concatenate([U[:, :rank].T @ b, np.zeros(n_free - rank)])
-            Cq = C @ qdd
-            lo, hi = lb - Cq, ub - Cq
-            held = np.zeros(lo.shape, dtype=bool)
-            if k > 1:
-                # z = 0 (the level above's solution) must stay feasible, with a sliver of
-                # interior: a bound that the previous solve met only to within its
-                # tolerance, or holds exactly, is widened to _WIDEN (relative) beyond it.
-                slack = _WIDEN * (1.0 + np.abs(Cq))
-                held = (hi <= slack) | (lo >= -slack)
-                lo = np.minimum(lo, -slack)
-                hi = np.maximum(hi, slack)
-            # Unit rows: the backend's tolerances become distances in y, whatever the scaling.
-            Cy = (C @ Z) @ D
-            norms = np.linalg.norm(Cy, axis=1)
-            dead = norms <= 1e-300
-            if np.any(dead & ((lo > 0) | (hi < 0))):
-                self._fail(k, name, "infeasible", "constant row", C, lb, ub, labels)
-            norms[dead] = 1.0
-            # ... and a unit-sized problem (y = sy * y'), so absolute tolerances act relatively.
-            sy = max(1.0, float(np.abs(y0).max()))
-            Cy /= norms[:, None]
-            lo /= norms * sy
-            hi /= norms * sy
-            y0 /= sy
-            solver = self._solver(k)
-            H = np.eye(n_free)
-            iters, t, backend, status = 0, 0.0, "", "solved"
-            y: np.ndarray | None = None
-            if k > 1:
-                # When the levels above leave no real room (a sliver around z = 0, common with
-                # several torque limits active), the optimum is usually the projection of y0
-                # onto the rows held at z = 0: certify that first, without a backend call.
-                cand, certified = _vertex(y0, Cy, lo, hi, held)
-                if certified:
-                    y, backend = cand, "certified at the levels above's solution"
-            w_prev = None
-            for _ in range(self.prox_iterations if y is None else 0):
-                res = solver.solve(H, -y0, Cy, lo, hi)
-                iters, t, backend = iters + res.iterations, t + res.time_s, res.backend_status
-                cand, Cy_y, certified = _polish(res.x, res.dual, y0, Cy, lo, hi, held)
-                usable = certified or (
-                    res.ok
-                    and np.all(Cy_y <= hi + _FEASIBLE_TOL * (1.0 + np.abs(hi)))
-                    and np.all(Cy_y >= lo - _FEASIBLE_TOL * (1.0 + np.abs(lo)))
-                )
-                if not usable:
-                    why = res.status if not res.ok else "answer outside the constraints"
-                    if y is not None:  # an earlier proximal step was solved: keep it
-                        break
-                    if k == 1:
-                        self._fail(k, name, why, res.backend_status, C, lb, ub, labels)
-                    # Below level 1, z = 0 (the levels above's solution) is feasible and exact
-                    # for them: keep it, and say so in the report.
-                    y = np.zeros(n_free)
-                    status = f"unsolved ({why}): kept the levels above's solution"
+        # Scaled coordinates z = D y: the level's QP is min 1/2 ||y - y0||^2.
+        c_free = 1.0 / np.sqrt(self.null_weight * (s[0] ** 2 if rank else 1.0))
+        D = np.hstack([Vt[:rank].T / s[:rank], c_free * V_null])
+        y0 = np.concatenate([U[:, :rank].T @ b, np.zeros(n_free - rank)])
+        Cq = C @ qdd
+        lo, hi = lb - Cq, ub - Cq
+        held = np.zeros(lo.shape, dtype=bool)
+        if k > 1:
+            # z = 0 (the level above's solution) must stay feasible, with a sliver of
+            # interior: a bound that the previous solve met only to within its
+            # tolerance, or holds exactly, is widened to _WIDEN (relative) beyond it.
+            slack = _WIDEN * (1.0 + np.abs(Cq))
+            held = (hi <= slack) | (lo >= -slack)
+            lo = np.minimum(lo, -slack)
+            hi = np.maximum(hi, slack)
+        # Unit rows: the backend's tolerances become distances in y, whatever the scaling.
+        Cy = (C @ Z) @ D
+        norms = np.linalg.norm(Cy, axis=1)
+        dead = norms <= 1e-300
+        if np.any(dead & ((lo > 0) | (hi < 0))):
+            self._fail(k, name, "infeasible", "constant row", C, lb, ub, labels)
+        norms[dead] = 1.0
+        # ... and a unit-sized problem (y = sy * y'), so absolute tolerances act relatively.
+        sy = max(1.0, float(np.abs(y0).max()))
+        Cy /= norms[:, None]
+        lo /= norms * sy
+        hi /= norms * sy
+        y0 /= sy
+        solver = self._solver(k)
+        H = np.eye(n_free)
+        iters, t, backend, status = 0, 0.0, "", "solved"
+        y: np.ndarray | None = None
+        if k > 1:
+            # When the levels above leave no real room (a sliver around z = 0, common with
+            # several torque limits active), the optimum is usually the projection of y0
+            # onto the rows held at z = 0: certify that first, without a backend call.
+            cand, certified = _vertex(y0, Cy, lo, hi, held)
+            if certified:
+                y, backend = cand, "certified at the levels above's solution"
+        w_prev = None
+        for _ in range(self.prox_iterations if y is None else 0):
+            res = solver.solve(H, -y0, Cy, lo, hi)
+            iters, t, backend = iters + res.iterations, t + res.time_s, res.backend_status
+            cand, Cy_y, certified = _polish(res.x, res.dual, y0, Cy, lo, hi, held)
+            usable = certified or (
+                res.ok
+                and np.all(Cy_y <= hi + _FEASIBLE_TOL * (1.0 + np.abs(hi)))
+                and np.all(Cy_y >= lo - _FEASIBLE_TOL * (1.0 + np.abs(lo)))
+            )
+            if not usable:
+                why = res.status if not res.ok else "answer outside the constraints"
+                if y is not None:  # an earlier proximal step was solved: keep it
                     break
-                y = cand
-                w = y[:rank]
-                near = np.any(Cy_y >= hi - 1e-6) or np.any(Cy_y <= lo + 1e-6)
-                if not near or (
-                    w_prev is not None
-                    and np.linalg.norm(w - w_prev) <= 1e-11 * (1.0 + np.linalg.norm(w))
-                ):
-                    break
-                # Proximal-point step: re-centre the free directions where they are now, so
-                # their tie-breaking weight does not bias the level's own rows.
-                y0[rank:] = y[rank:]
-                w_prev = w
-            y_final = y if y is not None else np.zeros(n_free)
-            z = D @ (sy * y_final)
+                if k == 1:
+                    self._fail(k, name, why, res.backend_status, C, lb, ub, labels)
+                # Below level 1, z = 0 (the levels above's solution) is feasible and exact
+                # for them: keep it, and say so in the report.
+                y = np.zeros(n_free)
+                status = f"unsolved ({why}): kept the levels above's solution"
+                break
+            y = cand
+            w = y[:rank]
+            near = np.any(Cy_y >= hi - 1e-6) or np.any(Cy_y <= lo + 1e-6)
+            if not near or (
+                w_prev is not None
+                and np.linalg.norm(w - w_prev) <= 1e-11 * (1.0 + np.linalg.norm(w))
+            ):
+                break
+            # Proximal-point step: re-centre the free directions where they are now, so
+            # their tie-breaking weight does not bias the level's own rows.
+            y0[rank:] = y[rank:]
+            w_prev = w
+        y_final = y if y is not None else np.zeros(n_free)
+        z = D @ (sy * y_final)
         qdd = qdd + Z @ z
         report = LevelReport(
             level=k,
