@@ -454,7 +454,7 @@ def test_qp_levels_agree_with_the_unconstrained_shortcut(arm, solver, seed):
     c.compute(q, v)
     assert all("meets every constraint" in lv.backend_status for lv in c.last.levels)
     C, lb, ub, labels = c._inequalities(c.tau_ext)
-    qdd_qp, reports = c._cascade(c.level_rows({}), C, lb, ub, labels)
+    qdd_qp, reports = c._cascade(*c._weighted_rows(c.level_rows({})), C, lb, ub, labels)
     assert all(r.status == "solved" for r in reports)
     assert any(r.iterations > 0 or "certified" in r.backend_status for r in reports)
     assert rel_err(qdd_qp, c.last.qdd) < REL
@@ -493,7 +493,7 @@ def test_screened_rows_give_the_all_rows_answer(arm, solver):
         if not c.last.active:
             continue
         C, lb, ub, labels = c._inequalities(c.tau_ext)
-        qdd_all, _ = c._cascade(c.level_rows({}), C, lb, ub, labels)
+        qdd_all, _ = c._cascade(*c._weighted_rows(c.level_rows({})), C, lb, ub, labels)
         assert rel_err(c.last.qdd, qdd_all) < 1e-6, seed
         checked += 1
     assert checked >= 3

@@ -155,3 +155,641 @@ def lexicographic_ls(
                     P[a, b] -= wa * Wt[b, j]
         free -= rank[k]
     return free
+
+
+# --------------------------------------------------------------------------------------
+# The fused tick: task rows, weights, the unconstrained cascade, the constraint check and
+# the closed-form law of Eq. 15, on one flat workspace (see wbqp._tick for the layout).
+# Every quantity here has a reference implementation in plain numpy (the tasks' ``rows``,
+# the constraints' ``inequalities``, ``wbqp.laws``); the tests hold the two to each other.
+# --------------------------------------------------------------------------------------
+
+# Float fields of the workspace (indices into ``lay``, which holds their offsets).
+F_M = 0  # nv x nv, symmetric mass matrix (input)
+F_LM = 1  # nv x nv, its lower Cholesky factor
+F_ETA = 2  # nv, nonlinear effects (input)
+F_JF = 3  # nf x 6 x nv, frame Jacobians (LOCAL_WORLD_ALIGNED)
+F_FH = 4  # nf x 4 x 4, frame poses (input)
+F_FD = 5  # nf x 6, frame drifts dJ v (input)
+F_FMASK = 6  # nf x nv, 1 where joint j moves the frame
+F_K = 7  # nt x mm x mm, stiffness
+F_B = 8  # nt x mm x mm, damping
+F_OI = 9  # nt x mm x mm, inverse desired inertia
+F_FW = 10  # nt x mm x mm, weight factor F (F^T F = W)
+F_TP = 11  # nt x 3, target position
+F_TR = 12  # nt x 3 x 3, target rotation
+F_QREF = 13  # nt x nq, joint target
+F_J = 14  # mt x nv, task Jacobian rows
+F_A = 15  # mt, desired task accelerations
+F_BW = 16  # mt x nv, weighted rows F J
+F_CW = 17  # mt, weighted right-hand sides F a
+F_ERR = 18  # mt, task errors
+F_FORCE = 19  # mt, measured loads on the task rows (input)
+F_TEXT = 20  # nv, tau_ext (input)
+F_X = 21  # nv, qdd
+F_P = 22  # nv x nv, projector workspace
+F_AW = 23  # ml x nv
+F_WT = 24  # nv x ml
+F_V = 25  # ml x ml
+F_S = 26  # ml
+F_SM = 27  # mm x mm, J M^-1 J^T of one task
+F_XM = 28  # nv x mm, Lm^-1 J^T of one task
+F_T1 = 29  # mm (or nv)
+F_T2 = 30
+F_T3 = 31
+F_RES = 32  # nlev + 1, residual per level (+ the final minimum-norm level)
+F_TMIN = 33  # nv
+F_TMAX = 34  # nv
+F_BOXF = 35  # nb x 4
+F_TAU = 36  # nv, the torque (output)
+F_OUT = 37  # 4: min slack, index of the tightest row, spare
+F_P1 = 38  # nv x ml, pinv of level 1 (closed form)
+F_P2 = 39  # nv x ml, pinv of level 2 projected
+F_N1 = 40  # nv x nv
+F_N2 = 41  # nv x nv
+F_AN = 42  # ml x nv
+F_T4 = 43  # nv
+F_T5 = 44  # nv
+F_RF = 45  # mm x mm, Cholesky factor of a passive weight's inverse
+F_SMALL = 46  # 12: a 3 x 3 rotation and a 3-vector
+N_FLOAT_FIELDS = 47
+
+# Integer header of ``ib``
+I_NV, I_NQ, I_NF, I_NT, I_MM, I_NLEV, I_MT, I_TORQUE, I_NB, I_QVEC, I_ML = range(11)
+# offsets (in ib) of the integer arrays
+I_TASKS, I_BREAKS, I_RANK, I_FREEDOM, I_IDENT, I_BOXI = range(16, 22)
+N_INT_HEADER = 24
+# columns of the task table
+T_KIND, T_SLOT, T_SEL0, T_DIM, T_PINERT, T_WKIND, T_ROW0, T_ERRGIVEN = range(8)
+TASK_COLS = 8
+KIND_CARTESIAN, KIND_JOINT = 0, 1
+W_IDENTITY, W_FIXED, W_PASSIVE = 0, 1, 2
+BOX_VELOCITY, BOX_POSITION, BOX_ACCELERATION = 0, 1, 2
+
+#: Relative damping of the passive weight (the same as wbqp.tasks.base.PASSIVE_W_DAMPING).
+_PASSIVE_D = 1e-9
+_NO_BOUND = 1e300
+
+
+@njit(cache=True)
+def _f1(fb, lay, k, n):  # type: ignore[no-untyped-def]
+    o = lay[k]
+    return fb[o : o + n]
+
+
+@njit(cache=True)
+def _f2(fb, lay, k, r, c):  # type: ignore[no-untyped-def]
+    o = lay[k]
+    return fb[o : o + r * c].reshape((r, c))
+
+
+@njit(cache=True)
+def _f3(fb, lay, k, a, r, c):  # type: ignore[no-untyped-def]
+    o = lay[k]
+    return fb[o : o + a * r * c].reshape((a, r, c))
+
+
+@njit(cache=True)
+def _i2(ib, k, r, c):  # type: ignore[no-untyped-def]
+    o = ib[k]
+    return ib[o : o + r * c].reshape((r, c))
+
+
+@njit(cache=True)
+def _i1(ib, k, n):  # type: ignore[no-untyped-def]
+    o = ib[k]
+    return ib[o : o + n]
+
+
+@njit(cache=True)
+def cholesky(A: np.ndarray, n: int, L: np.ndarray) -> bool:
+    """``A = L L^T`` (lower ``L``) of the leading ``n x n`` block; ``False`` if not PD."""
+    for j in range(n):
+        d = A[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:
+            return False
+        d = np.sqrt(d)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            acc = A[i, j]
+            for k in range(j):
+                acc -= L[i, k] * L[j, k]
+            L[i, j] = acc / d
+        for i in range(j):
+            L[i, j] = 0.0
+    return True
+
+
+@njit(cache=True)
+def _lsolve(L: np.ndarray, n: int, b: np.ndarray) -> None:
+    """``b <- L^-1 b`` (forward substitution)."""
+    for i in range(n):
+        acc = b[i]
+        for k in range(i):
+            acc -= L[i, k] * b[k]
+        b[i] = acc / L[i, i]
+
+
+@njit(cache=True)
+def _ltsolve(L: np.ndarray, n: int, b: np.ndarray) -> None:
+    """``b <- L^-T b`` (back substitution)."""
+    for i in range(n - 1, -1, -1):
+        acc = b[i]
+        for k in range(i + 1, n):
+            acc -= L[k, i] * b[k]
+        b[i] = acc / L[i, i]
+
+
+@njit(cache=True)
+def log3(R: np.ndarray, out: np.ndarray) -> None:
+    """``out = log3(R)``, the rotation vector of ``R`` (as ``pin.log3``), robust near 0 and pi."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    cos_t = min(1.0, max(-1.0, 0.5 * (tr - 1.0)))
+    theta = np.arccos(cos_t)
+    ax = R[2, 1] - R[1, 2]
+    ay = R[0, 2] - R[2, 0]
+    az = R[1, 0] - R[0, 1]
+    if theta < 1e-4:
+        f = 0.5 + theta * theta / 12.0  # theta / (2 sin theta)
+        out[0], out[1], out[2] = f * ax, f * ay, f * az
+        return
+    if np.pi - theta > 1e-3:
+        f = theta / (2.0 * np.sin(theta))
+        out[0], out[1], out[2] = f * ax, f * ay, f * az
+        return
+    # near pi: the axis from the symmetric part, R + R^T = 2 cos I + 2 (1 - cos) n n^T
+    s = 1.0 - cos_t
+    d0 = max(0.0, (R[0, 0] - cos_t) / s)
+    d1 = max(0.0, (R[1, 1] - cos_t) / s)
+    d2 = max(0.0, (R[2, 2] - cos_t) / s)
+    if d0 >= d1 and d0 >= d2:
+        n0 = np.sqrt(d0)
+        n1 = (R[0, 1] + R[1, 0]) / (2.0 * s * n0)
+        n2 = (R[0, 2] + R[2, 0]) / (2.0 * s * n0)
+        sgn = ax
+        lead = n0
+    elif d1 >= d2:
+        n1 = np.sqrt(d1)
+        n0 = (R[0, 1] + R[1, 0]) / (2.0 * s * n1)
+        n2 = (R[1, 2] + R[2, 1]) / (2.0 * s * n1)
+        sgn = ay
+        lead = n1
+    else:
+        n2 = np.sqrt(d2)
+        n0 = (R[0, 2] + R[2, 0]) / (2.0 * s * n2)
+        n1 = (R[1, 2] + R[2, 1]) / (2.0 * s * n2)
+        sgn = az
+        lead = n2
+    # the antisymmetric part is 2 sin(theta) n: it fixes the sign of the axis
+    if sgn * lead < 0.0:
+        n0, n1, n2 = -n0, -n1, -n2
+    nn = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    out[0], out[1], out[2] = theta * n0 / nn, theta * n1 / nn, theta * n2 / nn
+
+
+@njit(cache=True)
+def _upper_acc(D: float, v: float, dt: float, A: float) -> float:
+    """The viability bound of ``JointPositionLimits`` (see ``_upper_acc_bound`` there)."""
+    Dp = max(D, 0.0)
+    v1 = min(Dp / dt, -A * dt + np.sqrt((A * dt) ** 2 + 2.0 * A * Dp))
+    return max((v1 - v) / dt, -A)
+
+
+@njit(cache=True)
+def tick_rows(fb, lay, ib, q, v, Jj, Mu, nle) -> int:  # type: ignore[no-untyped-def]
+    """Every task's rows ``J``, ``a``, weighted rows ``F J``, ``F a`` and errors.
+
+    Inputs: pinocchio's ``data.M`` (upper triangle, ``Mu``), ``data.nle``, and ``data.J``
+    (``Jj``: world frame, joint columns ``[v_O; w]``), from which each frame's
+    world-aligned Jacobian is formed, ``J_lin = v_O + w x p`` on the frame's supporting
+    joints; in the workspace: frame poses, drifts and masks, task parameters, measured
+    loads.  Writes the symmetric ``M`` and ``eta`` to the workspace.
+
+    Returns 0, or 2 for a mass matrix that is not positive definite, 3 for non-finite rows.
+    """
+    nv, nq, nf, nt, mm = ib[I_NV], ib[I_NQ], ib[I_NF], ib[I_NT], ib[I_MM]
+    mt = ib[I_MT]
+    M = _f2(fb, lay, F_M, nv, nv)
+    eta = _f1(fb, lay, F_ETA, nv)
+    for i in range(nv):
+        eta[i] = nle[i]
+        for j in range(i, nv):
+            M[i, j] = Mu[i, j]
+            M[j, i] = Mu[i, j]
+    Lm = _f2(fb, lay, F_LM, nv, nv)
+    if not cholesky(M, nv, Lm):
+        return 2
+    Jf = _f3(fb, lay, F_JF, nf, 6, nv)
+    fH = _f3(fb, lay, F_FH, nf, 4, 4)
+    fD = _f2(fb, lay, F_FD, nf, 6)
+    fmask = _f2(fb, lay, F_FMASK, nf, nv)
+    for f in range(nf):
+        px, py, pz = fH[f, 0, 3], fH[f, 1, 3], fH[f, 2, 3]
+        for j in range(nv):
+            if fmask[f, j] == 0.0:
+                for r in range(6):
+                    Jf[f, r, j] = 0.0
+                continue
+            wx, wy, wz = Jj[3, j], Jj[4, j], Jj[5, j]
+            Jf[f, 0, j] = Jj[0, j] + wy * pz - wz * py
+            Jf[f, 1, j] = Jj[1, j] + wz * px - wx * pz
+            Jf[f, 2, j] = Jj[2, j] + wx * py - wy * px
+            Jf[f, 3, j] = wx
+            Jf[f, 4, j] = wy
+            Jf[f, 5, j] = wz
+    T = _i2(ib, I_TASKS, nt, TASK_COLS)
+    Kt = _f3(fb, lay, F_K, nt, mm, mm)
+    Bt = _f3(fb, lay, F_B, nt, mm, mm)
+    Oi = _f3(fb, lay, F_OI, nt, mm, mm)
+    Fw = _f3(fb, lay, F_FW, nt, mm, mm)
+    tp = _f2(fb, lay, F_TP, nt, 3)
+    tR = _f3(fb, lay, F_TR, nt, 3, 3)
+    qref = _f2(fb, lay, F_QREF, nt, nq)
+    J = _f2(fb, lay, F_J, mt, nv)
+    a = _f1(fb, lay, F_A, mt)
+    Bw = _f2(fb, lay, F_BW, mt, nv)
+    cw = _f1(fb, lay, F_CW, mt)
+    err = _f1(fb, lay, F_ERR, mt)
+    force = _f1(fb, lay, F_FORCE, mt)
+    S = _f2(fb, lay, F_SM, mm, mm)
+    X = _f2(fb, lay, F_XM, nv, mm)
+    t1 = _f1(fb, lay, F_T1, max(mm, nv))
+    t2 = _f1(fb, lay, F_T2, max(mm, nv))
+    t3 = _f1(fb, lay, F_T3, max(mm, nv))
+    small = _f1(fb, lay, F_SMALL, 12)
+    Re = small[:9].reshape((3, 3))
+    rv = small[9:12]
+    Rf = _f2(fb, lay, F_RF, mm, mm)
+    for t in range(nt):
+        kind, slot, sel0, m = T[t, T_KIND], T[t, T_SLOT], T[t, T_SEL0], T[t, T_DIM]
+        pinert, wkind, r0 = T[t, T_PINERT], T[t, T_WKIND], T[t, T_ROW0]
+        if kind == KIND_CARTESIAN:
+            for i in range(m):
+                for j in range(nv):
+                    J[r0 + i, j] = Jf[slot, sel0 + i, j]
+            for i in range(m):  # twist
+                acc = 0.0
+                for j in range(nv):
+                    acc += J[r0 + i, j] * v[j]
+                t1[i] = acc
+            off = 0
+            if sel0 == 0:  # position rows
+                for i in range(3):
+                    err[r0 + i] = fH[slot, i, 3] - tp[t, i]
+                off = 3
+            if m == 6 or sel0 == 3:  # orientation rows: log3(R R_ref^T)
+                for i in range(3):
+                    for j in range(3):
+                        acc = 0.0
+                        for k in range(3):
+                            acc += fH[slot, i, k] * tR[t, j, k]
+                        Re[i, j] = acc
+                log3(Re, rv)
+                for i in range(3):
+                    err[r0 + off + i] = rv[i]
+        else:
+            for i in range(m):
+                for j in range(nv):
+                    J[r0 + i, j] = 1.0 if i == j else 0.0
+                t1[i] = v[i]
+            if T[t, T_ERRGIVEN] == 0:
+                for i in range(m):
+                    err[r0 + i] = q[i] - qref[t, i]
+        # f_star = B xd + K x_err, then g = f - f_star (t2)
+        for i in range(m):
+            acc = force[r0 + i]
+            for j in range(m):
+                acc -= Bt[t, i, j] * t1[j] + Kt[t, i, j] * err[r0 + j]
+            t2[i] = acc
+        need_s = kind == KIND_CARTESIAN and (pinert == 1 or wkind == W_PASSIVE)
+        if need_s:  # S = J M^-1 J^T = X^T X with X = Lm^-1 J^T
+            for i in range(m):
+                for j in range(nv):
+                    t3[j] = J[r0 + i, j]
+                _lsolve(Lm, nv, t3)
+                for j in range(nv):
+                    X[j, i] = t3[j]
+            for i in range(m):
+                for k in range(i + 1):
+                    acc = 0.0
+                    for j in range(nv):
+                        acc += X[j, i] * X[j, k]
+                    S[i, k] = acc
+                    S[k, i] = acc
+        # a = Omega^-1 (f - f_star) - drift
+        if pinert == 1 and kind == KIND_JOINT:
+            for i in range(m):
+                t3[i] = t2[i]
+            _lsolve(Lm, nv, t3)
+            _ltsolve(Lm, nv, t3)
+            for i in range(m):
+                a[r0 + i] = t3[i]
+        else:
+            for i in range(m):
+                acc = 0.0
+                for j in range(m):
+                    acc += (S[i, j] if pinert == 1 else Oi[t, i, j]) * t2[j]
+                a[r0 + i] = acc
+        if kind == KIND_CARTESIAN:
+            for i in range(m):
+                a[r0 + i] -= fD[slot, sel0 + i]
+        # weighted rows: F J and F a, with F^T F = W
+        if wkind == W_IDENTITY:
+            for i in range(m):
+                for j in range(nv):
+                    Bw[r0 + i, j] = J[r0 + i, j]
+                cw[r0 + i] = a[r0 + i]
+        elif wkind == W_FIXED:
+            for i in range(m):
+                for j in range(nv):
+                    acc = 0.0
+                    for k in range(m):
+                        acc += Fw[t, i, k] * J[r0 + k, j]
+                    Bw[r0 + i, j] = acc
+                acc = 0.0
+                for k in range(m):
+                    acc += Fw[t, i, k] * a[r0 + k]
+                cw[r0 + i] = acc
+        else:
+            # W = (S + d I)^-1 = R^-T R^-1 with S + d I = R R^T, so F = R^-1
+            tr = 0.0
+            for i in range(m):
+                tr += S[i, i]
+            d = _PASSIVE_D * max(tr, 1e-300)
+            for i in range(m):
+                S[i, i] += d
+            if not cholesky(S, m, Rf):
+                return 3
+            for j in range(nv):
+                for i in range(m):
+                    t3[i] = J[r0 + i, j]
+                _lsolve(Rf, m, t3)
+                for i in range(m):
+                    Bw[r0 + i, j] = t3[i]
+            for i in range(m):
+                t3[i] = a[r0 + i]
+            _lsolve(Rf, m, t3)
+            for i in range(m):
+                cw[r0 + i] = t3[i]
+    for i in range(mt):
+        if not np.isfinite(cw[i]):
+            return 3
+    return 0
+
+
+@njit(cache=True)
+def _torque_and_slack(fb, lay, ib, q, v) -> None:  # type: ignore[no-untyped-def]
+    """``tau = M qdd + eta - tau_ext`` and the smallest relative slack of the hard rows.
+
+    Writes ``out[0]`` = the smallest slack (``+inf`` with no rows; the relative violation
+    of ``CascadeQP`` with the sign flipped) and ``out[1]`` = that row's index (torque rows
+    first, then the box rows in their order).
+    """
+    nv, nb = ib[I_NV], ib[I_NB]
+    M = _f2(fb, lay, F_M, nv, nv)
+    eta = _f1(fb, lay, F_ETA, nv)
+    text = _f1(fb, lay, F_TEXT, nv)
+    x = _f1(fb, lay, F_X, nv)
+    tau = _f1(fb, lay, F_TAU, nv)
+    out = _f1(fb, lay, F_OUT, 4)
+    Mx = _f1(fb, lay, F_T4, nv)
+    for i in range(nv):
+        acc = 0.0
+        for j in range(nv):
+            acc += M[i, j] * x[j]
+        Mx[i] = acc
+        tau[i] = acc + eta[i] - text[i]
+    best = np.inf
+    where = -1.0
+    if ib[I_TORQUE]:
+        tmin = _f1(fb, lay, F_TMIN, nv)
+        tmax = _f1(fb, lay, F_TMAX, nv)
+        for i in range(nv):
+            off = text[i] - eta[i]
+            ub = min(_NO_BOUND, max(-_NO_BOUND, tmax[i] + off))
+            lb = min(_NO_BOUND, max(-_NO_BOUND, tmin[i] + off))
+            sl = min((ub - Mx[i]) / (1.0 + abs(ub)), (Mx[i] - lb) / (1.0 + abs(lb)))
+            if sl < best:
+                best = sl
+                where = i
+    base = nv if ib[I_TORQUE] else 0
+    if nb:
+        bi = _i2(ib, I_BOXI, nb, 3)
+        bf = _f2(fb, lay, F_BOXF, nb, 4)
+        for r in range(nb):
+            kind, iv, iq = bi[r, 0], bi[r, 1], bi[r, 2]
+            if kind == BOX_VELOCITY:
+                vmax, dt = bf[r, 0], bf[r, 3]
+                lb = (-vmax - v[iv]) / dt
+                ub = (vmax - v[iv]) / dt
+            elif kind == BOX_POSITION:
+                qmin, qmax, A, dt = bf[r, 0], bf[r, 1], bf[r, 2], bf[r, 3]
+                ub = _upper_acc(qmax - q[iq], v[iv], dt, A)
+                lb = -_upper_acc(q[iq] - qmin, -v[iv], dt, A)
+            else:
+                lb = -bf[r, 0]
+                ub = bf[r, 0]
+            lb = min(_NO_BOUND, max(-_NO_BOUND, lb))
+            ub = min(_NO_BOUND, max(-_NO_BOUND, ub))
+            xi = x[iv]
+            sl = min((ub - xi) / (1.0 + abs(ub)), (xi - lb) / (1.0 + abs(lb)))
+            if sl < best:
+                best = sl
+                where = base + r
+    out[0] = best
+    out[1] = where
+
+
+@njit(cache=True)
+def tick_cascade(fb, lay, ib, q, v, Jj, Mu, nle, rtol) -> int:  # type: ignore[no-untyped-def]
+    """One cascade tick without inequalities: rows, the lexicographic solution ``qdd``, each
+    level's residual, the torque, and the constraint check (``out``).  Returns the code of
+    :func:`tick_rows`; ``out[2]`` is the dimension left free after the last level."""
+    code = tick_rows(fb, lay, ib, q, v, Jj, Mu, nle)
+    if code:
+        return code
+    nv, nlev, mt, ml = ib[I_NV], ib[I_NLEV], ib[I_MT], ib[I_ML]
+    Bw = _f2(fb, lay, F_BW, mt, nv)
+    cw = _f1(fb, lay, F_CW, mt)
+    x = _f1(fb, lay, F_X, nv)
+    breaks = _i1(ib, I_BREAKS, nlev + 1)
+    free = lexicographic_ls(
+        Bw,
+        cw,
+        breaks,
+        rtol,
+        x,
+        _f2(fb, lay, F_P, nv, nv),
+        _f2(fb, lay, F_AW, ml, nv),
+        _f2(fb, lay, F_WT, nv, ml),
+        _f2(fb, lay, F_V, ml, ml),
+        _f1(fb, lay, F_S, ml),
+        _i1(ib, I_RANK, nlev),
+        _i1(ib, I_FREEDOM, nlev),
+        _i1(ib, I_IDENT, nlev),
+    )
+    res = _f1(fb, lay, F_RES, nlev + 1)
+    for k in range(nlev):
+        acc = 0.0
+        for i in range(breaks[k], breaks[k + 1]):
+            r = -cw[i]
+            for j in range(nv):
+                r += Bw[i, j] * x[j]
+            acc += r * r
+        res[k] = np.sqrt(acc)
+    acc = 0.0
+    for j in range(nv):
+        acc += x[j] * x[j]
+    res[nlev] = np.sqrt(acc)
+    _torque_and_slack(fb, lay, ib, q, v)
+    _f1(fb, lay, F_OUT, 4)[2] = free
+    return 0
+
+
+@njit(cache=True)
+def _pinv_into(A, m, n, ref, rtol, Wt, V, s, out) -> int:  # type: ignore[no-untyped-def]
+    """``out[:n, :m] = pinv(A[:m, :n])`` with the rank rule of ``wbqp._linalg.pinv``
+    (singular values above ``rtol * max(sigma_max, ref)`` count).  Returns the rank."""
+    _row_svd(A, m, n, Wt, V, s)
+    smax = 0.0
+    for j in range(m):
+        smax = max(smax, s[j])
+    tol = rtol * max(smax, ref, 1e-300)
+    for i in range(n):
+        for k in range(m):
+            out[i, k] = 0.0
+    rank = 0
+    for j in range(m):
+        if s[j] <= tol:
+            continue
+        rank += 1
+        inv2 = 1.0 / (s[j] * s[j])
+        # A = V diag(s) U^T with U = Wt / s: pinv = U diag(1/s) V^T = Wt diag(1/s^2) V^T
+        for i in range(n):
+            w = Wt[i, j] * inv2
+            for k in range(m):
+                out[i, k] += w * V[k, j]
+    return rank
+
+
+@njit(cache=True)
+def tick_platt(fb, lay, ib, q, v, Jj, Mu, nle, rtol, has_beta) -> int:  # type: ignore[no-untyped-def]
+    """Eq. 15 and Eq. 18 on the fused rows: ``qdd = N2hat J1^+ a1 + J2hat a2 + N1 N2hat N1 beta``,
+    ``tau = M qdd - tau_ext + eta``.
+
+    With ``F_i^T F_i = W_i``, the weighted inverses are ``J1^+ = (F1 J1)^+ F1`` and
+    ``J2hat = (F2 J2 N1)^+ F2`` (Eq. 12; the weighted inverse depends on ``W`` only, not on
+    the choice of its square root), so ``J1^+ a1 = (F1 J1)^+ (F1 a1)``,
+    ``N1 = I - (F1 J1)^+ (F1 J1)`` and ``N2hat = I - (F2 J2 N1)^+ (F2 J2)`` (Eq. 16).
+    The rank of ``F2 J2 N1`` is judged against ``||F2 J2||`` (as in ``wbqp.laws``).
+    """
+    code = tick_rows(fb, lay, ib, q, v, Jj, Mu, nle)
+    if code:
+        return code
+    nv, mt, ml = ib[I_NV], ib[I_MT], ib[I_ML]
+    breaks = _i1(ib, I_BREAKS, ib[I_NLEV] + 1)
+    m1 = breaks[1]
+    m2 = breaks[2] - breaks[1]
+    Bw = _f2(fb, lay, F_BW, mt, nv)
+    cw = _f1(fb, lay, F_CW, mt)
+    a = _f1(fb, lay, F_A, mt)
+    Wt = _f2(fb, lay, F_WT, nv, ml)
+    V = _f2(fb, lay, F_V, ml, ml)
+    s = _f1(fb, lay, F_S, ml)
+    P1 = _f2(fb, lay, F_P1, nv, ml)
+    P2 = _f2(fb, lay, F_P2, nv, ml)
+    N1 = _f2(fb, lay, F_N1, nv, nv)
+    N2 = _f2(fb, lay, F_N2, nv, nv)
+    AN = _f2(fb, lay, F_AN, ml, nv)
+    x = _f1(fb, lay, F_X, nv)
+    y = _f1(fb, lay, F_T4, nv)
+    z = _f1(fb, lay, F_T5, nv)
+    B1 = Bw[:m1]
+    B2 = Bw[m1 : m1 + m2]
+    _pinv_into(B1, m1, nv, 0.0, rtol, Wt, V, s, P1)
+    for i in range(nv):  # N1 = I - J1^+ J1
+        for j in range(nv):
+            acc = 1.0 if i == j else 0.0
+            for k in range(m1):
+                acc -= P1[i, k] * B1[k, j]
+            N1[i, j] = acc
+    ref = 0.0
+    for i in range(m2):  # F2 J2 N1, and ||F2 J2||
+        for j in range(nv):
+            ref += B2[i, j] * B2[i, j]
+            acc = 0.0
+            for k in range(nv):
+                acc += B2[i, k] * N1[k, j]
+            AN[i, j] = acc
+    _pinv_into(AN, m2, nv, np.sqrt(ref), rtol, Wt, V, s, P2)
+    for i in range(nv):  # N2hat = I - J2hat J2
+        for j in range(nv):
+            acc = 1.0 if i == j else 0.0
+            for k in range(m2):
+                acc -= P2[i, k] * B2[k, j]
+            N2[i, j] = acc
+    for i in range(nv):  # y = J1^+ a1
+        acc = 0.0
+        for k in range(m1):
+            acc += P1[i, k] * cw[k]
+        y[i] = acc
+    for i in range(nv):  # qdd = N2hat y + J2hat a2
+        acc = 0.0
+        for k in range(nv):
+            acc += N2[i, k] * y[k]
+        for k in range(m2):
+            acc += P2[i, k] * cw[m1 + k]
+        x[i] = acc
+    if has_beta:  # + N1 N2hat N1 beta (beta: the posture level's unweighted a)
+        b0 = breaks[2]
+        for i in range(nv):
+            acc = 0.0
+            for k in range(nv):
+                acc += N1[i, k] * a[b0 + k]
+            y[i] = acc
+        for i in range(nv):
+            acc = 0.0
+            for k in range(nv):
+                acc += N2[i, k] * y[k]
+            z[i] = acc
+        for i in range(nv):
+            acc = 0.0
+            for k in range(nv):
+                acc += N1[i, k] * z[k]
+            x[i] += acc
+    M = _f2(fb, lay, F_M, nv, nv)
+    eta = _f1(fb, lay, F_ETA, nv)
+    text = _f1(fb, lay, F_TEXT, nv)
+    tau = _f1(fb, lay, F_TAU, nv)
+    for i in range(nv):
+        acc = 0.0
+        for j in range(nv):
+            acc += M[i, j] * x[j]
+        tau[i] = acc - text[i] + eta[i]
+    return 0
+
+
+@njit(cache=True)
+def symmetrize_upper(U: np.ndarray, out: np.ndarray) -> None:
+    """``out`` = the symmetric matrix with ``U``'s upper triangle (pinocchio fills only that)."""
+    n = U.shape[0]
+    for i in range(n):
+        for j in range(i, n):
+            out[i, j] = U[i, j]
+            out[j, i] = U[i, j]
+
+
+@njit(cache=True)
+def copy_state(q: np.ndarray, v: np.ndarray, q_out: np.ndarray, v_out: np.ndarray) -> bool:
+    """``q_out, v_out = q, v``; ``False`` (nothing copied) if an entry is not finite."""
+    for i in range(q.shape[0]):
+        if not np.isfinite(q[i]):
+            return False
+    for i in range(v.shape[0]):
+        if not np.isfinite(v[i]):
+            return False
+    q_out[:] = q
+    v_out[:] = v
+    return True

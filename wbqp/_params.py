@@ -91,3 +91,9 @@ def vector_state(value: Any, size: int, name: str) -> np.ndarray:
         bad = np.flatnonzero(~np.isfinite(arr)).tolist()
         raise InvalidStateError(f"{name} has non-finite entries at indices {bad}")
     return arr
+
+
+def frozen(a: np.ndarray) -> np.ndarray:
+    """The array, made read-only: a task parameter changes by (validated) assignment only."""
+    a.flags.writeable = False
+    return a

@@ -44,6 +44,7 @@ from scipy.optimize import nnls
 
 from ._kernels import lexicographic_ls
 from ._linalg import RANK_RTOL, cutoff, fro, sqrtm_spd
+from ._tick import FusedTick, supported
 from .constraints.base import Constraint
 from .controllers import Controller, Wrenches
 from .errors import InfeasibleError, InvalidTaskError, SolverError
@@ -61,6 +62,8 @@ _NO_BOUND = 1e300
 _SCREEN = 1e-3
 _SCREEN_ROUNDS = 8
 _WIDEN = 1e-9
+#: A row whose bound lies this close to y = 0 (unit-sized level problem) passes through it.
+_HELD = 1e-8
 #: An uncertified backend answer must meet every row to this (relative, unit-row) tolerance.
 _FEASIBLE_TOL = 1e-8
 
@@ -127,13 +130,6 @@ def _violation(Cq: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
     return -np.minimum((ub - Cq) / (1.0 + np.abs(ub)), (Cq - lb) / (1.0 + np.abs(lb)))
 
 
-def _factor(
-    W: np.ndarray, cache: dict[int, tuple[np.ndarray, np.ndarray, bool]] | None = None
-) -> np.ndarray:
-    """``L`` with ``W = L L^T`` (Cholesky; a symmetric square root if W is only semidefinite)."""
-    return _factor_flag(W, cache)[0]
-
-
 def _factor_flag(
     W: np.ndarray, cache: dict[int, tuple[np.ndarray, np.ndarray, bool]] | None = None
 ) -> tuple[np.ndarray, bool]:
@@ -172,6 +168,9 @@ class CascadeQP(Controller):
             free (a tie-breaker; see the module docstring).
         rank_rtol: relative singular-value threshold for ranks and null spaces.
         solver_settings: passed to the backend (``eps_abs``, ``max_iter``).
+        compiled: compute the task rows, the unconstrained cascade and the constraint check
+            in the fused kernel (:mod:`wbqp._tick`) when every task and constraint type has
+            one (the shipped ones do); ``False`` runs the general numpy path, the reference.
 
     After each :meth:`compute`, :attr:`last` holds a :class:`CascadeReport`.
     """
@@ -187,6 +186,7 @@ class CascadeQP(Controller):
         prox_iterations: int = 10,
         rank_rtol: float = RANK_RTOL,
         solver_settings: dict[str, Any] | None = None,
+        compiled: bool = True,
     ) -> None:
         super().__init__(robot, stack)
         constraints = list(constraints)
@@ -233,7 +233,15 @@ class CascadeQP(Controller):
         }
         self._factors: dict[int, tuple[np.ndarray, np.ndarray, bool]] = {}
         self._nothing = np.zeros(0)
-        self.last: CascadeReport | None = None
+        self._last: CascadeReport | None = None
+        self._last_fused = False
+        self._fused = (
+            FusedTick(robot, stack, constraints, self.state)
+            if compiled and supported(stack, constraints)
+            else None
+        )
+        if self._fused is not None:
+            self.state.M, self.state.eta = self._fused.M, self._fused.eta
 
     def _inequalities(
         self, tau_ext: np.ndarray
@@ -255,6 +263,23 @@ class CascadeQP(Controller):
         np.clip(ub, -_NO_BOUND, _NO_BOUND, out=ub)
         return C, lb, ub, labels
 
+    @property
+    def last(self) -> CascadeReport | None:
+        """The report of the last tick (built on first access after a tick)."""
+        if self._last is None and self._last_fused:
+            f = self._fused
+            assert f is not None  # set together with _last_fused
+            reports = self._kernel_reports(f.rank, f.freedom, f.res, int(f.out[2]))
+            for rep in reports:
+                rep.backend_status = (
+                    "unconstrained optimum meets every constraint"
+                    if self.constraints
+                    else "unconstrained (compiled kernel)"
+                )
+            worst = -float(f.out[0]) if self.constraints else -np.inf
+            self._last = CascadeReport(reports, f.qdd.copy(), f.tau.copy(), [], worst)
+        return self._last
+
     def compute(self, q: Any, v: Any, wrenches: Wrenches | None = None) -> np.ndarray:
         """Actuator torques ``tau_a`` (nv,) from the cascade; see the class docstring.
 
@@ -264,15 +289,29 @@ class CascadeQP(Controller):
                 violates a hard constraint.
             InvalidStateError: bad ``q``, ``v`` or ``wrenches``.
         """
-        w6, tau_ext = self._begin(q, v, wrenches)
+        self._last, self._last_fused = None, False
+        fused = self._fused
         state = self.state
+        if fused is not None:
+            tau_ext = self._fused_begin(fused, q, v, wrenches)
+            code = fused.cascade(self.rank_rtol)
+            if code:
+                self._kernel_failure(code)
+            # The cascade without inequalities is done (compiled, exact).  If its answer meets
+            # every hard constraint with room to spare, it is also the constrained
+            # lexicographic optimum (each level's unconstrained optimal set then meets the
+            # feasible set), and no QP is needed; otherwise the levels are solved as QPs.
+            if fused.out[0] > _ACTIVE_TOL:
+                self._last_fused = True
+                return fused.tau.copy()
+            B, c, breaks = fused.Bw, fused.cw, fused.breaks
+            qdd = fused.qdd.copy()
+            reports = self._kernel_reports(fused.rank, fused.freedom, fused.res, int(fused.out[2]))
+        else:
+            w6, tau_ext = self._begin(q, v, wrenches)
+            B, c, breaks = self._weighted_rows(self.level_rows(w6))
+            qdd, reports = self._unconstrained(B, c, breaks)
         C, lb, ub, labels = self._inequalities(tau_ext)
-        level_rows = self.level_rows(w6)
-        # First the cascade without inequalities (compiled kernel, exact).  If its answer meets
-        # every hard constraint with room to spare, it is also the constrained lexicographic
-        # optimum (each level's unconstrained optimal set then meets the feasible set), and
-        # no QP is needed; otherwise the levels are solved as QPs under the constraints.
-        qdd, reports = self._unconstrained(level_rows)
         active: list[str] = []
         viol = self._nothing
         if C.shape[0]:
@@ -282,11 +321,11 @@ class CascadeQP(Controller):
                     rep.backend_status = "unconstrained optimum meets every constraint"
                 viol = -slack
             else:
-                qdd, reports, viol = self._screened(level_rows, C, lb, ub, labels, slack)
+                qdd, reports, viol = self._screened(B, c, breaks, C, lb, ub, labels, slack)
                 active = self._active(C @ qdd, lb, ub, labels)
         tau = state.M @ qdd + state.eta - tau_ext
         max_violation = float(viol.max()) if viol.size else -np.inf
-        self.last = CascadeReport(reports, qdd, tau.copy(), active, max_violation)
+        self._last = CascadeReport(reports, qdd, tau.copy(), active, max_violation)
         if max_violation > _VIOLATION_TOL:
             worst = labels[int(np.argmax(viol))]
             raise SolverError(
@@ -299,9 +338,26 @@ class CascadeQP(Controller):
             raise SolverError("non-finite torque", solver=self.solver_name, status="non-finite")
         return tau
 
+    def _weighted_rows(self, level_rows: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every level's weighted rows ``L^T J`` and ``L^T a`` (``W = L L^T``), stacked."""
+        B, c, breaks = self._B, self._c, self._breaks
+        for k, rows in enumerate(level_rows):
+            L, identity = _factor_flag(rows.W, self._factors)
+            r0, r1 = breaks[k], breaks[k + 1]
+            self._ws["identity"][k] = identity and self._joint_level[k]
+            if identity:
+                B[r0:r1] = rows.J
+                c[r0:r1] = rows.a
+            else:
+                np.matmul(L.T, rows.J, out=B[r0:r1])
+                np.matmul(L.T, rows.a, out=c[r0:r1])
+        return B, c, breaks
+
     def _screened(
         self,
-        level_rows: list,
+        B: np.ndarray,
+        c: np.ndarray,
+        breaks: np.ndarray,
         C: np.ndarray,
         lb: np.ndarray,
         ub: np.ndarray,
@@ -320,30 +376,20 @@ class CascadeQP(Controller):
         for _ in range(_SCREEN_ROUNDS):
             idx = np.flatnonzero(work)
             qdd, reports = self._cascade(
-                level_rows, C[idx], lb[idx], ub[idx], [labels[i] for i in idx]
+                B, c, breaks, C[idx], lb[idx], ub[idx], [labels[i] for i in idx]
             )
             viol = _violation(C @ qdd, lb, ub)
             missing = (viol > _WIDEN) & ~work
             if not missing.any():
                 return qdd, reports, viol
             work |= missing | (viol > -_SCREEN)
-        qdd, reports = self._cascade(level_rows, C, lb, ub, labels)
+        qdd, reports = self._cascade(B, c, breaks, C, lb, ub, labels)
         return qdd, reports, _violation(C @ qdd, lb, ub)
 
-    def _unconstrained(self, level_rows: list) -> tuple[np.ndarray, list[LevelReport]]:
+    def _unconstrained(
+        self, B: np.ndarray, c: np.ndarray, breaks: np.ndarray
+    ) -> tuple[np.ndarray, list[LevelReport]]:
         """The cascade without inequalities, in the compiled kernel (exact; SVD rank rule)."""
-        nv = self.robot.nv
-        B, c, breaks = self._B, self._c, self._breaks
-        for k, rows in enumerate(level_rows):
-            L, identity = _factor_flag(rows.W, self._factors)
-            r0, r1 = breaks[k], breaks[k + 1]
-            self._ws["identity"][k] = identity and self._joint_level[k]
-            if identity:
-                B[r0:r1] = rows.J
-                c[r0:r1] = rows.a
-            else:
-                np.matmul(L.T, rows.J, out=B[r0:r1])
-                np.matmul(L.T, rows.a, out=c[r0:r1])
         ws = self._ws
         free = lexicographic_ls(
             B,
@@ -362,18 +408,26 @@ class CascadeQP(Controller):
         )
         qdd = ws["x"].copy()
         res = B @ qdd - c
+        norms = [fro(res[breaks[k] : breaks[k + 1]]) for k in range(len(self.stack))]
+        return qdd, self._kernel_reports(ws["rank"], ws["freedom"], [*norms, fro(qdd)], free)
+
+    def _kernel_reports(
+        self, rank: np.ndarray, freedom: np.ndarray, residual: Any, free: int
+    ) -> list[LevelReport]:
+        """Level reports of the unconstrained cascade (ranks, freedoms, residuals per level;
+        ``residual[-1]`` is ``||qdd||``, the final minimum-norm level's)."""
+        breaks = self._breaks
         reports = []
         for k, level in enumerate(self.stack):
-            r0, r1 = breaks[k], breaks[k + 1]
-            f = int(ws["freedom"][k])
+            f = int(freedom[k])
             reports.append(
                 LevelReport(
                     level=k + 1,
                     name=level.name,
-                    rows=int(r1 - r0),
+                    rows=int(breaks[k + 1] - breaks[k]),
                     freedom=f,
-                    rank=int(ws["rank"][k]),
-                    residual=fro(res[r0:r1]),
+                    rank=int(rank[k]),
+                    residual=float(residual[k]),
                     status="solved" if f else "no freedom",
                     backend_status="unconstrained (compiled kernel)",
                 )
@@ -383,19 +437,21 @@ class CascadeQP(Controller):
                 LevelReport(
                     len(reports) + 1,
                     "minimum norm",
-                    nv,
+                    self.robot.nv,
                     int(free),
                     int(free),
-                    fro(qdd),
+                    float(residual[len(self.stack)]),
                     "solved",
                     "unconstrained (compiled kernel)",
                 )
             )
-        return qdd, reports
+        return reports
 
     def _cascade(
         self,
-        level_rows: list,
+        B: np.ndarray,
+        c: np.ndarray,
+        breaks: np.ndarray,
         C: np.ndarray,
         lb: np.ndarray,
         ub: np.ndarray,
@@ -406,10 +462,10 @@ class CascadeQP(Controller):
         qdd = np.zeros(nv)
         Z = self._eye
         reports: list[LevelReport] = []
-        for k, (level, rows) in enumerate(zip(self.stack, level_rows, strict=True), start=1):
-            L = _factor(rows.W, self._factors)
+        for k, level in enumerate(self.stack, start=1):
+            r0, r1 = breaks[k - 1], breaks[k]
             qdd, Z, rep = self._solve_level(
-                k, level.name, L.T @ rows.J, L.T @ rows.a, qdd, Z, C, lb, ub, labels
+                k, level.name, B[r0:r1], c[r0:r1], qdd, Z, C, lb, ub, labels
             )
             reports.append(rep)
         if Z.shape[1]:
@@ -454,28 +510,34 @@ class CascadeQP(Controller):
         y0 = np.concatenate([U[:, :rank].T @ b, np.zeros(n_free - rank)])
         Cq = C @ qdd
         lo, hi = lb - Cq, ub - Cq
-        held = np.zeros(lo.shape, dtype=bool)
         if k > 1:
             # z = 0 (the level above's solution) must stay feasible, with a sliver of
             # interior: a bound that the previous solve met only to within its
             # tolerance, or holds exactly, is widened to _WIDEN (relative) beyond it.
             slack = _WIDEN * (1.0 + np.abs(Cq))
-            held = (hi <= slack) | (lo >= -slack)
             lo = np.minimum(lo, -slack)
             hi = np.maximum(hi, slack)
         # Unit rows: the backend's tolerances become distances in y, whatever the scaling.
         Cy = (C @ Z) @ D
         norms = np.linalg.norm(Cy, axis=1)
-        dead = norms <= 1e-300
+        # A row with no reach into this level's space (up to round-off, relative to the row
+        # and to the largest scale in D) is a constant: check it, then leave it out.
+        d_max = max(1.0 / s[rank - 1] if rank else 0.0, c_free if rank < n_free else 0.0)
+        dead = norms <= np.maximum(1e-12 * np.linalg.norm(C, axis=1) * d_max, 1e-300)
         if np.any(dead & ((lo > 0) | (hi < 0))):
             self._fail(k, name, "infeasible", "constant row", C, lb, ub, labels)
         norms[dead] = 1.0
+        Cy[dead] = 0.0
+        lo[dead], hi[dead] = -1.0, 1.0
         # ... and a unit-sized problem (y = sy * y'), so absolute tolerances act relatively.
         sy = max(1.0, float(np.abs(y0).max()))
         Cy /= norms[:, None]
         lo /= norms * sy
         hi /= norms * sy
         y0 /= sy
+        # Rows that pass through y = 0 (held by the levels above), judged in this unit-sized
+        # problem's distances, where they matter.
+        held = (hi <= _HELD) | (lo >= -_HELD) if k > 1 else np.zeros(lo.shape, dtype=bool)
         solver = self._solver(k)
         H = np.eye(n_free)
         iters, t, backend, status = 0, 0.0, "", "solved"
@@ -485,6 +547,9 @@ class CascadeQP(Controller):
             # several torque limits active), the optimum is usually the projection of y0
             # onto the rows held at z = 0: certify that first, without a backend call.
             cand, certified = _vertex(y0, Cy, lo, hi, held)
+            if certified and rank < n_free:
+                # the vertex holds the tie-breaker's bias on the free directions: remove it
+                cand, certified = _exact_level(cand, y0, Cy, lo, hi, rank, held)
             if certified:
                 y, backend = cand, "certified at the levels above's solution"
         w_prev = None
@@ -509,6 +574,11 @@ class CascadeQP(Controller):
                 status = f"unsolved ({why}): kept the levels above's solution"
                 break
             y = cand
+            if rank < n_free:
+                exact, certified = _exact_level(y, y0, Cy, lo, hi, rank, held)
+                if certified:  # the unbiased level optimum: no more proximal steps
+                    y, backend = exact, backend + "; exact on its active set"
+                    break
             w = y[:rank]
             near = np.any(Cy_y >= hi - 1e-6) or np.any(Cy_y <= lo + 1e-6)
             if not near or (
@@ -673,6 +743,69 @@ def _polish(
         ):
             return cand, Cc, True
     return y, Cy, False
+
+
+def _exact_level(
+    y: np.ndarray,
+    y0: np.ndarray,
+    C: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    rank: int,
+    held: np.ndarray,
+) -> tuple[np.ndarray, bool]:
+    """The level's own optimum, without the tie-breaker, on the active set of ``y``.
+
+    In scaled coordinates the level's problem is ``min 1/2 ||y_r - y0_r||^2`` over
+    ``lo <= C y <= hi``, with the ``n - rank`` free coordinates ``y_f`` unweighted (the
+    QPs weight them by 1 only to stay strictly convex, and the proximal steps remove that
+    weight's bias in the limit).  On the rows active at ``y`` (or held by the levels above),
+    each at its nearer bound, this solves the KKT system
+    ``[G A^T; A 0] [y; lam] = [g; b_A]`` with ``G = diag(I_r, 0)``, ``g = [y0_r; 0]``
+    (least squares, for dependent rows) and certifies the result when it is consistent,
+    feasible, and the multipliers have the signs of an optimum (``lam >= 0`` on upper
+    bounds, ``<= 0`` on lower ones): then it is the exact level optimum (KKT conditions of a
+    convex problem).  Returns ``(y, certified)``; ``y`` unchanged when not certified.
+    """
+    n = y.shape[0]
+    Cy = C @ y
+    act = (Cy >= hi - 1e-7) | (Cy <= lo + 1e-7) | held
+    up_all = np.abs(hi - Cy) <= np.abs(Cy - lo)
+    g = np.concatenate([y0[:rank], np.zeros(n - rank)])
+    # A few active-set corrections from this guess: drop the row whose multiplier has the
+    # wrong sign, or add the most violated row, until the KKT conditions hold.
+    for _ in range(2 * C.shape[0] + 2):
+        idx = np.flatnonzero(act)
+        m = idx.size
+        up = up_all[idx]
+        A = C[idx]
+        bA = np.where(up, hi[idx], lo[idx])
+        K = np.zeros((n + m, n + m))
+        K[np.arange(rank), np.arange(rank)] = 1.0
+        K[:n, n:] = A.T
+        K[n:, :n] = A
+        rhs = np.concatenate([g, bA])
+        sol = np.linalg.lstsq(K, rhs, rcond=1e-12)[0]
+        if not np.all(np.isfinite(sol)) or np.abs(K @ sol - rhs).max() > 1e-9 * (
+            1.0 + np.abs(rhs).max()
+        ):
+            return y, False
+        cand, lam = sol[:n], sol[n:]
+        wrong = np.where(up, -lam, lam)
+        tol = 1e-9 * max(1.0, float(np.abs(lam).max(initial=0.0)))
+        if m and wrong.max() > tol:
+            act[idx[int(np.argmax(wrong))]] = False
+            continue
+        Cc = C @ cand
+        over = np.maximum((Cc - hi) / (1.0 + np.abs(hi)), (lo - Cc) / (1.0 + np.abs(lo)))
+        if over.max(initial=-np.inf) <= 1e-10:
+            return cand, True
+        j = int(np.argmax(over))
+        if act[j]:
+            return y, False
+        act[j] = True
+        up_all[j] = Cc[j] > hi[j]
+    return y, False
 
 
 def least_violation(C: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> tuple[float, np.ndarray]:

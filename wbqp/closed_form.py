@@ -8,6 +8,7 @@ import numpy as np
 
 from . import laws
 from ._linalg import RANK_RTOL
+from ._tick import FusedTick, supported
 from .controllers import Controller, Wrenches
 from .errors import InvalidStackError
 from .robot import Robot
@@ -40,6 +41,9 @@ class ClosedForm(Controller):
             an optional level 3 holds one :class:`JointImpedance`.
         law: one of :data:`LAWS`.
         rank_rtol: relative rank threshold of the pseudo-inverses.
+        compiled: run ``"platt"`` in the fused kernel (:func:`wbqp._kernels.tick_platt`, Eq. 15
+            on compiled task rows); ``False`` evaluates :mod:`wbqp.laws` on the tasks' numpy
+            rows (the reference the tests compare it with).
 
     Raises:
         InvalidStackError: the stack does not have that shape, or the law needs passive
@@ -47,7 +51,13 @@ class ClosedForm(Controller):
     """
 
     def __init__(
-        self, robot: Robot, stack: Stack, law: Law = "platt", *, rank_rtol: float = RANK_RTOL
+        self,
+        robot: Robot,
+        stack: Stack,
+        law: Law = "platt",
+        *,
+        rank_rtol: float = RANK_RTOL,
+        compiled: bool = True,
     ) -> None:
         if law not in LAWS:
             raise InvalidStackError(f"unknown law {law!r}; choose one of {', '.join(LAWS)}")
@@ -80,6 +90,14 @@ class ClosedForm(Controller):
                 )
         self.uses_force_feedback = law in ("platt", "sentis_khatib")
         self.qdd: np.ndarray | None = None
+        # Eq. 18 runs in the fused kernel (wbqp._tick) when every task type has one.
+        self._fused = (
+            FusedTick(robot, stack, (), self.state)
+            if compiled and law == "platt" and supported(stack, ())
+            else None
+        )
+        if self._fused is not None:
+            self.state.M, self.state.eta = self._fused.M, self._fused.eta
 
     def compute(self, q: Any, v: Any, wrenches: Wrenches | None = None) -> np.ndarray:
         """Actuator torques ``tau_a`` (nv,) of the chosen law.
@@ -87,6 +105,14 @@ class ClosedForm(Controller):
         ``wrenches`` are used by ``"platt"`` and ``"sentis_khatib"`` (force feedback) and
         ignored by the passive laws, which need no force sensing.
         """
+        fused = self._fused
+        if fused is not None:
+            self._fused_begin(fused, q, v, wrenches)
+            code = fused.platt(self.rank_rtol, len(self.stack) == 3)
+            if code:
+                self._kernel_failure(code)
+            self.qdd = fused.qdd.copy()
+            return fused.tau.copy()
         w6, tau_ext = self._begin(q, v, wrenches if self.uses_force_feedback else None)
         rows = self.level_rows(w6)
         l1, l2 = rows[0], rows[1]

@@ -8,7 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InvalidStackError, InvalidStateError, ModelError
+from ._params import vector_state
+from .errors import InvalidStackError, InvalidStateError, ModelError, SolverError
 from .model_state import ModelState
 from .robot import Robot
 from .stack import LevelRows, Stack
@@ -46,6 +47,7 @@ class Controller(ABC):
             for frame in task.frames:
                 self._frame_axes.setdefault(frame, set()).add(str(axes))
         self.tau_ext = np.zeros(robot.nv)
+        self._loads_set = False
 
     def _wrench6(self, frame: str, value: Any) -> np.ndarray:
         self.robot.frame_id(frame)
@@ -82,21 +84,65 @@ class Controller(ABC):
     ) -> tuple[dict[str, np.ndarray], np.ndarray]:
         """Validate the inputs, update the model quantities, return the loads and ``tau_ext``."""
         q, v = self.robot.check_state(q, v)
-        if wrenches is None:
-            w6: dict[str, np.ndarray] = {}
-        elif isinstance(wrenches, Mapping):
-            w6 = {str(k): self._wrench6(str(k), f) for k, f in wrenches.items()}
-        else:
-            raise InvalidStateError(
-                "wrenches must be a mapping frame name -> load, or None; "
-                f"got {type(wrenches).__name__}"
-            )
+        w6 = {} if wrenches is None else self._wrenches6(wrenches)
         self.state.update(q, v)
         tau_ext = self.tau_ext
         tau_ext[:] = 0.0
         for frame, f in w6.items():
             tau_ext += self.state.frame(frame).J_world.T @ f
         return w6, tau_ext
+
+    def _fused_begin(self, fused: Any, q: Any, v: Any, wrenches: Wrenches | None) -> np.ndarray:
+        """The fused path's start: validate, run the pinocchio calls, set targets and loads.
+
+        Returns ``tau_ext``.  A state that is already a float vector of the right size goes
+        straight to the kernel, which checks that it is finite.
+        """
+        robot = self.robot
+        if not (type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (robot.nq,)):
+            q = vector_state(q, robot.nq, "q")
+        if not (type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (robot.nv,)):
+            v = vector_state(v, robot.nv, "v")
+        if not fused.begin(q, v):
+            robot.check_state(q, v)  # raises, naming the non-finite entries
+        tau_ext = self.tau_ext
+        if wrenches:
+            w6 = self._wrenches6(wrenches)
+            tau_ext[:] = 0.0
+            for frame, f in w6.items():
+                tau_ext += self.state.frame(frame).J_world.T @ f
+            fused.prepare(w6, tau_ext)
+            self._loads_set = True
+        else:
+            if wrenches is not None and not isinstance(wrenches, Mapping):
+                self._wrenches6(wrenches)  # raises
+            if self._loads_set:
+                tau_ext[:] = 0.0
+                self._loads_set = False
+            fused.prepare(None, None)
+        return tau_ext
+
+    def _kernel_failure(self, code: int) -> None:
+        """Raise the error of a failed fused tick (``wbqp._kernels.tick_rows`` codes)."""
+        if code == 2:
+            raise ModelError(
+                "the mass matrix is not positive definite at this state: check the model's "
+                "masses and inertias (every moving body needs mass and a PD inertia)"
+            )
+        raise SolverError(
+            "the task rows are not finite at this state (a gain, target or load too large?); "
+            "no torque returned",
+            solver="kernel",
+            status="non-finite",
+        )
+
+    def _wrenches6(self, wrenches: Any) -> dict[str, np.ndarray]:
+        if not isinstance(wrenches, Mapping):
+            raise InvalidStateError(
+                "wrenches must be a mapping frame name -> load, or None; "
+                f"got {type(wrenches).__name__}"
+            )
+        return {str(k): self._wrench6(str(k), f) for k, f in wrenches.items()}
 
     def level_rows(self, wrenches: Mapping[str, np.ndarray]) -> list[LevelRows]:
         """Every level's rows at the current tick (after ``_begin``)."""

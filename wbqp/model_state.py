@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ._kernels import symmetrize_upper
 from .robot import Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -32,10 +33,10 @@ class FrameQuantities:
 class ModelState:
     """The model quantities of one control tick.
 
-    After :meth:`update`, ``M`` (symmetric mass matrix), ``M_inv``, ``eta``
-    (Coriolis, centrifugal and gravity torques, ``pin.nonLinearEffects``) are
-    filled; frame quantities are computed on first request and cached until the
-    next update, so a frame used by several tasks is computed once.
+    After :meth:`update`, ``M`` (symmetric mass matrix) and ``eta`` (Coriolis,
+    centrifugal and gravity torques, ``pin.nonLinearEffects``) are filled; ``M_inv``
+    and the frame quantities are computed on first request and cached until the next
+    update, so a frame used by several tasks is computed once.
     """
 
     def __init__(self, robot: Robot) -> None:
@@ -45,10 +46,10 @@ class ModelState:
         self.q = np.zeros(robot.nq)
         self.v = np.zeros(robot.nv)
         self.M = np.zeros((robot.nv, robot.nv))
-        self.M_inv = np.zeros((robot.nv, robot.nv))
+        self._M_inv = np.zeros((robot.nv, robot.nv))
+        self._M_inv_valid = False
         self.eta = np.zeros(robot.nv)
         self._zero_a = np.zeros(robot.nv)
-        self._lower = np.tril_indices(robot.nv, -1)
         self._frames: dict[str, FrameQuantities] = {}
         self.tick = 0
 
@@ -57,20 +58,30 @@ class ModelState:
         model, data = self.model, self.data
         self.q[:] = q
         self.v[:] = v
-        # crba and computeMinverse fill only the upper triangle: mirror it.
+        # crba fills only the upper triangle: mirror it.
         pin.crba(model, data, q)
-        self.M[:] = data.M
-        self.M[self._lower] = self.M.T[self._lower]
-        pin.computeMinverse(model, data, q)
-        self.M_inv[:] = data.Minv
-        self.M_inv[self._lower] = self.M_inv.T[self._lower]
+        symmetrize_upper(data.M, self.M)
         self.eta[:] = pin.nonLinearEffects(model, data, q, v)
         # Last, so that data.oMi, data.v and data.a describe (q, v, qdd = 0).
         pin.forwardKinematics(model, data, q, v, self._zero_a)
         pin.computeJointJacobians(model, data)
         pin.updateFramePlacements(model, data)
+        self.mark_updated()
+
+    def mark_updated(self) -> None:
+        """Forget the cached quantities of the previous tick (after the pinocchio calls)."""
         self._frames.clear()
+        self._M_inv_valid = False
         self.tick += 1
+
+    @property
+    def M_inv(self) -> np.ndarray:
+        """``M^-1`` (symmetric; ``pin.computeMinverse``, computed on first use in a tick)."""
+        if not self._M_inv_valid:
+            pin.computeMinverse(self.model, self.data, self.q)
+            symmetrize_upper(self.data.Minv, self._M_inv)
+            self._M_inv_valid = True
+        return self._M_inv
 
     def frame(self, name: str) -> FrameQuantities:
         """Pose, Jacobian, twist and drift of a frame (computed once per tick)."""
@@ -78,7 +89,8 @@ class ModelState:
         if fq is None:
             fid = self.robot.frame_id(name)
             model, data = self.model, self.data
-            J = pin.getFrameJacobian(model, data, fid, _LWA)
+            # (a 6-vector when nv = 1: eigenpy returns column vectors as 1-D arrays)
+            J = pin.getFrameJacobian(model, data, fid, _LWA).reshape(6, self.robot.nv)
             fq = FrameQuantities(
                 pose=data.oMf[fid].copy(),
                 J_world=J,

@@ -54,6 +54,8 @@ class Task(ABC):
 
     #: A short name used in reports and error messages.
     name: str
+    #: Bumped whenever a parameter or the target changes (compiled paths repack then).
+    _version: int = 0
 
     @property
     @abstractmethod

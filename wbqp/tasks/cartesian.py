@@ -8,7 +8,7 @@ from typing import Any, Literal
 import numpy as np
 import pinocchio as pin
 
-from .._params import matrix_param
+from .._params import frozen, matrix_param
 from ..errors import InvalidTaskError
 from ..model_state import ModelState
 from ..robot import Robot
@@ -79,8 +79,8 @@ class CartesianImpedance(Task):
         self._sel = _SLICES[axes]
         self._dim = 6 if axes == "pose" else 3
         self.name = name or f"{frame}:{axes}"
-        self.K = matrix_param(K, self._dim, f"{self.name}: K")
-        self.B = matrix_param(B, self._dim, f"{self.name}: B")
+        self.K = K
+        self.B = B
         if isinstance(inertia, str):
             if inertia != "passive":
                 raise InvalidTaskError(
@@ -91,17 +91,7 @@ class CartesianImpedance(Task):
         else:
             self.inertia = matrix_param(inertia, self._dim, f"{self.name}: inertia", definite=True)
             self._omega_inv = np.linalg.inv(self.inertia)
-        if W is None:
-            self.W: np.ndarray | str = np.eye(self._dim)
-        elif isinstance(W, str):
-            if W != "passive":
-                raise InvalidTaskError(
-                    f"{self.name}: W must be None, 'passive' or an SPD matrix; got {W!r}"
-                )
-            self.W = "passive"
-        else:
-            self.W = matrix_param(W, self._dim, f"{self.name}: W", definite=True)
-        self.W_passive = isinstance(self.W, str)
+        self.W = W
         self._no_force = np.zeros(self._dim)
         self._no_force.flags.writeable = False
         self._target: pin.SE3 | None = None
@@ -111,6 +101,47 @@ class CartesianImpedance(Task):
     @property
     def dim(self) -> int:
         return self._dim
+
+    @property
+    def K(self) -> np.ndarray:
+        """Stiffness (m x m, read-only array); assign a scalar, vector or matrix to change it."""
+        return self._K
+
+    @K.setter
+    def K(self, value: Any) -> None:
+        self._K = frozen(matrix_param(value, self._dim, f"{self.name}: K"))
+        self._version += 1
+
+    @property
+    def B(self) -> np.ndarray:
+        """Damping (m x m, read-only array); assign a scalar, vector or matrix to change it."""
+        return self._B
+
+    @B.setter
+    def B(self, value: Any) -> None:
+        self._B = frozen(matrix_param(value, self._dim, f"{self.name}: B"))
+        self._version += 1
+
+    @property
+    def W(self) -> np.ndarray | str:
+        """The level weight: an SPD matrix (read-only array) or ``"passive"``; assignable."""
+        return self._W
+
+    @W.setter
+    def W(self, value: Any) -> None:
+        if value is None:
+            W: np.ndarray | str = frozen(np.eye(self._dim))
+        elif isinstance(value, str):
+            if value != "passive":
+                raise InvalidTaskError(
+                    f"{self.name}: W must be None, 'passive' or an SPD matrix; got {value!r}"
+                )
+            W = "passive"
+        else:
+            W = frozen(matrix_param(value, self._dim, f"{self.name}: W", definite=True))
+        self._W = W
+        self.W_passive = isinstance(W, str)
+        self._version += 1
 
     @property
     def frames(self) -> tuple[str, ...]:
@@ -133,6 +164,7 @@ class CartesianImpedance(Task):
         """
         new = self._parse_target(target)
         self._target = new
+        self._version += 1
 
     def _parse_target(self, target: Any) -> pin.SE3:
         where = f"{self.name}: target"
@@ -185,6 +217,7 @@ class CartesianImpedance(Task):
         fq = state.frame(self.frame)
         if self._target is None:
             self._target = fq.pose.copy()
+            self._version += 1
         sel = self._sel
         J = fq.J_world[sel]
         drift = fq.drift_world[sel]

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .._params import matrix_param, vector_state
+from .._params import frozen, matrix_param, vector_state
 from ..errors import InvalidStateError, InvalidTaskError
 from ..model_state import ModelState
 from ..robot import Robot
@@ -78,6 +78,60 @@ class JointImpedance(Task):
     def dim(self) -> int:
         return self._nv
 
+    def _bound(self, what: str) -> Robot:
+        if self._robot is None:
+            raise InvalidTaskError(
+                f"{self.name}: {what} is sized by the robot; it is known once a controller has "
+                "bound the task"
+            )
+        return self._robot
+
+    @property
+    def K(self) -> np.ndarray:
+        """Joint stiffness (nv x nv, read-only array); assign a scalar, vector or matrix."""
+        self._bound("K")
+        return self._K
+
+    @K.setter
+    def K(self, value: Any) -> None:
+        raw = _check_raw(value, f"{self.name}: K")
+        if self._robot is not None:
+            self._K = frozen(matrix_param(raw, self._nv, f"{self.name}: K"))
+        self._K_raw = raw
+        self._version += 1
+
+    @property
+    def B(self) -> np.ndarray:
+        """Joint damping (nv x nv, read-only array); assign a scalar, vector or matrix."""
+        self._bound("B")
+        return self._B
+
+    @B.setter
+    def B(self, value: Any) -> None:
+        raw = _check_raw(value, f"{self.name}: B")
+        if self._robot is not None:
+            self._B = frozen(matrix_param(raw, self._nv, f"{self.name}: B"))
+        self._B_raw = raw
+        self._version += 1
+
+    @property
+    def W(self) -> np.ndarray:
+        """The level weight (nv x nv SPD, read-only array); assign ``None`` or an SPD value."""
+        self._bound("W")
+        return self._W
+
+    @W.setter
+    def W(self, value: Any) -> None:
+        raw = None if value is None else _check_raw(value, f"{self.name}: W")
+        if self._robot is not None:
+            self._W = frozen(
+                np.eye(self._nv)
+                if raw is None
+                else matrix_param(raw, self._nv, f"{self.name}: W", definite=True)
+            )
+        self._W_raw = raw
+        self._version += 1
+
     @property
     def target(self) -> np.ndarray | None:
         """The reference configuration (``None`` until latched or set)."""
@@ -85,8 +139,8 @@ class JointImpedance(Task):
 
     def bind(self, robot: Robot) -> None:
         nv = robot.nv
-        self.K = matrix_param(self._K_raw, nv, f"{self.name}: K")
-        self.B = matrix_param(self._B_raw, nv, f"{self.name}: B")
+        self._K = frozen(matrix_param(self._K_raw, nv, f"{self.name}: K"))
+        self._B = frozen(matrix_param(self._B_raw, nv, f"{self.name}: B"))
         if self._inertia_raw is None:
             self._omega_inv: np.ndarray | None = np.eye(nv)
         elif isinstance(self._inertia_raw, str):
@@ -94,7 +148,7 @@ class JointImpedance(Task):
         else:
             inertia = matrix_param(self._inertia_raw, nv, f"{self.name}: inertia", definite=True)
             self._omega_inv = np.linalg.inv(inertia)
-        self.W = (
+        self._W = frozen(
             np.eye(nv)
             if self._W_raw is None
             else matrix_param(self._W_raw, nv, f"{self.name}: W", definite=True)
@@ -119,10 +173,12 @@ class JointImpedance(Task):
         except InvalidStateError as exc:
             raise InvalidTaskError(str(exc)) from None
         self._target = q_ref
+        self._version += 1
 
     def rows(self, state: ModelState, wrenches: Mapping[str, np.ndarray]) -> TaskRows:
         if self._target is None:
             self._target = state.q.copy()
+            self._version += 1
         err = -pin.difference(state.model, state.q, self._target)  # q - q_ref
         f_star = self.B @ state.v + self.K @ err
         omega_inv = state.M_inv if self._omega_inv is None else self._omega_inv

@@ -1,0 +1,366 @@
+"""The fused per-tick path: the stack's rows, weights and hard-constraint check in one kernel.
+
+A task turns a robot state into the rows ``(J, a, W)`` of its level (``Task.rows``), and a
+constraint into linear inequalities (``Constraint.inequalities``); those methods are the
+reference definitions.  For the shipped task and constraint types, :class:`FusedTick`
+packs their parameters once into a flat workspace and computes the same quantities every
+tick in compiled code (:mod:`wbqp._kernels`): the rows of every task, the weighted rows
+``F J``, ``F a`` (``F^T F = W``), the unconstrained cascade or the closed form of Eq. 15,
+the torque, and the smallest relative slack of the hard rows.  Python does only the
+pinocchio calls (mass matrix, nonlinear effects, kinematics, frame poses and drifts) and
+copies no array that the kernel can read in place.
+
+Stacks or constraints of other types (user subclasses) run on the general path; the tests
+hold the two paths to each other.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from . import _kernels as K
+from .constraints.base import Constraint
+from .constraints.joint_limits import (
+    JointAccelerationLimits,
+    JointPositionLimits,
+    JointVelocityLimits,
+)
+from .constraints.torque import TorqueLimits
+from .model_state import ModelState
+from .robot import Robot
+from .stack import Stack
+from .tasks.cartesian import CartesianImpedance
+from .tasks.joint import JointImpedance
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_SEL0 = {"pose": 0, "position": 0, "orientation": 3}
+
+
+def supported(stack: Stack, constraints: Sequence[Constraint]) -> bool:
+    """Whether every task and constraint has a fused implementation (exact types only:
+    a subclass may redefine its rows)."""
+    if not all(type(t) in (CartesianImpedance, JointImpedance) for t in stack.tasks):
+        return False
+    kinds = [type(c) for c in constraints]
+    if kinds.count(TorqueLimits) > 1:
+        return False
+    allowed = (TorqueLimits, JointVelocityLimits, JointPositionLimits, JointAccelerationLimits)
+    return all(k in allowed for k in kinds)
+
+
+def _weight_factor(W: np.ndarray) -> np.ndarray:
+    """``F`` with ``F^T F = W``: ``L^T`` of the Cholesky factor ``W = L L^T``."""
+    return np.linalg.cholesky(W).T
+
+
+class FusedTick:
+    """The workspace and the per-tick calls of the fused path (see the module docstring).
+
+    Attributes (views into the workspace, valid after :meth:`run`):
+        M, eta: the symmetric mass matrix and nonlinear effects (shared with ``state``).
+        Bw, cw: the weighted rows ``F J`` and ``F a`` of all levels, level by level.
+        J, a: the unweighted task rows.
+        qdd, tau: the solution and the torque.
+        breaks: level ``k`` owns rows ``breaks[k]:breaks[k+1]``.
+    """
+
+    def __init__(
+        self, robot: Robot, stack: Stack, constraints: Sequence[Constraint], state: ModelState
+    ) -> None:
+        self.robot, self.stack, self.state = robot, stack, state
+        model = robot.model
+        nv, nq = robot.nv, robot.nq
+        self.tasks: list[CartesianImpedance | JointImpedance] = [
+            task for task in stack.tasks if isinstance(task, (CartesianImpedance, JointImpedance))
+        ]
+        if len(self.tasks) != len(stack.tasks):
+            raise TypeError("FusedTick: the stack has task types without a fused kernel")
+        frames: list[str] = []
+        for task in self.tasks:
+            if isinstance(task, CartesianImpedance) and task.frame not in frames:
+                frames.append(task.frame)
+        self.frame_ids = [robot.frame_id(f) for f in frames]
+        nf, nt = len(frames), len(self.tasks)
+        dims = [task.dim for task in self.tasks]
+        level_dims = [lvl.dim for lvl in stack]
+        mm = max([6, *dims])
+        mt = int(sum(dims))
+        ml = max(level_dims)
+        nlev = len(stack)
+        self.box: list[tuple[int, int, int, float, float, float, float]] = []
+        torque: TorqueLimits | None = None
+        for c in constraints:
+            if isinstance(c, TorqueLimits):
+                torque = c
+            elif isinstance(c, JointVelocityLimits):
+                self.box += [(K.BOX_VELOCITY, i, 0, c.v_max[i], 0.0, 0.0, c.dt) for i in range(nv)]
+            elif isinstance(c, JointPositionLimits):
+                self.box += [
+                    (K.BOX_POSITION, int(iv), int(iq), lo, hi, A, c.dt)
+                    for iv, iq, lo, hi, A in zip(c._iv, c._iq, c.q_min, c.q_max, c._A, strict=True)
+                ]
+            elif isinstance(c, JointAccelerationLimits):
+                self.box += [
+                    (K.BOX_ACCELERATION, i, 0, c.a_max[i], 0.0, 0.0, 1.0) for i in range(nv)
+                ]
+        nb = len(self.box)
+        shapes: dict[int, tuple[int, ...]] = {
+            K.F_M: (nv, nv),
+            K.F_LM: (nv, nv),
+            K.F_ETA: (nv,),
+            K.F_JF: (nf, 6, nv),
+            K.F_FH: (nf, 4, 4),
+            K.F_FD: (nf, 6),
+            K.F_FMASK: (nf, nv),
+            K.F_K: (nt, mm, mm),
+            K.F_B: (nt, mm, mm),
+            K.F_OI: (nt, mm, mm),
+            K.F_FW: (nt, mm, mm),
+            K.F_TP: (nt, 3),
+            K.F_TR: (nt, 3, 3),
+            K.F_QREF: (nt, nq),
+            K.F_J: (mt, nv),
+            K.F_A: (mt,),
+            K.F_BW: (mt, nv),
+            K.F_CW: (mt,),
+            K.F_ERR: (mt,),
+            K.F_FORCE: (mt,),
+            K.F_TEXT: (nv,),
+            K.F_X: (nv,),
+            K.F_P: (nv, nv),
+            K.F_AW: (ml, nv),
+            K.F_WT: (nv, ml),
+            K.F_V: (ml, ml),
+            K.F_S: (ml,),
+            K.F_SM: (mm, mm),
+            K.F_XM: (nv, mm),
+            K.F_T1: (max(mm, nv),),
+            K.F_T2: (max(mm, nv),),
+            K.F_T3: (max(mm, nv),),
+            K.F_RES: (nlev + 1,),
+            K.F_TMIN: (nv,),
+            K.F_TMAX: (nv,),
+            K.F_BOXF: (nb, 4),
+            K.F_TAU: (nv,),
+            K.F_OUT: (4,),
+            K.F_P1: (nv, ml),
+            K.F_P2: (nv, ml),
+            K.F_N1: (nv, nv),
+            K.F_N2: (nv, nv),
+            K.F_AN: (ml, nv),
+            K.F_T4: (nv,),
+            K.F_T5: (nv,),
+            K.F_RF: (mm, mm),
+            K.F_SMALL: (12,),
+        }
+        sizes = [int(np.prod(shapes[k])) for k in range(K.N_FLOAT_FIELDS)]
+        self.lay = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        self.fb = np.zeros(int(sum(sizes)) + 1)
+
+        def view(k: int) -> np.ndarray:
+            o = int(self.lay[k])
+            return self.fb[o : o + sizes[k]].reshape(shapes[k])
+
+        self.view = view
+        # integer workspace: header, then the task table, breaks, rank, freedom, identity, box
+        int_parts = {
+            K.I_TASKS: nt * K.TASK_COLS,
+            K.I_BREAKS: nlev + 1,
+            K.I_RANK: nlev,
+            K.I_FREEDOM: nlev,
+            K.I_IDENT: nlev,
+            K.I_BOXI: nb * 3,
+        }
+        total = K.N_INT_HEADER + sum(int_parts.values())
+        self.ib = np.zeros(total + 1, dtype=np.int64)
+        o = K.N_INT_HEADER
+        for k, n in int_parts.items():
+            self.ib[k] = o
+            o += n
+        ib = self.ib
+        ib[K.I_NV], ib[K.I_NQ], ib[K.I_NF], ib[K.I_NT] = nv, nq, nf, nt
+        ib[K.I_MM], ib[K.I_NLEV], ib[K.I_MT], ib[K.I_ML] = mm, nlev, mt, ml
+        ib[K.I_TORQUE], ib[K.I_NB], ib[K.I_QVEC] = torque is not None, nb, nq == nv
+
+        def iview(k: int, shape: tuple[int, ...]) -> np.ndarray:
+            o = int(ib[k])
+            return ib[o : o + int(np.prod(shape))].reshape(shape)
+
+        self.table = iview(K.I_TASKS, (nt, K.TASK_COLS))
+        self.breaks = iview(K.I_BREAKS, (nlev + 1,))
+        self.rank = iview(K.I_RANK, (nlev,))
+        self.freedom = iview(K.I_FREEDOM, (nlev,))
+        ident = iview(K.I_IDENT, (nlev,))
+        self.breaks[:] = np.concatenate([[0], np.cumsum(level_dims)])
+        # named views
+        self.M, self.eta = view(K.F_M), view(K.F_ETA)
+        self.J, self.a, self.Bw, self.cw = view(K.F_J), view(K.F_A), view(K.F_BW), view(K.F_CW)
+        self.err, self.force, self.tau_ext = view(K.F_ERR), view(K.F_FORCE), view(K.F_TEXT)
+        self.qdd, self.tau, self.out, self.res = (
+            view(K.F_X),
+            view(K.F_TAU),
+            view(K.F_OUT),
+            view(K.F_RES),
+        )
+        self.fH, self.fD = view(K.F_FH), view(K.F_FD)
+        self.Jf = view(K.F_JF)
+        # frame supports: joint columns that move each frame
+        fmask = view(K.F_FMASK)
+        for s, fid in enumerate(self.frame_ids):
+            parent = model.frames[fid].parentJoint
+            for j in model.supports[parent]:
+                if j == 0:
+                    continue
+                jm = model.joints[j]
+                fmask[s, jm.idx_v : jm.idx_v + jm.nv] = 1.0
+        # constraints
+        if torque is not None:
+            view(K.F_TMIN)[:] = torque.tau_min
+            view(K.F_TMAX)[:] = torque.tau_max
+        if nb:
+            bi = iview(K.I_BOXI, (nb, 3))
+            bf = view(K.F_BOXF)
+            for r, (kind, iv, iq, p0, p1, p2, dt) in enumerate(self.box):
+                bi[r] = (kind, iv, iq)
+                bf[r] = (p0, p1, p2, dt)
+        # task rows: static parts
+        row = 0
+        slot = {f: i for i, f in enumerate(frames)}
+        self._row0: list[int] = []
+        for t, task in enumerate(self.tasks):
+            tab = self.table[t]
+            tab[K.T_ROW0], tab[K.T_DIM] = row, task.dim
+            if isinstance(task, CartesianImpedance):
+                tab[K.T_KIND], tab[K.T_SLOT] = K.KIND_CARTESIAN, slot[task.frame]
+                tab[K.T_SEL0] = _SEL0[task.axes]
+            else:
+                tab[K.T_KIND] = K.KIND_JOINT
+                tab[K.T_ERRGIVEN] = nq != nv
+            self._row0.append(row)
+            row += task.dim
+        for k, lvl in enumerate(stack):
+            only = lvl.tasks[0] if len(lvl.tasks) == 1 else None
+            ident[k] = isinstance(only, JointImpedance) and bool(np.array_equal(only.W, np.eye(nv)))
+        self._versions = [-1] * nt
+        self._zero_a = np.zeros(nv)
+        self._loads = False
+        self._joint_gives_err = [
+            t for t, task in enumerate(self.tasks) if isinstance(task, JointImpedance) and nq != nv
+        ]
+
+    # -- parameters ---------------------------------------------------------------------------
+
+    def _pack(self, t: int) -> None:
+        """Copy task ``t``'s parameters into the workspace (at first use, and after a change)."""
+        task = self.tasks[t]
+        m = task.dim
+        tab = self.table[t]
+        for field, value in (
+            (K.F_K, task.K),
+            (K.F_B, task.B),
+        ):
+            self.view(field)[t, :m, :m] = value
+        if isinstance(task, CartesianImpedance):
+            tab[K.T_PINERT] = task.passive
+            if not task.passive:
+                self.view(K.F_OI)[t, :m, :m] = task._omega_inv
+            W = task.W
+            if isinstance(W, str):
+                tab[K.T_WKIND] = K.W_PASSIVE
+            elif np.array_equal(W, np.eye(m)):
+                tab[K.T_WKIND] = K.W_IDENTITY
+            else:
+                tab[K.T_WKIND] = K.W_FIXED
+                self.view(K.F_FW)[t, :m, :m] = _weight_factor(W)
+            target = task._target
+            if target is not None:
+                self.view(K.F_TP)[t] = target.translation
+                self.view(K.F_TR)[t] = target.rotation
+        else:
+            tab[K.T_PINERT] = task._omega_inv is None
+            if task._omega_inv is not None:
+                self.view(K.F_OI)[t, :m, :m] = task._omega_inv
+            if np.array_equal(task.W, np.eye(m)):
+                tab[K.T_WKIND] = K.W_IDENTITY
+            else:
+                tab[K.T_WKIND] = K.W_FIXED
+                self.view(K.F_FW)[t, :m, :m] = _weight_factor(task.W)
+            if task._target is not None:
+                self.view(K.F_QREF)[t] = task._target
+        self._versions[t] = task._version
+
+    # -- the tick -----------------------------------------------------------------------------
+
+    def begin(self, q: np.ndarray, v: np.ndarray) -> bool:
+        """Copy a finite state into ``state`` and make the pinocchio calls of the tick (the
+        kernel then symmetrises ``M`` and copies ``eta``).  ``False`` if ``q`` or ``v`` has a
+        non-finite entry (nothing computed)."""
+        st = self.state
+        if not K.copy_state(q, v, st.q, st.v):
+            return False
+        q, v = st.q, st.v
+        model, data = st.model, st.data
+        pin.crba(model, data, q)
+        pin.nonLinearEffects(model, data, q, v)
+        pin.forwardKinematics(model, data, q, v, self._zero_a)
+        pin.computeJointJacobians(model, data)
+        pin.updateFramePlacements(model, data)
+        st.mark_updated()
+        oMf = data.oMf
+        for s, fid in enumerate(self.frame_ids):
+            self.fH[s] = oMf[fid].homogeneous
+            self.fD[s] = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).vector
+        return True
+
+    def prepare(self, forces: dict[str, np.ndarray] | None, tau_ext: np.ndarray | None) -> None:
+        """Latch missing targets, repack changed parameters, set the measured loads."""
+        st = self.state
+        for t, task in enumerate(self.tasks):
+            if task._target is None:
+                if isinstance(task, CartesianImpedance):
+                    task._target = st.frame(task.frame).pose.copy()
+                else:
+                    task._target = st.q.copy()
+                task._version += 1
+            if task._version != self._versions[t]:
+                self._pack(t)
+        for t in self._joint_gives_err:
+            task = self.tasks[t]
+            r0 = self._row0[t]
+            self.err[r0 : r0 + task.dim] = -pin.difference(st.model, st.q, task._target)
+        if forces:
+            self.force[:] = 0.0
+            for t, task in enumerate(self.tasks):
+                if isinstance(task, CartesianImpedance) and task.frame in forces:
+                    r0 = self._row0[t]
+                    sel = task._sel
+                    self.force[r0 : r0 + task.dim] = forces[task.frame][sel]
+            self.tau_ext[:] = tau_ext
+            self._loads = True
+        elif self._loads:
+            self.force[:] = 0.0
+            self.tau_ext[:] = 0.0
+            self._loads = False
+
+    def _J(self) -> np.ndarray:
+        """pinocchio's joint Jacobians ``data.J`` (6 x nv; a 6-vector when nv = 1), no copy."""
+        J = self.state.data.J
+        return J if J.ndim == 2 else J.reshape(6, 1)
+
+    def cascade(self, rtol: float) -> int:
+        st = self.state
+        d = st.data
+        return int(
+            K.tick_cascade(self.fb, self.lay, self.ib, st.q, st.v, self._J(), d.M, d.nle, rtol)
+        )
+
+    def platt(self, rtol: float, has_beta: bool) -> int:
+        st, d = self.state, self.state.data
+        return int(
+            K.tick_platt(
+                self.fb, self.lay, self.ib, st.q, st.v, self._J(), d.M, d.nle, rtol, has_beta
+            )
+        )
