@@ -229,7 +229,9 @@ def test_torque_limit_kept_where_closed_form_exceeds_it(arm, solver):
     tau_max = np.full(arm.nv, 500.0)
     tau_max[j] = 0.5 * abs(tau_ref[j]) + 0.5 * abs(tau_1[j])
     assert abs(tau_ref[j]) > tau_max[j]  # the closed form violates it
-    cascade = wbqp.CascadeQP(arm, stack, [wbqp.TorqueLimits(arm, tau_max=tau_max)], solver=solver)
+    cascade = wbqp.CascadeQP(
+        arm, stack, [wbqp.TorqueLimits(arm, tau_max=tau_max)], solver=solver, active_set=False
+    )
     tau = cascade.compute(q, v)
     assert np.all(np.abs(tau) <= tau_max * (1 + 1e-6))
     assert any(f"[{arm.dof_names[j]}]" in a for a in cascade.last.active)
@@ -338,7 +340,7 @@ def test_unconverged_solver_is_an_error_not_an_answer(arm):
     j = int(np.argmax(np.abs(tau_1 - level1.state.eta)))
     tau_max = np.full(arm.nv, 200.0)
     tau_max[j] = abs(tau_1[j]) - 0.1 * abs(tau_1[j] - level1.state.eta[j])
-    c = wbqp.CascadeQP(arm, stack1, [wbqp.TorqueLimits(arm, tau_max=tau_max)])
+    c = wbqp.CascadeQP(arm, stack1, [wbqp.TorqueLimits(arm, tau_max=tau_max)], active_set=False)
     c._solvers = [_Broken() for _ in c._solvers]
     with pytest.raises(wbqp.SolverError) as info:
         c.compute(q, v)
@@ -352,8 +354,12 @@ def test_a_failed_lower_level_keeps_the_levels_above_and_says_so(arm):
     q, v, _ = arm_state(arm, 1)
     free = wbqp.CascadeQP(arm, paper_stack()).compute(q, v)
     tau_max = np.where(np.abs(free) > np.median(np.abs(free)), 0.6 * np.abs(free), 500.0)
-    c = wbqp.CascadeQP(arm, paper_stack(), [wbqp.TorqueLimits(arm, tau_max=tau_max)])
-    exact = wbqp.CascadeQP(arm, paper_stack(), [wbqp.TorqueLimits(arm, tau_max=tau_max)], "daqp")
+    c = wbqp.CascadeQP(
+        arm, paper_stack(), [wbqp.TorqueLimits(arm, tau_max=tau_max)], active_set=False
+    )
+    exact = wbqp.CascadeQP(
+        arm, paper_stack(), [wbqp.TorqueLimits(arm, tau_max=tau_max)], "daqp", active_set=False
+    )
     exact.compute(q, v)
     c._solvers = [c._solvers[0]] + [_Broken() for _ in c._solvers[1:]]
     tau = c.compute(q, v)
@@ -389,9 +395,9 @@ def test_an_unconverged_answer_is_used_only_when_certified(arm):
     free = wbqp.CascadeQP(arm, paper_stack()).compute(q, v)
     tight = np.where(np.abs(free) > np.median(np.abs(free)), 0.5 * np.abs(free), 500.0)
     limits = [wbqp.TorqueLimits(arm, tau_max=tight)]
-    hasty = wbqp.CascadeQP(arm, paper_stack(), limits)
+    hasty = wbqp.CascadeQP(arm, paper_stack(), limits, active_set=False)
     hasty._solvers = [_Hasty() for _ in hasty._solvers]
-    exact = wbqp.CascadeQP(arm, paper_stack(), limits, solver="daqp")
+    exact = wbqp.CascadeQP(arm, paper_stack(), limits, solver="daqp", active_set=False)
     tau = hasty.compute(q, v)
     assert hasty.last.active and not hasty.last.degraded
     assert rel_err(tau, exact.compute(q, v)) < 1e-9
@@ -415,7 +421,7 @@ def test_tight_limits_torque_within_limits_or_clear_error(arm, solver, seed, spe
         wbqp.JointVelocityLimits(arm, dt=1e-3, v_max=10.0),
         wbqp.JointPositionLimits(arm, dt=1e-3, max_deceleration=50.0),
     ]
-    cascade = wbqp.CascadeQP(arm, paper_stack(), constraints, solver=solver)
+    cascade = wbqp.CascadeQP(arm, paper_stack(), constraints, solver=solver, active_set=False)
     try:
         tau = cascade.compute(q, v)
     except wbqp.WBQPError:
@@ -435,8 +441,10 @@ def test_backends_agree_when_limits_are_active(arm, solver):
     for seed in range(12):
         q, v, _ = arm_state(arm, seed)
         stack = paper_stack(posture=bool(seed % 2))
-        ref = wbqp.CascadeQP(arm, stack, [wbqp.TorqueLimits(arm)], solver="daqp")
-        other = wbqp.CascadeQP(arm, stack, [wbqp.TorqueLimits(arm)], solver=solver)
+        ref = wbqp.CascadeQP(arm, stack, [wbqp.TorqueLimits(arm)], solver="daqp", active_set=False)
+        other = wbqp.CascadeQP(
+            arm, stack, [wbqp.TorqueLimits(arm)], solver=solver, active_set=False
+        )
         tau_ref, tau = ref.compute(q, v), other.compute(q, v)
         if ref.last.active:
             agree += 1
@@ -469,11 +477,11 @@ def test_generic_qpsolvers_fallback_gives_the_same_answer(arm):
     free = wbqp.CascadeQP(arm, paper_stack()).compute(q, v)
     tight = np.where(np.abs(free) > np.median(np.abs(free)), 0.5 * np.abs(free), 500.0)
     limits = [wbqp.TorqueLimits(arm, tau_max=tight)]
-    exact = wbqp.CascadeQP(arm, paper_stack(), limits, solver="daqp")
+    exact = wbqp.CascadeQP(arm, paper_stack(), limits, solver="daqp", active_set=False)
     tau_ref = exact.compute(q, v)
     assert exact.last.active
     for name in ("proxqp", "osqp"):
-        c = wbqp.CascadeQP(arm, paper_stack(), limits)
+        c = wbqp.CascadeQP(arm, paper_stack(), limits, active_set=False)
         c._solvers = [QpsolversSolver(name) for _ in c._solvers]
         assert rel_err(c.compute(q, v), tau_ref) < 1e-6, name
         assert not c.last.degraded
@@ -488,7 +496,7 @@ def test_screened_rows_give_the_all_rows_answer(arm, solver):
         free = wbqp.CascadeQP(arm, paper_stack()).compute(q, v)
         tight = np.where(np.abs(free) > np.median(np.abs(free)), 0.6 * np.abs(free), 500.0)
         limits = [wbqp.TorqueLimits(arm, tau_max=tight), *wide_limits(arm)[1:]]
-        c = wbqp.CascadeQP(arm, paper_stack(), limits, solver=solver)
+        c = wbqp.CascadeQP(arm, paper_stack(), limits, solver=solver, active_set=False)
         c.compute(q, v)
         if not c.last.active:
             continue

@@ -46,8 +46,16 @@ def test_kernel_matches_the_svd_cascade(seed, n, levels):
     ws = [np.zeros((m_max, n)), np.zeros((n, m_max)), np.zeros((m_max, m_max)), np.zeros(m_max)]
     rank, freedom = np.zeros(levels, dtype=np.int64), np.zeros(levels, dtype=np.int64)
     identity = np.zeros(levels, dtype=np.int64)
-    free = lexicographic_ls(B, c, breaks, 1e-9, x, P, *ws, rank, freedom, identity)
+    Ps = np.zeros((levels + 1, n, n))
+    free = lexicographic_ls(B, c, breaks, 1e-9, x, P, *ws, rank, freedom, identity, Ps, True)
     x_ref, ranks_ref, free_ref = svd_reference(B, c, breaks)
+    # the saved projectors: onto the null space of the levels above each level
+    for k in range(levels + 1):
+        assert abs(np.trace(Ps[k]) - (freedom[k] if k < levels else free)) < 1e-9
+        np.testing.assert_allclose(Ps[k] @ Ps[k], Ps[k], atol=1e-9)
+        if k:
+            above = B[: breaks[k]]
+            assert np.abs(above @ Ps[k]).max() <= 1e-8 * max(1.0, np.abs(above).max())
     assert list(rank) == ranks_ref
     assert free == free_ref
     scale = max(1.0, np.linalg.norm(x_ref))
@@ -68,7 +76,18 @@ def test_identity_level_shortcut(seed, n):
     ws = [np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n)]
     rank, freedom = np.zeros(2, dtype=np.int64), np.zeros(2, dtype=np.int64)
     free = lexicographic_ls(
-        B, c, breaks, 1e-9, x, P, *ws, rank, freedom, np.array([0, 1], dtype=np.int64)
+        B,
+        c,
+        breaks,
+        1e-9,
+        x,
+        P,
+        *ws,
+        rank,
+        freedom,
+        np.array([0, 1], dtype=np.int64),
+        np.zeros((1, 1, 1)),
+        False,
     )
     x_ref, ranks_ref, free_ref = svd_reference(B, c, breaks)
     assert free == free_ref == 0 and list(rank) == ranks_ref

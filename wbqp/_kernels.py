@@ -79,6 +79,8 @@ def lexicographic_ls(
     rank: np.ndarray,
     freedom: np.ndarray,
     identity: np.ndarray,
+    Ps: np.ndarray,
+    save: bool,
 ) -> int:
     """The unconstrained cascade: ``x`` = the lexicographic minimum-norm solution.
 
@@ -90,6 +92,8 @@ def lexicographic_ls(
         rank, freedom: per level, its rank and the dimension left to it by the levels above.
         identity: per level, 1 if its rows are the identity (a joint task with W = I): then
             the step is ``P (c - x)`` and nothing is left free (no SVD needed).
+        Ps, save: with ``save``, ``Ps[k]`` receives the projector onto the null space of the
+            levels above level ``k`` (``Ps[nlev]``: of every level); shape (nlev+1, n, n).
 
     Returns the dimension left free after the last level.
     """
@@ -99,7 +103,10 @@ def lexicographic_ls(
         for j in range(n):
             P[i, j] = 1.0 if i == j else 0.0
     free = n
-    for k in range(breaks.shape[0] - 1):
+    nlev = breaks.shape[0] - 1
+    for k in range(nlev):
+        if save:
+            Ps[k, :, :] = P
         r0 = breaks[k]
         m = breaks[k + 1] - r0
         freedom[k] = free
@@ -154,6 +161,8 @@ def lexicographic_ls(
                 for b in range(n):
                     P[a, b] -= wa * Wt[b, j]
         free -= rank[k]
+    if save:
+        Ps[nlev, :, :] = P
     return free
 
 
@@ -212,13 +221,31 @@ F_T4 = 43  # nv
 F_T5 = 44  # nv
 F_RF = 45  # mm x mm, Cholesky factor of a passive weight's inverse
 F_SMALL = 46  # 12: a 3 x 3 rotation and a 3-vector
-N_FLOAT_FIELDS = 47
+F_LB = 47  # nr, lower bounds of the hard rows on qdd (torque rows, then box rows)
+F_UB = 48  # nr
+F_CXA = 49  # nr, C qdd
+F_PS = 50  # (nlev + 1) x nv x nv, null-space projectors of the levels above each level
+F_AUGB = 51  # (nv + mt) x nv, the active rows on top of the weighted task rows
+F_AUGC = 52  # nv + mt
+F_G = 53  # nv
+F_QG = 54  # nv
+F_QC = 55  # nv x nv, rows (Q C_j)^T of the active rows
+F_W2 = 56  # nv x nv
+F_V2 = 57  # nv x nv
+F_S2 = 58  # nv
+F_WS = 59  # nv, multipliers of the active rows
+F_AWA = 60  # ma x nv, ma = max(ml, nv)
+F_WTA = 61  # nv x ma
+F_VA = 62  # ma x ma
+F_SA = 63  # ma
+N_FLOAT_FIELDS = 64
 
 # Integer header of ``ib``
-I_NV, I_NQ, I_NF, I_NT, I_MM, I_NLEV, I_MT, I_TORQUE, I_NB, I_QVEC, I_ML = range(11)
+I_NV, I_NQ, I_NF, I_NT, I_MM, I_NLEV, I_MT, I_TORQUE, I_NB, I_QVEC, I_ML, I_NS, I_ITER = range(13)
 # offsets (in ib) of the integer arrays
 I_TASKS, I_BREAKS, I_RANK, I_FREEDOM, I_IDENT, I_BOXI = range(16, 22)
-N_INT_HEADER = 24
+I_ACT, I_SIDE, I_ABRK, I_ARANK, I_AFREE, I_AIDENT = range(22, 28)
+N_INT_HEADER = 32
 # columns of the task table
 T_KIND, T_SLOT, T_SEL0, T_DIM, T_PINERT, T_WKIND, T_ROW0, T_ERRGIVEN = range(8)
 TASK_COLS = 8
@@ -517,7 +544,7 @@ def tick_rows(fb, lay, ib, q, v, Jj, Mu, nle) -> int:  # type: ignore[no-untyped
             tr = 0.0
             for i in range(m):
                 tr += S[i, i]
-            d = _PASSIVE_D * max(tr, 1e-300)
+            d = _PASSIVE_D * max(tr, 1e-290)  # as weight_matrix: 1/d stays finite
             for i in range(m):
                 S[i, i] += d
             if not cholesky(S, m, Rf):
@@ -540,41 +567,23 @@ def tick_rows(fb, lay, ib, q, v, Jj, Mu, nle) -> int:  # type: ignore[no-untyped
 
 
 @njit(cache=True)
-def _torque_and_slack(fb, lay, ib, q, v) -> None:  # type: ignore[no-untyped-def]
-    """``tau = M qdd + eta - tau_ext`` and the smallest relative slack of the hard rows.
-
-    Writes ``out[0]`` = the smallest slack (``+inf`` with no rows; the relative violation
-    of ``CascadeQP`` with the sign flipped) and ``out[1]`` = that row's index (torque rows
-    first, then the box rows in their order).
-    """
+def _bounds(fb, lay, ib, q, v) -> None:  # type: ignore[no-untyped-def]
+    """The hard rows' bounds on ``qdd`` (``F_LB``, ``F_UB``): torque rows ``M qdd`` first, then
+    the box rows ``qdd[iv]`` (velocity, position-viability and acceleration limits), each
+    with the formula of its constraint class; missing sides are +-1e300."""
     nv, nb = ib[I_NV], ib[I_NB]
-    M = _f2(fb, lay, F_M, nv, nv)
     eta = _f1(fb, lay, F_ETA, nv)
     text = _f1(fb, lay, F_TEXT, nv)
-    x = _f1(fb, lay, F_X, nv)
-    tau = _f1(fb, lay, F_TAU, nv)
-    out = _f1(fb, lay, F_OUT, 4)
-    Mx = _f1(fb, lay, F_T4, nv)
-    for i in range(nv):
-        acc = 0.0
-        for j in range(nv):
-            acc += M[i, j] * x[j]
-        Mx[i] = acc
-        tau[i] = acc + eta[i] - text[i]
-    best = np.inf
-    where = -1.0
-    if ib[I_TORQUE]:
+    nt = nv if ib[I_TORQUE] else 0
+    LB = _f1(fb, lay, F_LB, nt + nb)
+    UB = _f1(fb, lay, F_UB, nt + nb)
+    if nt:
         tmin = _f1(fb, lay, F_TMIN, nv)
         tmax = _f1(fb, lay, F_TMAX, nv)
         for i in range(nv):
             off = text[i] - eta[i]
-            ub = min(_NO_BOUND, max(-_NO_BOUND, tmax[i] + off))
-            lb = min(_NO_BOUND, max(-_NO_BOUND, tmin[i] + off))
-            sl = min((ub - Mx[i]) / (1.0 + abs(ub)), (Mx[i] - lb) / (1.0 + abs(lb)))
-            if sl < best:
-                best = sl
-                where = i
-    base = nv if ib[I_TORQUE] else 0
+            UB[i] = min(_NO_BOUND, max(-_NO_BOUND, tmax[i] + off))
+            LB[i] = min(_NO_BOUND, max(-_NO_BOUND, tmin[i] + off))
     if nb:
         bi = _i2(ib, I_BOXI, nb, 3)
         bf = _f2(fb, lay, F_BOXF, nb, 4)
@@ -591,13 +600,76 @@ def _torque_and_slack(fb, lay, ib, q, v) -> None:  # type: ignore[no-untyped-def
             else:
                 lb = -bf[r, 0]
                 ub = bf[r, 0]
-            lb = min(_NO_BOUND, max(-_NO_BOUND, lb))
-            ub = min(_NO_BOUND, max(-_NO_BOUND, ub))
-            xi = x[iv]
-            sl = min((ub - xi) / (1.0 + abs(ub)), (xi - lb) / (1.0 + abs(lb)))
-            if sl < best:
-                best = sl
-                where = base + r
+            LB[nt + r] = min(_NO_BOUND, max(-_NO_BOUND, lb))
+            UB[nt + r] = min(_NO_BOUND, max(-_NO_BOUND, ub))
+
+
+@njit(cache=True)
+def _row_values(fb, lay, ib, x, out) -> None:  # type: ignore[no-untyped-def]
+    """``out = C x`` for every hard row (torque rows ``M x``, box rows ``x[iv]``)."""
+    nv, nb = ib[I_NV], ib[I_NB]
+    M = _f2(fb, lay, F_M, nv, nv)
+    nt = nv if ib[I_TORQUE] else 0
+    for i in range(nt):
+        acc = 0.0
+        for j in range(nv):
+            acc += M[i, j] * x[j]
+        out[i] = acc
+    if nb:
+        bi = _i2(ib, I_BOXI, nb, 3)
+        for r in range(nb):
+            out[nt + r] = x[bi[r, 1]]
+
+
+@njit(cache=True)
+def _row_into(fb, lay, ib, j, out) -> None:  # type: ignore[no-untyped-def]
+    """``out`` = hard row ``j`` (a row of ``M``, or a unit vector)."""
+    nv = ib[I_NV]
+    nt = nv if ib[I_TORQUE] else 0
+    if j < nt:
+        M = _f2(fb, lay, F_M, nv, nv)
+        for i in range(nv):
+            out[i] = M[j, i]
+    else:
+        bi = _i2(ib, I_BOXI, ib[I_NB], 3)
+        for i in range(nv):
+            out[i] = 0.0
+        out[bi[j - nt, 1]] = 1.0
+
+
+@njit(cache=True)
+def _torque_and_slack(fb, lay, ib, q, v) -> None:  # type: ignore[no-untyped-def]
+    """``tau = M qdd + eta - tau_ext``, the hard rows' bounds and their smallest relative slack.
+
+    Writes ``out[0]`` = the smallest slack (``+inf`` with no rows; the relative violation
+    of ``CascadeQP`` with the sign flipped) and ``out[1]`` = that row's index (torque rows
+    first, then the box rows in their order).
+    """
+    nv, nb = ib[I_NV], ib[I_NB]
+    M = _f2(fb, lay, F_M, nv, nv)
+    eta = _f1(fb, lay, F_ETA, nv)
+    text = _f1(fb, lay, F_TEXT, nv)
+    x = _f1(fb, lay, F_X, nv)
+    tau = _f1(fb, lay, F_TAU, nv)
+    out = _f1(fb, lay, F_OUT, 4)
+    for i in range(nv):
+        acc = 0.0
+        for j in range(nv):
+            acc += M[i, j] * x[j]
+        tau[i] = acc + eta[i] - text[i]
+    nr = (nv if ib[I_TORQUE] else 0) + nb
+    _bounds(fb, lay, ib, q, v)
+    LB = _f1(fb, lay, F_LB, nr)
+    UB = _f1(fb, lay, F_UB, nr)
+    Cx = _f1(fb, lay, F_CXA, nr)
+    _row_values(fb, lay, ib, x, Cx)
+    best = np.inf
+    where = -1.0
+    for i in range(nr):
+        sl = min((UB[i] - Cx[i]) / (1.0 + abs(UB[i])), (Cx[i] - LB[i]) / (1.0 + abs(LB[i])))
+        if sl < best:
+            best = sl
+            where = i
     out[0] = best
     out[1] = where
 
@@ -629,6 +701,8 @@ def tick_cascade(fb, lay, ib, q, v, Jj, Mu, nle, rtol) -> int:  # type: ignore[n
         _i1(ib, I_RANK, nlev),
         _i1(ib, I_FREEDOM, nlev),
         _i1(ib, I_IDENT, nlev),
+        _f3(fb, lay, F_PS, nlev + 1, nv, nv),
+        True,
     )
     res = _f1(fb, lay, F_RES, nlev + 1)
     for k in range(nlev):
@@ -793,3 +867,296 @@ def copy_state(q: np.ndarray, v: np.ndarray, q_out: np.ndarray, v_out: np.ndarra
     q_out[:] = q
     v_out[:] = v
     return True
+
+
+@njit(cache=True)
+def _level_multipliers(fb, lay, ib, k, x, ns, rtol) -> int:  # type: ignore[no-untyped-def]
+    """Multipliers of the active rows in level ``k``'s optimality conditions at ``x``.
+
+    Level ``k`` (``k = nlev``: the final ``min ||x||^2`` level) minimises ``f_k`` over
+    ``{levels above keep their values} and {C x <= u}``; at an optimum,
+    ``grad f_k = B_<k^T nu - C_S^T w`` for some ``nu`` (equalities) and active-row
+    multipliers ``w``.  With ``Q`` the projector onto the null space of the levels above
+    (saved by the unconstrained cascade), ``nu`` drops out: ``Q C_S^T w = -Q g``, solved in
+    the least-squares sense (SVD).  Writes ``w`` to ``F_WS``.  Returns 1 when the system
+    is consistent and ``w`` unique; otherwise (nothing can be certified) -1: no active row
+    reaches the level's remaining gradient, -2: dependent active rows, -3: inconsistent.
+    """
+    nv, nlev, mt = ib[I_NV], ib[I_NLEV], ib[I_MT]
+    Bw = _f2(fb, lay, F_BW, mt, nv)
+    cw = _f1(fb, lay, F_CW, mt)
+    breaks = _i1(ib, I_BREAKS, nlev + 1)
+    Q = _f3(fb, lay, F_PS, nlev + 1, nv, nv)[k]
+    g = _f1(fb, lay, F_G, nv)
+    Qg = _f1(fb, lay, F_QG, nv)
+    QC = _f2(fb, lay, F_QC, nv, nv)
+    Wt = _f2(fb, lay, F_W2, nv, nv)
+    V = _f2(fb, lay, F_V2, nv, nv)
+    sv = _f1(fb, lay, F_S2, nv)
+    w = _f1(fb, lay, F_WS, nv)
+    act = _i1(ib, I_ACT, nv)
+    row = _f1(fb, lay, F_T5, nv)
+    # g, and the scale of its round-off
+    if k < nlev:
+        for j in range(nv):
+            g[j] = 0.0
+        bn = 0.0
+        cn = 0.0
+        xn = 0.0
+        for j in range(nv):
+            xn += x[j] * x[j]
+        for i in range(breaks[k], breaks[k + 1]):
+            r = -cw[i]
+            for j in range(nv):
+                r += Bw[i, j] * x[j]
+                bn += Bw[i, j] * Bw[i, j]
+            cn += cw[i] * cw[i]
+            for j in range(nv):
+                g[j] += Bw[i, j] * r
+        # the round-off level of g: ||B_k|| (||B_k|| ||x|| + ||c_k||)
+        gscale = np.sqrt(bn) * (np.sqrt(bn * xn) + np.sqrt(cn))
+    else:
+        gscale = 0.0
+        for j in range(nv):
+            g[j] = x[j]
+            gscale += x[j] * x[j]
+        gscale = np.sqrt(gscale)
+    gn = 0.0
+    for i in range(nv):
+        acc = 0.0
+        for j in range(nv):
+            acc += Q[i, j] * g[j]
+        Qg[i] = -acc
+        gn += acc * acc
+    gn = np.sqrt(gn)
+    for a in range(ns):
+        w[a] = 0.0
+    if gn <= 1e-9 * gscale:
+        return 1  # the level is optimal in the space the levels above leave: no multiplier
+    # rows with no reach into this level's space get no multiplier here; the others are
+    # compacted into QC (their indices in ``use``)
+    nu = 0
+    for a in range(ns):
+        _row_into(fb, lay, ib, act[a], row)
+        rn = 0.0
+        pn = 0.0
+        for i in range(nv):
+            acc = 0.0
+            for j in range(nv):
+                acc += Q[i, j] * row[j]
+            QC[nu, i] = acc
+            pn += acc * acc
+            rn += row[i] * row[i]
+        if np.sqrt(pn) > 1e-9 * np.sqrt(rn):
+            w[nu] = a  # remember the row's slot (as a float index)
+            nu += 1
+    if nu == 0:
+        return -1  # Q g != 0 and no active row reaches it: not an optimum of this level
+    slots = _f1(fb, lay, F_T4, nv)
+    for b in range(nu):
+        slots[b] = w[b]
+    for a in range(ns):
+        w[a] = 0.0
+    # QC^T u = Qg, min-norm: QC = V diag(s) U^T (U = Wt / s), so u = V diag(1/s^2) Wt^T Qg
+    _row_svd(QC, nu, nv, Wt, V, sv)
+    smax = 0.0
+    for a in range(nu):
+        smax = max(smax, sv[a])
+    tol = rtol * max(smax, 1e-300)
+    for a in range(nu):
+        if sv[a] <= tol:
+            return -2  # dependent active rows: the multipliers are not unique
+    u = _f1(fb, lay, F_G, nv)  # g is no longer needed
+    for b in range(nu):
+        u[b] = 0.0
+    for a in range(nu):
+        acc = 0.0
+        for i in range(nv):
+            acc += Wt[i, a] * Qg[i]
+        acc /= sv[a] * sv[a]
+        for b in range(nu):
+            u[b] += V[b, a] * acc
+    for b in range(nu):
+        w[int(slots[b])] = u[b]
+    res = 0.0
+    for i in range(nv):
+        acc = -Qg[i]
+        for b in range(nu):
+            acc += QC[b, i] * u[b]
+        res += acc * acc
+    if np.sqrt(res) > 1e-7 * gn:
+        return -3
+    return 1
+
+
+@njit(cache=True)
+def tick_active_set(fb, lay, ib, q, v, rtol, max_iter) -> int:  # type: ignore[no-untyped-def]
+    """The constrained cascade by a primal-dual active-set guess, certified by the KKT
+    conditions of every level (after :func:`tick_cascade` on the same tick).
+
+    The rows guessed active (the last tick's active set, plus rows the unconstrained
+    solution violates) are put at their bounds as a top level of the lexicographic least
+    squares; a violated row joins the guess, a row whose multiplier has the wrong sign at
+    some level (priority order) leaves it.  The answer is certified when every row holds
+    (relative 1e-9) and each level's optimality conditions hold with unique, sign-correct
+    multipliers: then it is the lexicographic optimum.  Returns 1 (``F_X``, ``F_TAU``,
+    ``I_ACT``/``I_SIDE``/``I_NS`` hold the answer) or a code <= 0 (not certified: use the
+    QPs): -1 an active row not held, -2 too many rows, -3 no convergence, -10 (k + 1) + c
+    level ``k``'s multipliers failed with :func:`_level_multipliers`' code ``c``.
+    """
+    nv, nlev, mt, nb = ib[I_NV], ib[I_NLEV], ib[I_MT], ib[I_NB]
+    nr = (nv if ib[I_TORQUE] else 0) + nb
+    ma = max(ib[I_ML], nv)
+    Bw = _f2(fb, lay, F_BW, mt, nv)
+    cw = _f1(fb, lay, F_CW, mt)
+    breaks = _i1(ib, I_BREAKS, nlev + 1)
+    ident = _i1(ib, I_IDENT, nlev)
+    LB = _f1(fb, lay, F_LB, nr)
+    UB = _f1(fb, lay, F_UB, nr)
+    Cx = _f1(fb, lay, F_CXA, nr)
+    x = _f1(fb, lay, F_X, nv)
+    AB = _f2(fb, lay, F_AUGB, nv + mt, nv)
+    AC = _f1(fb, lay, F_AUGC, nv + mt)
+    act = _i1(ib, I_ACT, nv)
+    side = _i1(ib, I_SIDE, nv)
+    abrk = _i1(ib, I_ABRK, nlev + 2)
+    arank = _i1(ib, I_ARANK, nlev + 1)
+    afree = _i1(ib, I_AFREE, nlev + 1)
+    aident = _i1(ib, I_AIDENT, nlev + 1)
+    w = _f1(fb, lay, F_WS, nv)
+    row = _f1(fb, lay, F_T5, nv)
+    free_unc = _f1(fb, lay, F_OUT, 4)[2]
+    # the guess: last tick's rows (still meaningful rows), then rows violated now
+    ns = 0
+    for a in range(ib[I_NS]):
+        if act[a] < nr:
+            act[ns] = act[a]
+            side[ns] = side[a]
+            ns += 1
+    for j in range(nr):
+        if ns >= nv:
+            break
+        over_u = Cx[j] > UB[j]
+        over_l = Cx[j] < LB[j]
+        if not (over_u or over_l):
+            continue
+        known = False
+        for a in range(ns):
+            if act[a] == j:
+                known = True
+        if not known:
+            act[ns] = j
+            side[ns] = 1 if over_u else -1
+            ns += 1
+    aident[0] = 0
+    for k in range(nlev):
+        aident[k + 1] = ident[k]
+    for it in range(max_iter):
+        ib[I_ITER] = it + 1
+        # the active rows at their bounds, on top of the task levels
+        for a in range(ns):
+            _row_into(fb, lay, ib, act[a], row)
+            for j in range(nv):
+                AB[a, j] = row[j]
+            AC[a] = UB[act[a]] if side[a] > 0 else LB[act[a]]
+        for i in range(mt):
+            for j in range(nv):
+                AB[ns + i, j] = Bw[i, j]
+            AC[ns + i] = cw[i]
+        abrk[0] = 0
+        for k in range(nlev + 1):
+            abrk[k + 1] = ns + breaks[k]
+        lexicographic_ls(
+            AB[: ns + mt],
+            AC[: ns + mt],
+            abrk,
+            rtol,
+            x,
+            _f2(fb, lay, F_P, nv, nv),
+            _f2(fb, lay, F_AWA, ma, nv),
+            _f2(fb, lay, F_WTA, nv, ma),
+            _f2(fb, lay, F_VA, ma, ma),
+            _f1(fb, lay, F_SA, ma),
+            arank,
+            afree,
+            aident,
+            _f3(fb, lay, F_PS, nlev + 1, nv, nv),
+            False,
+        )
+        # primal feasibility: the most violated row joins the guess
+        _row_values(fb, lay, ib, x, Cx)
+        worst = 1e-9
+        jw = -1
+        for j in range(nr):
+            vu = (Cx[j] - UB[j]) / (1.0 + abs(UB[j]))
+            vl = (LB[j] - Cx[j]) / (1.0 + abs(LB[j]))
+            if vu > worst or vl > worst:
+                worst = max(vu, vl)
+                jw = j
+        if jw >= 0:
+            for a in range(ns):
+                if act[a] == jw:
+                    ib[I_NS] = 0
+                    return -1  # an active row that the solve could not hold
+            if ns >= nv:
+                ib[I_NS] = 0
+                return -2
+            act[ns] = jw
+            side[ns] = 1 if Cx[jw] > UB[jw] else -1
+            ns += 1
+            continue
+        # dual feasibility, level by level: a row with a wrong-sign multiplier leaves
+        dropped = False
+        nchk = nlev + 1 if free_unc > 0 else nlev
+        for k in range(nchk):
+            code = _level_multipliers(fb, lay, ib, k, x, ns, rtol)
+            if code <= 0:
+                ib[I_NS] = 0
+                return -10 * (k + 1) + code
+            wmax = 0.0
+            for a in range(ns):
+                wmax = max(wmax, abs(w[a]))
+            bad = -1
+            badv = 1e-9 * (1.0 + wmax)
+            for a in range(ns):
+                # upper rows need w >= 0, lower rows w <= 0 (grad f = -C^T w on the active set)
+                wrong = -side[a] * w[a]
+                if wrong > badv:
+                    badv = wrong
+                    bad = a
+            if bad >= 0:
+                for a in range(bad, ns - 1):
+                    act[a] = act[a + 1]
+                    side[a] = side[a + 1]
+                ns -= 1
+                dropped = True
+                break
+        if dropped:
+            continue
+        ib[I_NS] = ns
+        nvv = nv
+        M = _f2(fb, lay, F_M, nvv, nvv)
+        eta = _f1(fb, lay, F_ETA, nvv)
+        text = _f1(fb, lay, F_TEXT, nvv)
+        tau = _f1(fb, lay, F_TAU, nvv)
+        res = _f1(fb, lay, F_RES, nlev + 1)
+        for i in range(nvv):
+            acc = 0.0
+            for j in range(nvv):
+                acc += M[i, j] * x[j]
+            tau[i] = acc + eta[i] - text[i]
+        for k in range(nlev):
+            acc = 0.0
+            for i in range(breaks[k], breaks[k + 1]):
+                r = -cw[i]
+                for j in range(nvv):
+                    r += Bw[i, j] * x[j]
+                acc += r * r
+            res[k] = np.sqrt(acc)
+        acc = 0.0
+        for j in range(nvv):
+            acc += x[j] * x[j]
+        res[nlev] = np.sqrt(acc)
+        return 1
+    ib[I_NS] = 0
+    return -3

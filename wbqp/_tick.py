@@ -107,6 +107,13 @@ class FusedTick:
                     (K.BOX_ACCELERATION, i, 0, c.a_max[i], 0.0, 0.0, 1.0) for i in range(nv)
                 ]
         nb = len(self.box)
+        nr = (nv if torque is not None else 0) + nb
+        ma = max(ml, nv)
+        # labels of the hard rows in the kernel's order: torque rows, then the box rows
+        self.labels: list[str] = list(torque._labels) if torque is not None else []
+        for c in constraints:
+            if not isinstance(c, TorqueLimits):
+                self.labels += list(c._labels)  # type: ignore[attr-defined]
         shapes: dict[int, tuple[int, ...]] = {
             K.F_M: (nv, nv),
             K.F_LM: (nv, nv),
@@ -155,6 +162,23 @@ class FusedTick:
             K.F_T5: (nv,),
             K.F_RF: (mm, mm),
             K.F_SMALL: (12,),
+            K.F_LB: (nr,),
+            K.F_UB: (nr,),
+            K.F_CXA: (nr,),
+            K.F_PS: (nlev + 1, nv, nv),
+            K.F_AUGB: (nv + mt, nv),
+            K.F_AUGC: (nv + mt,),
+            K.F_G: (nv,),
+            K.F_QG: (nv,),
+            K.F_QC: (nv, nv),
+            K.F_W2: (nv, nv),
+            K.F_V2: (nv, nv),
+            K.F_S2: (nv,),
+            K.F_WS: (nv,),
+            K.F_AWA: (ma, nv),
+            K.F_WTA: (nv, ma),
+            K.F_VA: (ma, ma),
+            K.F_SA: (ma,),
         }
         sizes = [int(np.prod(shapes[k])) for k in range(K.N_FLOAT_FIELDS)]
         self.lay = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
@@ -173,6 +197,12 @@ class FusedTick:
             K.I_FREEDOM: nlev,
             K.I_IDENT: nlev,
             K.I_BOXI: nb * 3,
+            K.I_ACT: nv,
+            K.I_SIDE: nv,
+            K.I_ABRK: nlev + 2,
+            K.I_ARANK: nlev + 1,
+            K.I_AFREE: nlev + 1,
+            K.I_AIDENT: nlev + 1,
         }
         total = K.N_INT_HEADER + sum(int_parts.values())
         self.ib = np.zeros(total + 1, dtype=np.int64)
@@ -193,6 +223,8 @@ class FusedTick:
         self.breaks = iview(K.I_BREAKS, (nlev + 1,))
         self.rank = iview(K.I_RANK, (nlev,))
         self.freedom = iview(K.I_FREEDOM, (nlev,))
+        self.act = iview(K.I_ACT, (nv,))
+        self.side = iview(K.I_SIDE, (nv,))
         ident = iview(K.I_IDENT, (nlev,))
         self.breaks[:] = np.concatenate([[0], np.cumsum(level_dims)])
         # named views
@@ -364,3 +396,9 @@ class FusedTick:
                 self.fb, self.lay, self.ib, st.q, st.v, self._J(), d.M, d.nle, rtol, has_beta
             )
         )
+
+    def active_set(self, rtol: float, max_iter: int) -> int:
+        """After :meth:`cascade` found an active row: 1 with a certified active-set answer,
+        else the kernel's code (<= 0; see :func:`wbqp._kernels.tick_active_set`)."""
+        st = self.state
+        return int(K.tick_active_set(self.fb, self.lay, self.ib, st.q, st.v, rtol, max_iter))

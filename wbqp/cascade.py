@@ -42,7 +42,8 @@ import numpy as np
 from scipy.linalg.lapack import dpotrf
 from scipy.optimize import nnls
 
-from ._kernels import lexicographic_ls
+from ._kernels import F_CXA, F_LB, F_UB, lexicographic_ls
+from ._kernels import I_ITER as K_ITER
 from ._linalg import RANK_RTOL, cutoff, fro, sqrtm_spd
 from ._tick import FusedTick, supported
 from .constraints.base import Constraint
@@ -171,6 +172,10 @@ class CascadeQP(Controller):
         compiled: compute the task rows, the unconstrained cascade and the constraint check
             in the fused kernel (:mod:`wbqp._tick`) when every task and constraint type has
             one (the shipped ones do); ``False`` runs the general numpy path, the reference.
+        active_set: on the compiled path, when a limit binds, try the compiled active-set
+            answer first (the last tick's active rows at their bounds, corrected by primal
+            and dual checks) and use it only when every level's KKT conditions certify it;
+            otherwise, or with ``False``, the levels are solved as QPs by ``solver``.
 
     After each :meth:`compute`, :attr:`last` holds a :class:`CascadeReport`.
     """
@@ -183,12 +188,14 @@ class CascadeQP(Controller):
         solver: str = "proxqp",
         *,
         null_weight: float = 1e-6,
-        prox_iterations: int = 10,
+        prox_iterations: int = 50,
         rank_rtol: float = RANK_RTOL,
         solver_settings: dict[str, Any] | None = None,
         compiled: bool = True,
+        active_set: bool = True,
     ) -> None:
         super().__init__(robot, stack)
+        self.active_set = bool(active_set)
         constraints = list(constraints)
         for c in constraints:
             if not isinstance(c, Constraint):
@@ -233,6 +240,7 @@ class CascadeQP(Controller):
         }
         self._factors: dict[int, tuple[np.ndarray, np.ndarray, bool]] = {}
         self._nothing = np.zeros(0)
+        self._no_ps = np.zeros((1, 1, 1))
         self._last: CascadeReport | None = None
         self._last_fused = False
         self._fused = (
@@ -270,15 +278,31 @@ class CascadeQP(Controller):
             f = self._fused
             assert f is not None  # set together with _last_fused
             reports = self._kernel_reports(f.rank, f.freedom, f.res, int(f.out[2]))
-            for rep in reports:
-                rep.backend_status = (
+            active: list[str] = []
+            if self._last_active:
+                active = self._active(f.view(F_CXA), f.view(F_LB), f.view(F_UB), f.labels)
+                status = (
+                    f"compiled active set, certified ({int(f.ib[K_ITER])} solves, "
+                    f"{len(active)} rows)"
+                )
+                worst = self._fused_violation(f)
+            else:
+                status = (
                     "unconstrained optimum meets every constraint"
                     if self.constraints
                     else "unconstrained (compiled kernel)"
                 )
-            worst = -float(f.out[0]) if self.constraints else -np.inf
-            self._last = CascadeReport(reports, f.qdd.copy(), f.tau.copy(), [], worst)
+                worst = -float(f.out[0]) if self.constraints else -np.inf
+            for rep in reports:
+                rep.backend_status = status
+                rep.active = list(active)
+            self._last = CascadeReport(reports, f.qdd.copy(), f.tau.copy(), active, worst)
         return self._last
+
+    @staticmethod
+    def _fused_violation(f: FusedTick) -> float:
+        lb, ub, cx = f.view(F_LB), f.view(F_UB), f.view(F_CXA)
+        return float(_violation(cx, lb, ub).max(initial=-np.inf))
 
     def compute(self, q: Any, v: Any, wrenches: Wrenches | None = None) -> np.ndarray:
         """Actuator torques ``tau_a`` (nv,) from the cascade; see the class docstring.
@@ -289,7 +313,7 @@ class CascadeQP(Controller):
                 violates a hard constraint.
             InvalidStateError: bad ``q``, ``v`` or ``wrenches``.
         """
-        self._last, self._last_fused = None, False
+        self._last, self._last_fused, self._last_active = None, False, False
         fused = self._fused
         state = self.state
         if fused is not None:
@@ -304,8 +328,14 @@ class CascadeQP(Controller):
             if fused.out[0] > _ACTIVE_TOL:
                 self._last_fused = True
                 return fused.tau.copy()
+            # Some row binds: first the compiled active-set answer (warm-started with the last
+            # tick's rows), used only when every level's optimality conditions certify it.
+            qdd = fused.qdd.copy()  # the unconstrained solution (the active set reuses F_X)
+            if self.active_set and fused.active_set(self.rank_rtol, 3 * self.robot.nv + 3) == 1:
+                self._last_fused = True
+                self._last_active = True
+                return fused.tau.copy()
             B, c, breaks = fused.Bw, fused.cw, fused.breaks
-            qdd = fused.qdd.copy()
             reports = self._kernel_reports(fused.rank, fused.freedom, fused.res, int(fused.out[2]))
         else:
             w6, tau_ext = self._begin(q, v, wrenches)
@@ -405,6 +435,8 @@ class CascadeQP(Controller):
             ws["rank"],
             ws["freedom"],
             ws["identity"],
+            self._no_ps,
+            False,
         )
         qdd = ws["x"].copy()
         res = B @ qdd - c

@@ -110,7 +110,8 @@ def weight_matrix(
     """
     if isinstance(W, str):
         S = J @ M_inv @ J.T if S is None else S.copy()
-        d = PASSIVE_W_DAMPING * max(float(np.trace(S)), np.finfo(float).tiny)
+        # (a floor that keeps 1/d finite: a task whose Jacobian is zero has S = 0)
+        d = PASSIVE_W_DAMPING * max(float(np.trace(S)), 1e-290)
         n = S.shape[0]
         S.flat[:: n + 1] += d
         c, info = dpotrf(S, lower=0, clean=1)
