@@ -9,7 +9,9 @@ paper's law), so each controller is timed on identical inputs: warm-up first, th
 99th percentile.  Rows:
 
 - wbqp: ``ClosedForm`` platt; ``CascadeQP`` with 2 levels, 3 levels (posture), and 3 levels
-  plus torque, joint position and velocity limits, for each native solver;
+  plus torque, joint position and velocity limits, for each native solver; the last once
+  more with the compiled active-set shortcut off (``active_set=False``: the QPs on every
+  tick where a limit binds);
 - the peer: PlaCo's ``DynamicsSolver`` on the same robot and targets (``bench/peer_placo.py``;
   skipped with a note when placo is not installed: ``pip install placo``);
 - a naive cascade: ``qpsolvers.solve_qp`` per level in the full ``qdd`` space, with fresh
@@ -45,6 +47,8 @@ import wbqp  # noqa: E402
 from wbqp.sim import Simulator  # noqa: E402
 
 Row = dict[str, object]
+#: per robot: (ticks with a binding limit, of which certified by the active set, ticks)
+ACTIVITY: dict[str, tuple[int, int, int]] = {}
 
 
 def stack_for(robot: wbqp.Robot, levels: int, target2: np.ndarray) -> wbqp.Stack:
@@ -54,19 +58,83 @@ def stack_for(robot: wbqp.Robot, levels: int, target2: np.ndarray) -> wbqp.Stack
     return wbqp.Stack(*tasks)
 
 
-def limits(robot: wbqp.Robot) -> list[wbqp.Constraint]:
+def limits(robot: wbqp.Robot, tau_max: np.ndarray | None = None) -> list[wbqp.Constraint]:
     return [
-        wbqp.TorqueLimits(robot),
+        wbqp.TorqueLimits(robot, tau_max=tau_max),
         wbqp.JointPositionLimits(robot, dt=1e-3, max_deceleration=50.0),
         wbqp.JointVelocityLimits(robot, dt=1e-3),
     ]
 
 
-def trajectory(robot: wbqp.Robot, target2: np.ndarray, ticks: int) -> tuple[np.ndarray, np.ndarray]:
-    """States of a closed-loop run with the paper's law (Eq. 18)."""
-    ref = wbqp.ClosedForm(robot, stack_for(robot, 3, target2), "platt")
-    log = Simulator(robot, ref, log_frames=[]).run((ticks - 1) * 1e-3)
+def trajectory(
+    robot: wbqp.Robot, target2: np.ndarray, ticks: int, tau_max: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """States of a closed-loop run: the paper's law (Eq. 18), or with ``tau_max`` the cascade
+    under those torque limits (a run where the limits bind)."""
+    stack = stack_for(robot, 3, target2)
+    if tau_max is None:
+        ctrl: wbqp.Controller = wbqp.ClosedForm(robot, stack, "platt")
+    else:
+        ctrl = wbqp.CascadeQP(robot, stack, limits(robot, tau_max), "daqp")
+    log = Simulator(robot, ctrl, log_frames=[]).run((ticks - 1) * 1e-3)
     return log.q, log.v
+
+
+def count_binding(
+    label: str,
+    robot: wbqp.Robot,
+    stack: wbqp.Stack,
+    constraints: list[wbqp.Constraint],
+    Q: np.ndarray,
+    V: np.ndarray,
+) -> np.ndarray:
+    """How often a limit binds along a trajectory, and how often the compiled active set
+    certified the answer (the other binding ticks ran the QPs).  Returns the binding ticks."""
+    probe = wbqp.CascadeQP(robot, stack, constraints)
+    binding: list[int] = []
+    certified = 0
+    for i, (q, v) in enumerate(zip(Q, V, strict=True)):
+        probe.compute(q, v)
+        last = probe.last
+        if last is not None and last.active:
+            binding.append(i)
+            certified += "compiled active set" in last.levels[0].backend_status
+    ACTIVITY[label] = (len(binding), certified, len(Q))
+    print(f"  {label}: a limit binds on {len(binding)} of {len(Q)} ticks; certified {certified}")
+    return np.array(binding, dtype=int)
+
+
+def bench_tight(ticks: int, warmup: int, solvers: list[str]) -> list[Row]:
+    """The arm under the scenario's tight torque limits (``|g(q0)| + 0.6 N m``), along a
+    closed-loop run of the cascade under them: the limits bind on most ticks."""
+    arm = wbqp.robots.load("bifurcated")
+    target2 = np.array(wbqp.scenarios.TARGET2)
+    tau_max = wbqp.scenarios.tight_torque_limits(arm)
+    Q, V = trajectory(arm, target2, ticks + warmup, tau_max)
+    N = len(Q)
+    label = "bifurcated, tight limits"
+    bind = count_binding(label, arm, stack_for(arm, 3, target2), limits(arm, tau_max), Q, V)
+    rows: list[Row] = []
+    # every tick of the run, then only the ticks where a limit binds (cycled in order)
+    subsets = [("", np.arange(N))] + ([(", binding ticks only", bind)] if bind.size else [])
+    for suffix, idx in subsets:
+        for solver in [*solvers, "daqp, QPs only"]:
+            c = wbqp.CascadeQP(
+                arm,
+                stack_for(arm, 3, target2),
+                limits(arm, tau_max),
+                solver.split(",")[0],
+                active_set="QPs only" not in solver,
+            )
+
+            def tick(i: int, c: wbqp.CascadeQP = c, idx: np.ndarray = idx) -> None:
+                j = idx[i % len(idx)]
+                c.compute(Q[j], V[j])
+
+            group = "wbqp-qp" if "QPs only" in solver else "wbqp-tight"
+            label_row = f"CascadeQP 3 levels + limits [{solver}]{suffix}"
+            rows.append(summarise(label, label_row, group, time_calls(tick, ticks, warmup)))
+    return rows
 
 
 def time_calls(f: Callable[[int], object], n: int, warmup: int) -> np.ndarray:
@@ -173,6 +241,7 @@ def bench_robot(
     Q, V = trajectory(robot, target2, ticks + warmup)
     N = len(Q)
     rows: list[Row] = []
+    count_binding(name, robot, stack_for(robot, 3, target2), limits(robot), Q, V)
 
     def add(label: str, ctrl: object, group: str) -> None:
         ts = time_calls(lambda i: ctrl.compute(Q[i % N], V[i % N]), ticks, warmup)  # type: ignore[attr-defined]
@@ -195,6 +264,15 @@ def bench_robot(
             wbqp.CascadeQP(robot, stack_for(robot, 3, target2), limits(robot), solver=solver),
             "wbqp-limits",
         )
+    # the same stack and limits with the active-set shortcut off: every binding tick
+    # solves the levels as QPs (what a tick costs when the shortcut cannot certify)
+    add(
+        "CascadeQP 3 levels + limits [daqp, QPs only]",
+        wbqp.CascadeQP(
+            robot, stack_for(robot, 3, target2), limits(robot), "daqp", active_set=False
+        ),
+        "wbqp-qp",
+    )
     if with_peers:
         add(
             "naive cascade (qpsolvers, fresh matrices)",
@@ -222,9 +300,13 @@ def placo_rows(ticks: int, warmup: int) -> tuple[list[Row], str]:
 
     label = "PlaCo DynamicsSolver (hard POR1, soft POR2, torque limits)"
     row = summarise("bifurcated", label, "peer", time_calls(step, ticks, warmup))
-    import placo
+    from importlib.metadata import PackageNotFoundError, version
 
-    return [row], f"PlaCo {getattr(placo, '__version__', '?')}"
+    try:
+        placo_version = version("placo")
+    except PackageNotFoundError:
+        placo_version = "?"
+    return [row], f"PlaCo {placo_version}"
 
 
 def machine() -> str:
@@ -269,6 +351,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     peer, peer_note = placo_rows(ticks, args.warmup)
     rows += peer
+    rows += bench_tight(ticks, args.warmup, solvers)
     if not args.quick:
         big = chained_arms()
         s = wbqp.model_state.ModelState(big)
@@ -294,6 +377,12 @@ def write(path: Path, rows: list[Row], peer_note: str, ticks: int) -> None:
         "scenario (1 ms ticks), after warm-up, garbage collection disabled. Times in microseconds.",
         "Written by `python bench/run.py`; compare ratios within this file only.",
         "",
+        *[
+            f"- {label}: a limit binds on {b} of {n} ticks of the trajectory; the compiled "
+            f"active set certified {c} of them (the others ran the QPs)."
+            for label, (b, c, n) in ACTIVITY.items()
+        ],
+        "",
         "| robot | controller | median (us) | p99 (us) | p99 / median |",
         "|---|---|---:|---:|---:|",
     ]
@@ -310,10 +399,10 @@ def write(path: Path, rows: list[Row], peer_note: str, ticks: int) -> None:
         naive = find(robot, "naive cascade (qpsolvers, fresh matrices)")
         floor = find(robot, "floor (computeAllTerms + 1 dense QP)")
         for r in rows:
-            if r["robot"] != robot or r["group"] != "wbqp-limits":
+            if r["robot"] != robot or r["group"] not in ("wbqp-limits", "wbqp-tight"):
                 continue
             parts = [f"- {robot}, {r['controller']}:"]
-            if placo is not None and robot == "bifurcated":
+            if placo is not None and robot.startswith("bifurcated"):
                 parts.append(f"wbqp / PlaCo = {r['median'] / placo['median']:.2f}")
             if floor is not None:
                 parts.append(f"wbqp / floor = {r['median'] / floor['median']:.1f}")

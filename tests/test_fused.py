@@ -399,3 +399,13 @@ def test_constrained_levels_are_lexicographically_optimal(arm, active_set, seed,
         base = qdd
         if Z.shape[1] == 0:
             break
+
+
+def test_the_kernel_cache_check_looks_where_numba_writes(tmp_path, monkeypatch):
+    from wbqp import _tick
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert not _tick.kernels_cached()  # an empty cache: the CLI prints its notice
+    (tmp_path / "wbqp").mkdir()
+    (tmp_path / "wbqp" / "_kernels.tick_cascade-700.py311.nbi").write_bytes(b"")
+    assert _tick.kernels_cached()

@@ -402,3 +402,46 @@ class FusedTick:
         else the kernel's code (<= 0; see :func:`wbqp._kernels.tick_active_set`)."""
         st = self.state
         return int(K.tick_active_set(self.fb, self.lay, self.ib, st.q, st.v, rtol, max_iter))
+
+
+def kernels_cached() -> bool:
+    """Whether numba's on-disk cache already holds the tick kernels (so no compile is due).
+
+    Looks for the cache index files numba writes (``_kernels.tick_cascade-<line>.py*.nbi``)
+    next to the module, or under ``NUMBA_CACHE_DIR`` when set); a miss only means a notice.
+    """
+    import os
+    from pathlib import Path
+
+    user = os.environ.get("NUMBA_CACHE_DIR")  # numba then caches only there
+    roots = [Path(user)] if user else [Path(K.__file__).parent / "__pycache__"]
+    return any(any(r.rglob("_kernels.tick_cascade-*.nbi")) for r in roots if r.is_dir())
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) every tick kernel, on the shipped arm: a tick
+    without and one with a binding limit, and the closed form."""
+    from .cascade import CascadeQP
+    from .closed_form import ClosedForm
+    from .constraints.torque import TorqueLimits
+    from .robots import load
+
+    arm = load("bifurcated")
+
+    def stack() -> Stack:
+        return Stack(
+            CartesianImpedance("por1", K=45.0, B=25.0),
+            CartesianImpedance("por2", K=20.0, B=25.0, axes="position", W="passive"),
+            JointImpedance(K=1.0, B=2.0),
+        )
+
+    v = np.zeros(arm.nv)
+    ClosedForm(arm, stack()).compute(arm.q0, v)
+    c = CascadeQP(arm, stack(), [TorqueLimits(arm)])
+    c.compute(arm.q0, v)
+    # a limit that binds at q0 (gravity alone exceeds it on one joint): the active-set kernel
+    tau_max = np.full(arm.nv, 1e3)
+    g = np.abs(c.state.eta)
+    j = int(np.argmax(g))
+    tau_max[j] = 0.9 * g[j]
+    CascadeQP(arm, stack(), [TorqueLimits(arm, tau_max=tau_max)]).compute(arm.q0, v)

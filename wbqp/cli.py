@@ -199,10 +199,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _prepare_kernels() -> None:
+    """Compile the tick kernels before anything runs in real time (once per install)."""
+    from ._tick import kernels_cached, warm_up
+
+    if not kernels_cached():
+        print(
+            "wbqp: compiling the control kernels (first run after installing: about 30 s; "
+            "cached afterwards)",
+            file=sys.stderr,
+            flush=True,
+        )
+    warm_up()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        _prepare_kernels()
         return int(args.func(args))
     except WBQPError as exc:
         print(f"wbqp: error: {exc}", file=sys.stderr)
