@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from wbqp.sim import SimLog
+
 ROOT = Path(__file__).resolve().parents[1]
 # the subprocesses import this checkout's wbqp, installed or not
 ENV = {
@@ -34,11 +36,58 @@ def wbqp(*args):
 
 def test_help_explains_every_command():
     out = wbqp("--help")
-    assert out.returncode == 0 and "demo" in out.stdout and "compare" in out.stdout
-    for cmd in ("demo", "compare"):
-        out = wbqp(cmd, "--help")
-        assert out.returncode == 0
-        assert "--duration" in out.stdout
+    assert out.returncode == 0
+    for cmd in ("demo", "run", "compare", "bench", "robots"):
+        assert cmd in out.stdout
+        sub = wbqp(cmd, "--help")
+        assert sub.returncode == 0 and "usage" in sub.stdout
+    options = {
+        "demo": ["--law", "--headless", "--html", "--plot", "--duration", "--W2", "--contact"],
+        "run": ["--law", "--duration", "--headless", "--html", "--log", "--progress"],
+        "compare": ["--laws", "--plot", "--duration", "file"],
+        "bench": ["--ticks", "--warmup", "file"],
+    }
+    for cmd, opts in options.items():
+        text = wbqp(cmd, "--help").stdout
+        for opt in opts:
+            assert opt in text, (cmd, opt)
+
+
+def test_run_a_file_headless_writes_a_log_and_prints_the_errors(tmp_path):
+    log_path = tmp_path / "run.npz"
+    out = wbqp("run", "tasks/regrasp.toml", "--headless", "--duration", "0.3", "--log", log_path)
+    assert out.returncode == 0, out.stderr
+    log = SimLog.load(log_path)
+    assert log.q.shape == (301, 10)
+    assert "por1:pose pos (mm)" in out.stdout and out.stdout.splitlines()[-1].startswith("cascade")
+
+
+def test_compare_a_file_prints_a_row_per_law_and_writes_a_plot(tmp_path):
+    png = tmp_path / "f.png"
+    out = wbqp(
+        "compare", "target_sequence", "--laws", "cascade,platt", "--duration", "0.3", "--plot", png
+    )
+    assert out.returncode == 0, out.stderr
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    rows = [ln.split()[0] for ln in out.stdout.splitlines()[1:3]]
+    assert rows == ["cascade", "platt"]
+
+
+def test_bench_and_robots_commands():
+    out = wbqp("bench", "regrasp", "--ticks", "20", "--warmup", "5")
+    assert out.returncode == 0, out.stderr
+    assert "CascadeQP [proxqp]" in out.stdout and "ClosedForm platt" in out.stdout
+    out = wbqp("robots")
+    assert out.returncode == 0 and "bifurcated: 10 joints" in out.stdout and "por2" in out.stdout
+
+
+def test_a_bad_file_is_an_error_on_stderr(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[robot]\nname = "bifurcated"\n[[levels]]\n')
+    out = wbqp("run", bad, "--headless")
+    assert out.returncode == 2 and str(bad) in out.stderr and "no task" in out.stderr
+    out = wbqp("run", tmp_path / "missing.toml", "--headless")
+    assert out.returncode == 2 and "cannot read" in out.stderr
 
 
 def test_demo_headless_writes_replay_and_plot(tmp_path):

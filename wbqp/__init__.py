@@ -5,7 +5,7 @@ every control tick with :class:`CascadeQP`; the paper's closed-form laws ship as
 :class:`ClosedForm` and as pure functions in :mod:`wbqp.laws`.
 """
 
-from . import laws, robots, scenarios, sim
+from . import laws, robots, scenarios, sim, taskfile
 from .cascade import CascadeQP, CascadeReport, LevelReport
 from .closed_form import LAWS, ClosedForm
 from .constraints import (
@@ -24,6 +24,7 @@ from .errors import (
     InvalidTaskError,
     ModelError,
     SolverError,
+    TaskFileError,
     UnknownFrameError,
     UnknownSolverError,
     WBQPError,
@@ -31,6 +32,7 @@ from .errors import (
 from .robot import Robot
 from .solvers import available_solvers
 from .stack import Level, Stack
+from .taskfile import StackFile, dump_stack, load_stack, loads_stack
 from .tasks import CartesianImpedance, JointImpedance, Task, TaskRows
 
 __version__ = "0.1.0"
@@ -58,15 +60,21 @@ __all__ = [
     "Robot",
     "SolverError",
     "Stack",
+    "StackFile",
     "Task",
+    "TaskFileError",
     "TaskRows",
     "TorqueLimits",
     "UnknownFrameError",
     "UnknownSolverError",
     "WBQPError",
     "available_solvers",
+    "dump_stack",
     "laws",
+    "load_stack",
+    "loads_stack",
     "robots",
     "scenarios",
     "sim",
+    "taskfile",
 ]

@@ -1,8 +1,14 @@
-"""The ``wbqp`` command line: ``wbqp demo regrasp``, ``wbqp compare``."""
+"""The ``wbqp`` command line.
+
+``wbqp demo regrasp`` (the paper's scenario live), ``wbqp run FILE`` (a task-stack file),
+``wbqp compare [FILE]`` (laws side by side), ``wbqp bench [FILE]`` (per-tick timings),
+``wbqp robots`` (the shipped models).  ``wbqp COMMAND --help`` explains every option.
+"""
 
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 import time
 from collections.abc import Sequence
@@ -33,12 +39,15 @@ def _positive(text: str) -> float:
     return value
 
 
-def _add_scenario_options(p: argparse.ArgumentParser) -> None:
+def _add_scenario_options(
+    p: argparse.ArgumentParser, duration_default: float | None = 10.0
+) -> None:
     p.add_argument(
         "--duration",
         type=_positive,
-        default=10.0,
-        help="simulated time in seconds (default 10: the arm comes to rest)",
+        default=duration_default,
+        help="simulated time in seconds (default: 10 for the regrasp, where the arm comes to "
+        "rest; a file's own duration)",
     )
     p.add_argument(
         "--W2",
@@ -130,6 +139,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    if args.file is not None:
+        return cmd_compare_file(args)
+    if args.duration is None:
+        args.duration = 10.0
     from .plots import compare
 
     logs = _run_laws(args, args.laws, progress=False)
@@ -137,6 +150,170 @@ def cmd_compare(args: argparse.Namespace) -> int:
     compare(logs, args.plot, target2=TARGET2, nearest2=nearest, title=f"regrasp, W2 = {args.W2}")
     print(_table(logs, nearest))
     print(f"wrote {args.plot}")
+    return 0
+
+
+def _live(robot, tasks, simulate) -> None:  # type: ignore[no-untyped-def]
+    """Play a simulation in meshcat in real time, then keep serving until Ctrl-C."""
+    from .viewer import LivePlayer, Viewer
+
+    viewer = Viewer(robot)
+    print(f"meshcat viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
+    viewer.draw_targets(tasks)
+    player = LivePlayer(viewer)
+    try:
+        log = simulate(player.push)
+        player.close()  # the meshcat socket is not thread-safe: stop the player before using it
+        viewer.show(log.q[-1])
+        trails = [f for t in tasks for f in t.frames]
+        viewer.draw_trails(log, list(dict.fromkeys(trails)))
+        print("done; still serving the viewer (Ctrl-C to stop)", flush=True)
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        print("\nstopped", file=sys.stderr)
+    finally:
+        player.close()
+        viewer.close()
+
+
+def _summary(sf, logs: dict) -> str:  # type: ignore[no-untyped-def]
+    """Final errors per Cartesian task and law, and the peak torque against the limits."""
+    from .constraints import TorqueLimits
+
+    tasks = [t for t in sf.stack.tasks if t.frames]
+    limit = next((c.tau_max for c in sf.constraints if isinstance(c, TorqueLimits)), None)
+    if limit is None:
+        limit = sf.robot.effort_limit
+    cols: list[tuple[str, str]] = []  # (task name, "pos" | "rot")
+    for t in tasks:
+        axes = getattr(t, "axes", "pose")
+        if axes in ("pose", "position"):
+            cols.append((t.name, "pos"))
+        if axes in ("pose", "orientation"):
+            cols.append((t.name, "rot"))
+    head = f"{'law':<18}"
+    for name, kind in cols:
+        head += f" {name + (' pos (mm)' if kind == 'pos' else ' rot (rad)'):>24}"
+    head += f" {'peak |tau| / tau_max':>22} {'at joint':>16}"
+    lines = [head]
+    for law, log in logs.items():
+        row = f"{law:<18}"
+        for name, kind in cols:
+            err = log.errors.get(name)
+            task = next(t for t in tasks if t.name == name)
+            if err is None:
+                row += f" {'-':>24}"
+                continue
+            e = err[-1]
+            if kind == "pos":
+                row += f" {1e3 * float(np.linalg.norm(e[:3])):24.4f}"
+            else:
+                rot = e[3:] if getattr(task, "axes", "pose") == "pose" else e
+                row += f" {float(np.linalg.norm(rot)):24.2e}"
+        ratio = np.abs(log.tau).max(axis=0) / limit
+        j = int(np.argmax(ratio))
+        row += f" {float(ratio[j]):22.3f} {sf.robot.dof_names[j]:>16}"
+        lines.append(row)
+    return "\n".join(lines)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .taskfile import load_stack
+
+    sf = load_stack(args.file)
+    duration = args.duration if args.duration is not None else sf.duration
+    if not args.headless:
+        _live(
+            sf.robot,
+            sf.stack.tasks,
+            lambda push: sf.run(
+                args.law, duration=duration, progress=True, observer=push, realtime=True
+            ),
+        )
+        return 0
+    log = sf.run(args.law, duration=duration, progress=args.progress)
+    if args.log is not None:
+        args.log.parent.mkdir(parents=True, exist_ok=True)
+        print(f"wrote {log.save(args.log)}")
+    if args.html is not None:
+        from .viewer import Viewer
+
+        with Viewer(sf.robot) as viewer:
+            viewer.draw_targets(sf.stack.tasks)
+            viewer.draw_trails(log, sf.frames())
+            print(f"wrote {viewer.export_html(log, args.html)}")
+    print(_summary(sf, {args.law: log}))
+    return 0
+
+
+def cmd_compare_file(args: argparse.Namespace) -> int:
+    from .taskfile import load_stack
+
+    sf = load_stack(args.file)
+    duration = args.duration if args.duration is not None else sf.duration
+    logs = {law: sf.run(law, duration=duration, progress=False) for law in args.laws}
+    if args.plot is not None:
+        from .plots import task_errors
+
+        axes = {t.name: str(getattr(t, "axes", "")) for t in sf.stack.tasks}
+        task_errors(logs, args.plot, axes_of=axes, title=f"{sf.name}: laws compared")
+    print(_summary(sf, logs))
+    if args.plot is not None:
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from .cascade import CascadeQP
+    from .closed_form import ClosedForm
+    from .solvers import native_solvers
+    from .taskfile import load_stack
+
+    sf = load_stack(args.file)
+    n = args.ticks
+    log = sf.run("cascade", duration=(n + args.warmup) * sf.dt, progress=False, log_frames=[])
+    Q, V = log.q, log.v
+    rows: list[tuple[str, np.ndarray]] = []
+
+    def timed(label: str, ctrl) -> None:  # type: ignore[no-untyped-def]
+        for i in range(args.warmup):
+            ctrl.compute(Q[i % len(Q)], V[i % len(Q)])
+        ts = np.empty(n)
+        gc.collect()
+        gc.disable()
+        try:
+            for i in range(n):
+                t0 = time.perf_counter()
+                ctrl.compute(Q[i % len(Q)], V[i % len(Q)])
+                ts[i] = time.perf_counter() - t0
+        finally:
+            gc.enable()
+        rows.append((label, 1e6 * ts))
+
+    for solver in native_solvers():
+        f = sf.fresh()
+        timed(f"CascadeQP [{solver}]", CascadeQP(f.robot, f.stack, f.constraints, solver=solver))
+    f = sf.fresh()
+    try:
+        timed("ClosedForm platt", ClosedForm(f.robot, f.stack, "platt"))
+    except WBQPError as exc:
+        print(f"(no closed form for this stack: {exc})", file=sys.stderr)
+    print(f"{sf.name}: {n} ticks along the file's own trajectory (cascade, dt = {sf.dt} s)")
+    print(f"{'controller':<28} {'median (us)':>12} {'p99 (us)':>10}")
+    for label, ts in rows:
+        print(f"{label:<28} {np.median(ts):12.1f} {np.percentile(ts, 99):10.1f}")
+    return 0
+
+
+def cmd_robots(args: argparse.Namespace) -> int:
+    from . import robots
+
+    for name in robots.available():
+        r = robots.load(name)
+        frames = [f for f in r.frames if f != "universe"]
+        print(f"{name}: {r.nv} joints ({', '.join(r.dof_names)})")
+        print(f"  frames: {', '.join(frames)}")
     return 0
 
 
@@ -178,9 +355,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     cmp_ = sub.add_parser(
         "compare",
-        help="plot the laws against each other on the regrasp scenario",
-        description="Simulate the regrasp scenario under several laws and write a PNG in the "
-        "spirit of the paper's Fig. 3 and 4 (POR 1 position and orientation, POR 2 position).",
+        help="compare the laws on a task-stack file, or on the paper's regrasp",
+        description="Simulate a task-stack file (or, without FILE, the regrasp scenario) under "
+        "several laws; print the final error of every Cartesian task per law and the peak "
+        "torque against the limits, and write a PNG (for the regrasp: in the spirit of the "
+        "paper's Fig. 3 and 4).",
     )
     cmp_.add_argument(
         "--laws",
@@ -194,8 +373,59 @@ def build_parser() -> argparse.ArgumentParser:
         default=Path("out/compare.png"),
         help="output PNG (default out/compare.png)",
     )
-    _add_scenario_options(cmp_)
+    cmp_.add_argument(
+        "file",
+        nargs="?",
+        help="a task-stack file (or a shipped name); without it: the paper's regrasp with the "
+        "options below and its Fig. 3/4-style plot",
+    )
+    _add_scenario_options(cmp_, duration_default=None)
     cmp_.set_defaults(func=cmd_compare)
+
+    run_ = sub.add_parser(
+        "run",
+        help="simulate a task-stack file (live in meshcat unless --headless)",
+        description="Simulate a task-stack file (TOML, see wbqp.taskfile) with a controller: "
+        "live in meshcat (prints the URL, plays in real time, keeps serving until Ctrl-C), or "
+        "headless, printing the final task errors and the peak torque.",
+    )
+    run_.add_argument("file", help="a task-stack file, or a shipped name (e.g. regrasp)")
+    run_.add_argument(
+        "--law", choices=CONTROLLERS, default="cascade", help="the controller (default: cascade)"
+    )
+    run_.add_argument(
+        "--duration", type=_positive, default=None, help="simulated time in s (default: the file's)"
+    )
+    run_.add_argument("--headless", action="store_true", help="no live viewer")
+    run_.add_argument("--html", type=Path, default=None, help="with --headless: an HTML replay")
+    run_.add_argument("--log", type=Path, default=None, help="with --headless: the log (.npz)")
+    run_.add_argument(
+        "--progress", action="store_true", help="with --headless: a progress bar on stderr"
+    )
+    run_.set_defaults(func=cmd_run)
+
+    bench = sub.add_parser(
+        "bench",
+        help="time compute() for a task-stack file",
+        description="Time each controller's compute() along the file's own simulated "
+        "trajectory (the cascade with every native backend, and the closed form when the "
+        "stack has its shape): median and 99th percentile per tick.",
+    )
+    bench.add_argument(
+        "file", nargs="?", default="regrasp", help="a task-stack file (default: regrasp)"
+    )
+    bench.add_argument(
+        "--ticks", type=int, default=2000, help="timed ticks per controller (default 2000)"
+    )
+    bench.add_argument("--warmup", type=int, default=200, help="untimed ticks first (default 200)")
+    bench.set_defaults(func=cmd_bench)
+
+    rob = sub.add_parser(
+        "robots",
+        help="list the shipped robot models",
+        description="The shipped robot models with their joints and frames.",
+    )
+    rob.set_defaults(func=cmd_robots)
     return parser
 
 
@@ -217,7 +447,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        _prepare_kernels()
+        if args.command != "robots":
+            _prepare_kernels()
         return int(args.func(args))
     except WBQPError as exc:
         print(f"wbqp: error: {exc}", file=sys.stderr)

@@ -94,3 +94,21 @@ class InfeasibleError(WBQPError, RuntimeError):
         self.violation = violation
         self.details = dict(details or {})
         super().__init__(message)
+
+
+class TaskFileError(WBQPError, ValueError):
+    """A task-stack file that cannot be loaded (or a stack that cannot be written as one).
+
+    Attributes:
+        path: the file (``None`` for text without a file).
+        key: the key path inside the file, e.g. ``"levels[2].tasks[1].K"`` (``""`` if none).
+        line: the 1-based line of that key, when it could be found (else ``None``).
+    """
+
+    def __init__(
+        self, message: str, *, path: Any = None, key: str = "", line: int | None = None
+    ) -> None:
+        self.path = path
+        self.key = key
+        self.line = line
+        super().__init__(message)

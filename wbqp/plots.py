@@ -85,4 +85,53 @@ def compare(
     return out
 
 
-__all__ = ["compare"]
+def task_errors(
+    logs: Mapping[str, SimLog],
+    out: str | Path,
+    *,
+    axes_of: Mapping[str, str] | None = None,
+    title: str = "",
+) -> Path:
+    """Write a PNG of every Cartesian task's error against time, one line (colour) per law.
+
+    One column per task (from ``log.errors``): the position error norm (mm) on top and the
+    orientation error norm (rad) below, where the task has those rows.  ``axes_of`` maps a
+    task name to its ``axes`` (``"pose"``, ``"position"``, ``"orientation"``); by default a
+    6-row error is a pose, a 3-row error is a position.
+    """
+    plt = _pyplot()
+    names: list[str] = []
+    for log in logs.values():
+        names += [n for n in log.errors if n not in names]
+    if not names:
+        raise ModelError("task_errors: the logs hold no task errors (no Cartesian task)")
+    fig, axes = plt.subplots(2, len(names), figsize=(5 * len(names), 6.5), squeeze=False)
+    for j, name in enumerate(names):
+        top, bottom = axes[0, j], axes[1, j]
+        for k, (label, log) in enumerate(logs.items()):
+            err = log.errors.get(name)
+            if err is None:
+                continue
+            color = _COLORS[k % len(_COLORS)]
+            kind = (axes_of or {}).get(name, "pose" if err.shape[1] == 6 else "position")
+            if kind in ("pose", "position"):
+                top.plot(log.t, 1e3 * np.linalg.norm(err[:, :3], axis=1), color=color, label=label)
+            if kind in ("pose", "orientation"):
+                rot = err[:, 3:] if kind == "pose" else err
+                bottom.plot(log.t, np.linalg.norm(rot, axis=1), color=color, label=label)
+        top.set(title=f"{name}: position error", xlabel="t (s)", ylabel="mm")
+        bottom.set(title=f"{name}: orientation error", xlabel="t (s)", ylabel="rad")
+        top.legend(fontsize=8)
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
+__all__ = ["compare", "task_errors"]

@@ -131,6 +131,7 @@ class JointPositionLimits(Constraint):
         margin = float(margin)
         if not np.isfinite(margin) or margin < 0:
             raise InvalidTaskError(f"JointPositionLimits: margin must be >= 0; got {margin}")
+        self.max_deceleration, self.margin = A, margin
         iv, iq = _scalar_dofs(robot)
         lo = robot.lower_position_limit[iq] + margin
         hi = robot.upper_position_limit[iq] - margin

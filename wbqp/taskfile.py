@@ -1,0 +1,822 @@
+"""Task-stack files: a robot, priority levels of tasks, hard constraints and run settings in TOML.
+
+Read with the standard library's ``tomllib``: the file is data only (no code runs, nothing is
+imported or unpickled).  The format, by example (``tasks/regrasp.toml`` is the paper's
+scenario)::
+
+    name = "regrasp"
+
+    [robot]
+    name = "bifurcated"            # a shipped model, or: urdf = "my_arm.urdf" (relative path)
+
+    [settings]
+    dt = 0.001                     # control and integration period (s)
+    duration = 10.0                # simulated time (s)
+    solver = "proxqp"              # the cascade's QP backend
+    integrator = "semi-implicit"   # or "rk4"
+
+    [initial]                      # optional; default: the robot's q0, at rest
+    q = [0.0, 0.4, ...]
+    v = [0.0, ...]
+
+    [[levels]]                     # level 1 (highest priority)
+    name = "hold POR 1"
+    [[levels.tasks]]
+    type = "cartesian"             # or "joint"
+    frame = "por1"
+    axes = "pose"                  # "pose", "position" or "orientation"
+    K = [45, 45, 45, 10, 10, 10]   # scalar, vector (diagonal) or matrix (list of rows)
+    B = [25, 25, 25, 5, 5, 5]
+    inertia = "passive"            # or an SPD matrix / vector (desired inertia)
+    W = "passive"                  # absent: identity; or an SPD matrix / vector
+    target = { position = [0.9, 1.0, 0.0], rotation = [[1, 0, 0], [0, 1, 0], [0, 0, 1]] }
+                                   # absent: hold the pose of the first tick; a 3-vector for
+                                   # position tasks, a 3x3 matrix for orientation tasks
+
+    [[constraints]]
+    type = "torque"                # tau_max (absent: the URDF's efforts), tau_min
+    [[constraints]]
+    type = "joint_position"        # dt (absent: settings.dt), max_deceleration, margin
+    [[constraints]]
+    type = "joint_velocity"        # dt, v_max (absent: the URDF's limits)
+    [[constraints]]
+    type = "joint_acceleration"    # a_max
+
+    [[events]]                     # timed target changes
+    t = 0.5
+    task = "por2:position"         # a task's name
+    target = [0.9, 1.05, 0.0]
+
+:func:`load_stack` returns a :class:`StackFile`; :func:`dump_stack` writes one back.  A file
+that cannot be loaded raises :class:`wbqp.TaskFileError` naming the file, the key, the line
+(found in the text when the parser does not give it) and what was expected; nothing is
+half-loaded.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from . import robots as shipped_robots
+from .cascade import CascadeQP
+from .closed_form import LAWS, ClosedForm
+from .constraints import (
+    Constraint,
+    JointAccelerationLimits,
+    JointPositionLimits,
+    JointVelocityLimits,
+    TorqueLimits,
+)
+from .controllers import Controller
+from .errors import TaskFileError, WBQPError
+from .robot import Robot
+from .sim import SimLog, Simulator
+from .solvers import available_solvers
+from .stack import Level, Stack
+from .tasks import CartesianImpedance, JointImpedance, Task
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+#: Controllers a stack file can run: the cascade and every closed-form law.
+CONTROLLERS: tuple[str, ...] = ("cascade", *LAWS)
+TASK_TYPES = ("cartesian", "joint")
+CONSTRAINT_TYPES = ("torque", "joint_position", "joint_velocity", "joint_acceleration")
+INTEGRATORS = ("semi-implicit", "rk4")
+_TOP_KEYS = ("name", "robot", "settings", "initial", "levels", "constraints", "events")
+
+
+@dataclass
+class TargetEvent:
+    """At time ``t`` (s), set the target of the task named ``task``."""
+
+    t: float
+    task: str
+    target: Any
+
+
+@dataclass
+class StackFile:
+    """Everything a task-stack file describes, built and checked.
+
+    Attributes:
+        name: the stack's name (the file's stem by default).
+        path: the file it came from (``None`` for text).
+        robot: the robot.
+        stack: the priority levels (tasks bound to the robot).
+        constraints: the hard constraints.
+        solver: the cascade's QP backend.
+        dt: control and integration period (s).
+        duration: simulated time (s).
+        integrator: ``"semi-implicit"`` or ``"rk4"``.
+        q0, v0: the initial state.
+        events: timed target changes.
+        document: the parsed file (to rebuild fresh task objects: :meth:`fresh`).
+    """
+
+    name: str
+    path: Path | None
+    robot: Robot
+    stack: Stack
+    constraints: list[Constraint]
+    solver: str
+    dt: float
+    duration: float
+    integrator: str
+    q0: np.ndarray
+    v0: np.ndarray
+    events: list[TargetEvent] = field(default_factory=list)
+    document: dict[str, Any] = field(default_factory=dict)
+
+    def fresh(self) -> StackFile:
+        """The same file built again: new task objects (targets not latched yet)."""
+        return _build(self.document, self.path, "")
+
+    def controller(self, law: str = "cascade") -> Controller:
+        """A controller for this stack: ``"cascade"`` (with the constraints) or a closed-form
+        law (the closed forms take no constraints; they need two Cartesian levels and an
+        optional posture level)."""
+        if law not in CONTROLLERS:
+            raise TaskFileError(
+                f"unknown law {law!r}; choose one of {', '.join(CONTROLLERS)}", path=self.path
+            )
+        if law == "cascade":
+            return CascadeQP(self.robot, self.stack, self.constraints, solver=self.solver)
+        return ClosedForm(self.robot, self.stack, law)  # type: ignore[arg-type]
+
+    def task(self, name: str) -> Task:
+        """The task of that name."""
+        for t in self.stack.tasks:
+            if t.name == name:
+                return t
+        names = ", ".join(repr(t.name) for t in self.stack.tasks)
+        raise TaskFileError(f"no task named {name!r}; tasks: {names}", path=self.path)
+
+    def run(
+        self,
+        law: str = "cascade",
+        *,
+        duration: float | None = None,
+        progress: bool | None = None,
+        observer: Callable[..., Any] | None = None,
+        realtime: bool = False,
+        log_frames: Sequence[str] | None = None,
+    ) -> SimLog:
+        """Simulate the file with a controller (fresh tasks each call, so runs are independent)."""
+        sf = self.fresh()
+        ctrl = sf.controller(law)
+        frames = list(log_frames) if log_frames is not None else sf.frames()
+        events = [(e.t, _setter(sf.task(e.task), e.target)) for e in sf.events]
+        log = Simulator(
+            sf.robot,
+            ctrl,
+            dt=sf.dt,
+            integrator=sf.integrator,  # type: ignore[arg-type]
+            log_frames=frames,
+        ).run(
+            sf.duration if duration is None else float(duration),
+            q0=sf.q0,
+            v0=sf.v0,
+            events=events,
+            progress=progress,
+            observer=observer,
+            realtime=realtime,
+        )
+        log.meta.update({"stack": sf.name, "law": law})
+        return log
+
+    def frames(self) -> list[str]:
+        """The frames the tasks act on (logged by :meth:`run`)."""
+        out: list[str] = []
+        for t in self.stack.tasks:
+            for f in t.frames:
+                if f not in out:
+                    out.append(f)
+        return out
+
+
+def _setter(task: Task, target: Any) -> Callable[[], None]:
+    def apply() -> None:
+        task.set_target(target)  # type: ignore[attr-defined]
+
+    return apply
+
+
+# ------------------------------------------------------------------------------- loading
+def load_stack(path: str | Path) -> StackFile:
+    """Load a task-stack file (see the module docstring for the format).
+
+    ``path`` is a file, or the name of a shipped stack (``"regrasp"``, see :func:`available`).
+
+    Raises:
+        TaskFileError: the file is missing, is not valid TOML, or describes something wrong
+            (unknown task type, unknown frame, wrong gain size, non-SPD matrix, an empty
+            level, a missing robot file, ...); the message names the file, the key and,
+            when known, the line.
+    """
+    p = _resolve(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise TaskFileError(f"{p}: cannot read the file ({exc.strerror})", path=p) from None
+    return loads_stack(text, p)
+
+
+def loads_stack(text: str, path: str | Path | None = None) -> StackFile:
+    """Load a task-stack document from a string (``path`` is where relative files are)."""
+    p = None if path is None else Path(path)
+    where = str(p) if p is not None else "<text>"
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        m = re.search(r"line (\d+)", str(exc))
+        raise TaskFileError(
+            f"{where}: not valid TOML: {exc}", path=p, line=int(m.group(1)) if m else None
+        ) from None
+    return _build(doc, p, text)
+
+
+def available() -> list[str]:
+    """Names of the shipped task-stack files (``tasks/*.toml``)."""
+    return sorted(f.stem for root in _task_roots() for f in root.glob("*.toml"))
+
+
+def _task_roots() -> list[Path]:
+    here = Path(__file__).resolve().parent
+    return [p for p in (here / "_tasks", here.parent / "tasks") if p.is_dir()]
+
+
+def _resolve(path: str | Path) -> Path:
+    p = Path(path)
+    if p.is_file() or p.suffix or len(p.parts) > 1:
+        return p
+    for root in _task_roots():
+        if (root / f"{p}.toml").is_file():
+            return root / f"{p}.toml"
+    return p
+
+
+class _Ctx:
+    """Where we are in the file, for messages: the path, the text, and the key path."""
+
+    def __init__(self, path: Path | None, text: str) -> None:
+        self.path = path
+        self.text = text
+
+    def fail(self, key: str, message: str) -> TaskFileError:
+        line = _locate(self.text, key) if self.text else None
+        where = str(self.path) if self.path is not None else "<text>"
+        at = f", line {line}" if line else ""
+        return TaskFileError(
+            f"{where}{at}: {key}: {message}" if key else f"{where}: {message}",
+            path=self.path,
+            key=key,
+            line=line,
+        )
+
+
+def _locate(text: str, key: str) -> int | None:
+    """The line of a key path such as ``levels[1].tasks[0].K`` (1-based indices in messages
+    are 1-based here too), found by walking the array-of-tables headers in the text."""
+    parts = re.findall(r"([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?", key)
+    lines = text.splitlines()
+    start = 0
+    header = ""
+    for i, (name, idx) in enumerate(parts):
+        header = f"{header}.{name}" if header else name
+        last = i == len(parts) - 1
+        if idx:
+            pat = re.compile(rf"^\s*\[\[\s*{re.escape(header)}\s*\]\]")
+            count = 0
+            for n in range(start, len(lines)):
+                if pat.match(lines[n]):
+                    count += 1
+                    if count == int(idx):
+                        start = n
+                        break
+            else:
+                return None
+            if last:
+                return start + 1
+        elif last:
+            pat = re.compile(rf"^\s*{re.escape(name)}\s*=")
+            for n in range(start, len(lines)):
+                if pat.match(lines[n]):
+                    return n + 1
+                if n > start and lines[n].lstrip().startswith("[") and i > 0:
+                    break
+            return None
+        else:
+            pat = re.compile(rf"^\s*\[\s*{re.escape(header)}\s*\]")
+            for n in range(start, len(lines)):
+                if pat.match(lines[n]):
+                    start = n
+                    break
+    return None
+
+
+def _table(ctx: _Ctx, value: Any, key: str, allowed: Sequence[str]) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise ctx.fail(key, f"expected a table; got {type(value).__name__}")
+    unknown = [k for k in value if k not in allowed]
+    if unknown:
+        raise ctx.fail(
+            f"{key}.{unknown[0]}" if key else unknown[0],
+            f"unknown key; allowed here: {', '.join(allowed)}",
+        )
+    return value
+
+
+def _number(ctx: _Ctx, value: Any, key: str, *, positive: bool = False, zero: bool = True) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ctx.fail(key, f"expected a finite number; got {value!r}")
+    if positive and (value < 0 or (value == 0 and not zero)):
+        raise ctx.fail(key, f"expected a {'positive' if not zero else 'non-negative'} number")
+    return float(value)
+
+
+def _array(ctx: _Ctx, value: Any, key: str) -> Any:
+    """A number, a list of numbers or a list of rows (checked numeric; sizes are the task's)."""
+    if isinstance(value, bool):
+        raise ctx.fail(key, f"expected a number, a list or a matrix (list of rows); got {value!r}")
+    if isinstance(value, (int, float)):
+        return float(value)
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ctx.fail(
+            key, f"expected a number, a list of numbers or a list of rows; got {value!r}"
+        ) from None
+    if arr.dtype == object or arr.ndim > 2:
+        raise ctx.fail(key, "expected a number, a list of numbers or a list of equal rows")
+    return arr
+
+
+def _build(doc: dict[str, Any], path: Path | None, text: str) -> StackFile:
+    ctx = _Ctx(path, text)
+    _table(ctx, doc, "", _TOP_KEYS)
+    name = doc.get("name", path.stem if path is not None else "stack")
+    if not isinstance(name, str):
+        raise ctx.fail("name", "expected a string")
+    robot = _robot(ctx, doc.get("robot"), path)
+    settings = _table(
+        ctx, doc.get("settings", {}), "settings", ("dt", "duration", "solver", "integrator")
+    )
+    dt = _number(ctx, settings.get("dt", 1e-3), "settings.dt", positive=True, zero=False)
+    duration = _number(ctx, settings.get("duration", 10.0), "settings.duration", positive=True)
+    solver = settings.get("solver", "proxqp")
+    if not isinstance(solver, str):
+        raise ctx.fail("settings.solver", "expected a solver name (a string)")
+    known = available_solvers()
+    if solver not in known:
+        raise ctx.fail(
+            "settings.solver", f"unknown solver {solver!r}; installed: {', '.join(known)}"
+        )
+    integrator = settings.get("integrator", "semi-implicit")
+    if integrator not in INTEGRATORS:
+        raise ctx.fail("settings.integrator", f"expected one of {', '.join(INTEGRATORS)}")
+    initial = _table(ctx, doc.get("initial", {}), "initial", ("q", "v"))
+    q0 = robot.q0.copy()
+    v0 = np.zeros(robot.nv)
+    for key, size, dst in (("q", robot.nq, q0), ("v", robot.nv, v0)):
+        if key in initial:
+            arr = _array(ctx, initial[key], f"initial.{key}")
+            if np.shape(arr) != (size,) or not np.all(np.isfinite(arr)):
+                raise ctx.fail(f"initial.{key}", f"expected {size} finite numbers")
+            dst[:] = arr
+    levels_doc = doc.get("levels")
+    if not isinstance(levels_doc, list) or not levels_doc:
+        raise ctx.fail("levels", "expected at least one [[levels]] table (the priority levels)")
+    levels: list[Level] = []
+    for i, lvl in enumerate(levels_doc, start=1):
+        key = f"levels[{i}]"
+        lvl = _table(ctx, lvl, key, ("name", "tasks"))
+        tasks_doc = lvl.get("tasks")
+        if not isinstance(tasks_doc, list) or not tasks_doc:
+            raise ctx.fail(key, "a level with no task: add a [[levels.tasks]] table under it")
+        tasks = [_task(ctx, t, f"{key}.tasks[{j}]", robot) for j, t in enumerate(tasks_doc, 1)]
+        lname = lvl.get("name")
+        if lname is not None and not isinstance(lname, str):
+            raise ctx.fail(f"{key}.name", "expected a string")
+        levels.append(_wrap(ctx, key, partial(Level, tasks, lname)))
+    stack = _wrap(ctx, "levels", lambda: Stack(*levels))
+    names = [t.name for t in stack.tasks]
+    dup = next((n for n in names if names.count(n) > 1), None)
+    if dup is not None:
+        raise ctx.fail("levels", f"two tasks are named {dup!r}: give them distinct names")
+    constraints = [
+        _constraint(ctx, c, f"constraints[{i}]", robot, dt)
+        for i, c in enumerate(_list(ctx, doc.get("constraints", []), "constraints"), 1)
+    ]
+    events: list[TargetEvent] = []
+    for i, e in enumerate(_list(ctx, doc.get("events", []), "events"), 1):
+        key = f"events[{i}]"
+        e = _table(ctx, e, key, ("t", "task", "target"))
+        for req in ("t", "task", "target"):
+            if req not in e:
+                raise ctx.fail(f"{key}.{req}", "missing (an event needs t, task and target)")
+        t_ev = _number(ctx, e["t"], f"{key}.t", positive=True)
+        task = next((t for t in stack.tasks if t.name == e["task"]), None)
+        if task is None:
+            raise ctx.fail(
+                f"{key}.task", f"no task named {e['task']!r}; tasks: {', '.join(map(repr, names))}"
+            )
+        target = _target(ctx, e["target"], f"{key}.target", task)
+        _wrap(ctx, f"{key}.target", partial(_check_target, task, target))
+        events.append(TargetEvent(t_ev, task.name, target))
+    return StackFile(
+        name=name,
+        path=path,
+        robot=robot,
+        stack=stack,
+        constraints=constraints,
+        solver=solver,
+        dt=dt,
+        duration=duration,
+        integrator=integrator,
+        q0=q0,
+        v0=v0,
+        events=sorted(events, key=lambda ev: ev.t),
+        document=doc,
+    )
+
+
+def _list(ctx: _Ctx, value: Any, key: str) -> list[Any]:
+    if not isinstance(value, list):
+        raise ctx.fail(key, f"expected an array of tables ([[{key}]]); got {type(value).__name__}")
+    return value
+
+
+def _wrap(ctx: _Ctx, key: str, make: Callable[[], Any]) -> Any:
+    """Run a constructor; its WBQPError becomes a TaskFileError at ``key``."""
+    try:
+        return make()
+    except TaskFileError:
+        raise
+    except WBQPError as exc:
+        raise ctx.fail(key, str(exc)) from None
+
+
+def _robot(ctx: _Ctx, value: Any, path: Path | None) -> Robot:
+    if value is None:
+        raise ctx.fail("robot", "missing: add a [robot] table with name = ... or urdf = ...")
+    r = _table(ctx, value, "robot", ("name", "urdf", "q0"))
+    if ("name" in r) == ("urdf" in r):
+        raise ctx.fail(
+            "robot",
+            f"give exactly one of name (a shipped model: {', '.join(shipped_robots.available())}) "
+            "or urdf (a path relative to the file)",
+        )
+    if "name" in r:
+        robot = _wrap(ctx, "robot.name", lambda: shipped_robots.load(str(r["name"])))
+    else:
+        if not isinstance(r["urdf"], str):
+            raise ctx.fail("robot.urdf", "expected a path (a string)")
+        base = path.parent if path is not None else Path.cwd()
+        urdf = (base / r["urdf"]).resolve()
+        if not urdf.is_file():
+            raise ctx.fail("robot.urdf", f"no such file: {urdf}")
+        robot = _wrap(ctx, "robot.urdf", lambda: Robot.from_urdf(urdf))
+    if "q0" in r:
+        q0 = _array(ctx, r["q0"], "robot.q0")
+        if np.shape(q0) != (robot.nq,):
+            raise ctx.fail("robot.q0", f"expected {robot.nq} numbers")
+        robot.q0 = _wrap(ctx, "robot.q0", lambda: robot.check_state(q0, np.zeros(robot.nv))[0])
+    return robot
+
+
+_CART_KEYS = ("type", "name", "frame", "axes", "K", "B", "inertia", "W", "target")
+_JOINT_KEYS = ("type", "name", "K", "B", "inertia", "W", "target")
+
+
+def _task(ctx: _Ctx, value: Any, key: str, robot: Robot) -> Task:
+    if not isinstance(value, dict):
+        raise ctx.fail(key, "expected a table ([[levels.tasks]])")
+    kind = value.get("type")
+    if kind not in TASK_TYPES:
+        raise ctx.fail(f"{key}.type", f"unknown task type {kind!r}; known: {', '.join(TASK_TYPES)}")
+    if kind == "cartesian":
+        t = _table(ctx, value, key, _CART_KEYS)
+        for req in ("frame", "K", "B"):
+            if req not in t:
+                raise ctx.fail(f"{key}.{req}", "missing (a cartesian task needs frame, K and B)")
+        frame = t["frame"]
+        if not isinstance(frame, str):
+            raise ctx.fail(f"{key}.frame", "expected a frame name (a string)")
+        _wrap(ctx, f"{key}.frame", lambda: robot.frame_id(frame))
+        axes = t.get("axes", "pose")
+        kwargs: dict[str, Any] = {"axes": axes}
+        for k in ("K", "B"):
+            kwargs[k] = _array(ctx, t[k], f"{key}.{k}")
+        for k in ("inertia", "W"):
+            if k in t:
+                kwargs[k] = t[k] if isinstance(t[k], str) else _array(ctx, t[k], f"{key}.{k}")
+        if "name" in t:
+            kwargs["name"] = str(t["name"])
+        task: Task = _wrap(
+            ctx,
+            key,
+            lambda: CartesianImpedance(frame, kwargs.pop("K"), kwargs.pop("B"), **kwargs),
+        )
+        if "target" in t:
+            target = _target(ctx, t["target"], f"{key}.target", task)
+            _wrap(ctx, f"{key}.target", lambda: task.set_target(target))  # type: ignore[attr-defined]
+        return task
+    t = _table(ctx, value, key, _JOINT_KEYS)
+    jkw: dict[str, Any] = {}
+    for k in ("K", "B"):
+        if k in t:
+            jkw[k] = _array(ctx, t[k], f"{key}.{k}")
+    if "inertia" in t:
+        jkw["inertia"] = (
+            t["inertia"]
+            if isinstance(t["inertia"], str)
+            else _array(ctx, t["inertia"], f"{key}.inertia")
+        )
+    if "W" in t:
+        jkw["W"] = _array(ctx, t["W"], f"{key}.W")
+    if "name" in t:
+        jkw["name"] = str(t["name"])
+    jt = _wrap(ctx, key, lambda: JointImpedance(**jkw))
+    _wrap(ctx, key, lambda: jt.bind(robot))  # sizes are the robot's: check them now
+    if "target" in t:
+        target = _target(ctx, t["target"], f"{key}.target", jt)
+        _wrap(ctx, f"{key}.target", lambda: jt.set_target(target))
+    return jt
+
+
+def _target(ctx: _Ctx, value: Any, key: str, task: Task) -> Any:
+    """A target in file form: a table {position, rotation}, a vector or a matrix."""
+    if isinstance(value, dict):
+        _table(ctx, value, key, ("position", "rotation"))
+        if not isinstance(task, CartesianImpedance):
+            raise ctx.fail(key, "a {position, rotation} target needs a cartesian task")
+        p = value.get("position")
+        R = value.get("rotation")
+        cur = task.target
+        pos = (
+            _array(ctx, p, f"{key}.position")
+            if p is not None
+            else (cur.translation if cur is not None else np.zeros(3))
+        )
+        rot = (
+            _array(ctx, R, f"{key}.rotation")
+            if R is not None
+            else (cur.rotation if cur is not None else np.eye(3))
+        )
+        if np.shape(pos) != (3,) or np.shape(rot) != (3, 3):
+            raise ctx.fail(key, "expected position = [x, y, z] and rotation = a 3x3 matrix")
+        H = np.eye(4)
+        H[:3, :3], H[:3, 3] = rot, pos
+        return H
+    return _array(ctx, value, key)
+
+
+def _check_target(task: Task, target: Any) -> None:
+    """Parse a target on the task without applying it (events are applied later)."""
+    if isinstance(task, CartesianImpedance):
+        task._parse_target(target)
+    elif isinstance(task, JointImpedance):
+        saved = task._target, task._version
+        task.set_target(target)
+        task._target, task._version = saved
+
+
+def _constraint(ctx: _Ctx, value: Any, key: str, robot: Robot, dt: float) -> Constraint:
+    if not isinstance(value, dict):
+        raise ctx.fail(key, "expected a table ([[constraints]])")
+    kind = value.get("type")
+    allowed = {
+        "torque": ("type", "tau_max", "tau_min"),
+        "joint_position": ("type", "dt", "max_deceleration", "margin"),
+        "joint_velocity": ("type", "dt", "v_max"),
+        "joint_acceleration": ("type", "a_max"),
+    }
+    if kind not in allowed:
+        raise ctx.fail(
+            f"{key}.type", f"unknown constraint type {kind!r}; known: {', '.join(CONSTRAINT_TYPES)}"
+        )
+    c = _table(ctx, value, key, allowed[kind])
+    arg = {k: (_array(ctx, v, f"{key}.{k}") if k != "type" else v) for k, v in c.items()}
+    arg.pop("type")
+    if kind == "torque":
+        return _wrap(ctx, key, lambda: TorqueLimits(robot, **arg))
+    if kind == "joint_position":
+        arg.setdefault("dt", dt)
+        return _wrap(ctx, key, lambda: JointPositionLimits(robot, **arg))
+    if kind == "joint_velocity":
+        arg.setdefault("dt", dt)
+        return _wrap(ctx, key, lambda: JointVelocityLimits(robot, **arg))
+    if "a_max" not in arg:
+        raise ctx.fail(f"{key}.a_max", "missing (joint_acceleration needs a_max)")
+    return _wrap(ctx, key, lambda: JointAccelerationLimits(robot, **arg))
+
+
+# ------------------------------------------------------------------------------- writing
+def dump_stack(
+    robot: Robot,
+    stack: Stack,
+    constraints: Sequence[Constraint] = (),
+    *,
+    path: str | Path | None = None,
+    name: str | None = None,
+    settings: Mapping[str, Any] | None = None,
+    q0: Any = None,
+    v0: Any = None,
+    events: Sequence[TargetEvent] = (),
+) -> str:
+    """The TOML text of a stack (and write it to ``path`` when given).
+
+    The robot is written as a shipped name when it is one, else as its URDF path relative to
+    ``path``.  Gains and weights are written as vectors when diagonal, else as matrices;
+    targets that are set are written out (a task whose target is not set yet latches it).
+
+    Raises:
+        TaskFileError: the robot has no URDF file, or a task or constraint has no file form.
+    """
+    stack.bind(robot)  # joint tasks are sized by the robot
+    out = _Writer()
+    out.kv("name", name or (Path(path).stem if path is not None else "stack"))
+    out.header("robot")
+    base = Path(path).resolve().parent if path is not None else Path.cwd()
+    shipped = (
+        robot.name in shipped_robots.available()
+        and robot.urdf_path is not None
+        and (robot.urdf_path.resolve().parent == shipped_robots.path(robot.name).resolve())
+    )
+    if shipped:
+        out.kv("name", robot.name)
+    elif robot.urdf_path is not None:
+        out.kv("urdf", _relpath(robot.urdf_path.resolve(), base))
+    else:
+        raise TaskFileError(
+            f"robot {robot.name!r} was not loaded from a URDF file: a stack file needs one"
+        )
+    out.kv("q0", robot.q0)
+    s = {"dt": 1e-3, "duration": 10.0, "solver": "proxqp", "integrator": "semi-implicit"}
+    s.update(settings or {})
+    out.header("settings")
+    for k in ("dt", "duration", "solver", "integrator"):
+        out.kv(k, s[k])
+    if q0 is not None or v0 is not None:
+        out.header("initial")
+        if q0 is not None:
+            out.kv("q", np.asarray(q0, dtype=float))
+        if v0 is not None:
+            out.kv("v", np.asarray(v0, dtype=float))
+    for lvl in stack:
+        out.header("levels", array=True)
+        out.kv("name", lvl.name)
+        for t in lvl.tasks:
+            out.header("levels.tasks", array=True)
+            _dump_task(out, t)
+    for c in constraints:
+        out.header("constraints", array=True)
+        _dump_constraint(out, c)
+    for e in events:
+        out.header("events", array=True)
+        out.kv("t", float(e.t))
+        out.kv("task", e.task)
+        out.kv("target", np.asarray(e.target, dtype=float))
+    text = out.text()
+    if path is not None:
+        Path(path).write_text(text)
+    return text
+
+
+def _relpath(p: Path, base: Path) -> str:
+    try:
+        return str(p.relative_to(base))
+    except ValueError:
+        import os
+
+        return os.path.relpath(p, base)
+
+
+def _mat(M: np.ndarray) -> Any:
+    """A matrix parameter in its shortest exact form: scalar, diagonal vector or matrix."""
+    M = np.asarray(M, dtype=float)
+    if np.count_nonzero(M - np.diag(np.diag(M))) == 0:
+        d = np.diag(M)
+        return float(d[0]) if np.all(d == d[0]) else d
+    return M
+
+
+def _dump_task(out: _Writer, t: Task) -> None:
+    if type(t) is CartesianImpedance:
+        out.kv("type", "cartesian")
+        out.kv("name", t.name)
+        out.kv("frame", t.frame)
+        out.kv("axes", t.axes)
+        out.kv("K", _mat(t.K))
+        out.kv("B", _mat(t.B))
+        out.kv("inertia", "passive" if t.passive else _mat(np.asarray(t.inertia)))
+        W = t.W
+        if isinstance(W, str):
+            out.kv("W", W)
+        elif not np.array_equal(W, np.eye(t.dim)):
+            out.kv("W", _mat(W))
+        target = t.target
+        if target is not None:
+            out.kv(
+                "target",
+                {"position": target.translation, "rotation": target.rotation},
+            )
+        return
+    if type(t) is JointImpedance:
+        out.kv("type", "joint")
+        out.kv("name", t.name)
+        out.kv("K", _mat(t.K))
+        out.kv("B", _mat(t.B))
+        inertia = t._inertia_raw
+        if isinstance(inertia, str):
+            out.kv("inertia", inertia)
+        elif inertia is not None:
+            out.kv("inertia", _mat(np.linalg.inv(t._omega_inv)))  # type: ignore[arg-type]
+        if not np.array_equal(t.W, np.eye(t.dim)):
+            out.kv("W", _mat(t.W))
+        if t.target is not None:
+            out.kv("target", t.target)
+        return
+    raise TaskFileError(f"task {t.name!r} ({type(t).__name__}) has no task-file form")
+
+
+def _dump_constraint(out: _Writer, c: Constraint) -> None:
+    if type(c) is TorqueLimits:
+        out.kv("type", "torque")
+        out.kv("tau_max", c.tau_max)
+        out.kv("tau_min", c.tau_min)
+    elif type(c) is JointPositionLimits:
+        out.kv("type", "joint_position")
+        out.kv("dt", c.dt)
+        out.kv("max_deceleration", _vec(c.max_deceleration))
+        out.kv("margin", c.margin)
+    elif type(c) is JointVelocityLimits:
+        out.kv("type", "joint_velocity")
+        out.kv("dt", c.dt)
+        out.kv("v_max", _vec(c.v_max))
+    elif type(c) is JointAccelerationLimits:
+        out.kv("type", "joint_acceleration")
+        out.kv("a_max", _vec(c.a_max))
+    else:
+        raise TaskFileError(f"constraint {type(c).__name__} has no task-file form")
+
+
+def _vec(v: np.ndarray) -> Any:
+    v = np.asarray(v, dtype=float)
+    return float(v[0]) if np.all(v == v[0]) else v
+
+
+class _Writer:
+    """A small TOML writer for the stack format (strings, numbers, arrays, inline tables)."""
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+
+    def header(self, name: str, array: bool = False) -> None:
+        self.lines += ["", f"[[{name}]]" if array else f"[{name}]"]
+
+    def kv(self, key: str, value: Any) -> None:
+        self.lines.append(f"{key} = {self._value(value)}")
+
+    def _value(self, v: Any) -> str:
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float, np.floating, np.integer)):
+            return repr(float(v))
+        if isinstance(v, Mapping):
+            return "{ " + ", ".join(f"{k} = {self._value(x)}" for k, x in v.items()) + " }"
+        if isinstance(v, pin.SE3):
+            return self._value({"position": v.translation, "rotation": v.rotation})
+        arr = np.asarray(v, dtype=float)
+        if arr.ndim == 1:
+            return "[" + ", ".join(repr(float(x)) for x in arr) + "]"
+        return "[" + ", ".join(self._value(row) for row in arr) + "]"
+
+    def text(self) -> str:
+        return "\n".join(self.lines).lstrip("\n") + "\n"
+
+
+__all__ = [
+    "CONTROLLERS",
+    "StackFile",
+    "TargetEvent",
+    "available",
+    "dump_stack",
+    "load_stack",
+    "loads_stack",
+]
