@@ -232,7 +232,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             ),
         )
         return 0
-    log = sf.run(args.law, duration=duration, progress=args.progress)
+    log = sf.run(args.law, duration=duration, progress=True if args.progress else None)
     if args.log is not None:
         args.log.parent.mkdir(parents=True, exist_ok=True)
         print(f"wrote {log.save(args.log)}")
@@ -252,7 +252,8 @@ def cmd_compare_file(args: argparse.Namespace) -> int:
 
     sf = load_stack(args.file)
     duration = args.duration if args.duration is not None else sf.duration
-    logs = {law: sf.run(law, duration=duration, progress=False) for law in args.laws}
+    # a progress bar on a terminal for runs over 3 s (the simulator's default)
+    logs = {law: sf.run(law, duration=duration, progress=None) for law in args.laws}
     if args.plot is not None:
         from .plots import task_errors
 
@@ -400,7 +401,10 @@ def build_parser() -> argparse.ArgumentParser:
     run_.add_argument("--html", type=Path, default=None, help="with --headless: an HTML replay")
     run_.add_argument("--log", type=Path, default=None, help="with --headless: the log (.npz)")
     run_.add_argument(
-        "--progress", action="store_true", help="with --headless: a progress bar on stderr"
+        "--progress",
+        action="store_true",
+        help="with --headless: a progress bar on stderr even when it is not a terminal "
+        "(on a terminal runs over 3 s show one anyway)",
     )
     run_.set_defaults(func=cmd_run)
 
