@@ -92,7 +92,7 @@ def _table(logs: dict, nearest: np.ndarray) -> str:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from .viewer import LivePlayer, Viewer
+    from .viewer import Viewer
 
     sc = regrasp(
         args.law, W2=_W2[args.W2], duration=args.duration, contact=args.contact, solver=args.solver
@@ -118,23 +118,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
             print(_table(logs, nearest))
             print(f"wrote {args.plot}")
         return 0
-    viewer = Viewer(sc.robot)
-    print(f"meshcat viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
-    viewer.draw_targets(sc.stack.tasks)
-    player = LivePlayer(viewer)
-    try:
-        log = sc.run(progress=True, observer=player.push, realtime=True)
-        player.close()  # the meshcat socket is not thread-safe: stop the player before using it
-        viewer.show(log.q[-1])
-        viewer.draw_trails(log, ["por1", "por2"])
-        print("done; still serving the viewer (Ctrl-C to stop)", flush=True)
-        while True:
-            time.sleep(1.0)
-    except KeyboardInterrupt:
-        print("\nstopped", file=sys.stderr)
-    finally:
-        player.close()
-        viewer.close()
+    _live(
+        sc.robot,
+        sc.stack.tasks,
+        lambda push: sc.run(progress=True, observer=push, realtime=True),
+    )
     return 0
 
 
