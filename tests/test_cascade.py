@@ -275,6 +275,7 @@ def test_joint_position_limits_stop_the_joint_before_its_limit(arm):
     assert abs(vs[-1, j]) < 0.05
 
 
+@pytest.mark.filterwarnings("ignore::wbqp.errors.WBQPWarning")  # it starts above v_max
 def test_joint_velocity_limits_hold_in_closed_loop(arm):
     stack = wbqp.Stack(wbqp.JointImpedance(K=200.0, B=1.0, target=arm.q0 + 0.8))
     v_max = 0.5

@@ -17,6 +17,9 @@ from hypothesis import strategies as st
 import wbqp
 from wbqp import _kernels, laws
 
+# random states are often outside the joint limits: the warning is expected there
+pytestmark = pytest.mark.filterwarnings("ignore::wbqp.errors.WBQPWarning")
+
 
 def rel_err(a, b):
     return float(np.abs(np.asarray(a) - np.asarray(b)).max() / (1.0 + np.abs(b).max()))

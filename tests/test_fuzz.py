@@ -9,11 +9,15 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 from conftest import random_robot, random_spd
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import wbqp
+
+# random states are often outside the joint limits: the warning is expected there
+pytestmark = pytest.mark.filterwarnings("ignore::wbqp.errors.WBQPWarning")
 
 
 def random_setup(seed: int, n: int, branches: int):

@@ -117,8 +117,13 @@ def test_fact3_holds_when_J2_N1_loses_rank(seed, d):
     J2 = rng.standard_normal((max(m2, 2), n))
     J2[0] = rng.standard_normal(m1) @ J1
     pr = laws.dual_priority_projectors(J1, J2, random_spd(rng, J2.shape[0]))
-    assert close(J1 @ pr.J2_hat, np.zeros((m1, J2.shape[0])))
-    assert close(J2 @ pr.N1 @ pr.N2_hat @ pr.N1, np.zeros((J2.shape[0], n)))
+    # round-off scales with the factors' sizes: J2hat is large when J2 N1 keeps a small
+    # singular value (one just above the rank threshold)
+    big = np.linalg.norm(pr.J2_hat) * (np.linalg.norm(J1) + np.linalg.norm(J2))
+    assert np.linalg.norm(J1 @ pr.J2_hat) <= 1e-11 * big + 1e-10
+    assert (
+        np.linalg.norm(J2 @ pr.N1 @ pr.N2_hat @ pr.N1) <= 1e-11 * big * np.linalg.norm(J2) + 1e-10
+    )
     Pj = J2 @ pr.J2_hat
     assert close(Pj @ Pj, Pj)
 

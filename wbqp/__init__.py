@@ -28,6 +28,7 @@ from .errors import (
     UnknownFrameError,
     UnknownSolverError,
     WBQPError,
+    WBQPWarning,
 )
 from .robot import Robot
 from .solvers import available_solvers
@@ -68,6 +69,7 @@ __all__ = [
     "UnknownFrameError",
     "UnknownSolverError",
     "WBQPError",
+    "WBQPWarning",
     "available_solvers",
     "dump_stack",
     "laws",

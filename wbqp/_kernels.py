@@ -379,8 +379,10 @@ def log3(R: np.ndarray, out: np.ndarray) -> None:
 @njit(cache=True)
 def _upper_acc(D: float, v: float, dt: float, A: float) -> float:
     """The viability bound of ``JointPositionLimits`` (see ``_upper_acc_bound`` there)."""
-    Dp = max(D, 0.0)
-    v1 = min(Dp / dt, -A * dt + np.sqrt((A * dt) ** 2 + 2.0 * A * Dp))
+    if D >= 0.0:
+        v1 = min(D / dt, -A * dt + np.sqrt((A * dt) ** 2 + 2.0 * A * D))
+    else:  # past the limit: come back from it (see _upper_acc_bound there)
+        v1 = -min(np.sqrt(-2.0 * A * D), -D / dt)
     return max((v1 - v) / dt, -A)
 
 
@@ -570,7 +572,8 @@ def tick_rows(fb, lay, ib, q, v, Jj, Mu, nle) -> int:  # type: ignore[no-untyped
 def _bounds(fb, lay, ib, q, v) -> None:  # type: ignore[no-untyped-def]
     """The hard rows' bounds on ``qdd`` (``F_LB``, ``F_UB``): torque rows ``M qdd`` first, then
     the box rows ``qdd[iv]`` (velocity, position-viability and acceleration limits), each
-    with the formula of its constraint class; missing sides are +-1e300."""
+    with the formula of its constraint class; missing sides are +-1e300.  ``out[3]`` flags
+    states outside the limits (1: a position, 2: a velocity; summed)."""
     nv, nb = ib[I_NV], ib[I_NB]
     eta = _f1(fb, lay, F_ETA, nv)
     text = _f1(fb, lay, F_TEXT, nv)
@@ -584,24 +587,31 @@ def _bounds(fb, lay, ib, q, v) -> None:  # type: ignore[no-untyped-def]
             off = text[i] - eta[i]
             UB[i] = min(_NO_BOUND, max(-_NO_BOUND, tmax[i] + off))
             LB[i] = min(_NO_BOUND, max(-_NO_BOUND, tmin[i] + off))
+    outside = 0
     if nb:
         bi = _i2(ib, I_BOXI, nb, 3)
         bf = _f2(fb, lay, F_BOXF, nb, 4)
         for r in range(nb):
             kind, iv, iq = bi[r, 0], bi[r, 1], bi[r, 2]
             if kind == BOX_VELOCITY:
-                vmax, dt = bf[r, 0], bf[r, 3]
-                lb = (-vmax - v[iv]) / dt
-                ub = (vmax - v[iv]) / dt
+                vmax, A, dt = bf[r, 0], bf[r, 1], bf[r, 3]
+                lb = min((-vmax - v[iv]) / dt, A)
+                ub = max((vmax - v[iv]) / dt, -A)
+                if abs(v[iv]) > vmax:
+                    outside |= 2
             elif kind == BOX_POSITION:
                 qmin, qmax, A, dt = bf[r, 0], bf[r, 1], bf[r, 2], bf[r, 3]
                 ub = _upper_acc(qmax - q[iq], v[iv], dt, A)
                 lb = -_upper_acc(q[iq] - qmin, -v[iv], dt, A)
+                if q[iq] > qmax or q[iq] < qmin:
+                    outside |= 1
             else:
                 lb = -bf[r, 0]
                 ub = bf[r, 0]
             LB[nt + r] = min(_NO_BOUND, max(-_NO_BOUND, lb))
             UB[nt + r] = min(_NO_BOUND, max(-_NO_BOUND, ub))
+    # out[3]: 1 if a joint is past a position limit, + 2 if one is faster than its v_max
+    _f1(fb, lay, F_OUT, 4)[3] = outside
 
 
 @njit(cache=True)

@@ -96,7 +96,10 @@ class FusedTick:
             if isinstance(c, TorqueLimits):
                 torque = c
             elif isinstance(c, JointVelocityLimits):
-                self.box += [(K.BOX_VELOCITY, i, 0, c.v_max[i], 0.0, 0.0, c.dt) for i in range(nv)]
+                self.box += [
+                    (K.BOX_VELOCITY, i, 0, c.v_max[i], c.max_deceleration[i], 0.0, c.dt)
+                    for i in range(nv)
+                ]
             elif isinstance(c, JointPositionLimits):
                 self.box += [
                     (K.BOX_POSITION, int(iv), int(iq), lo, hi, A, c.dt)
@@ -107,6 +110,8 @@ class FusedTick:
                     (K.BOX_ACCELERATION, i, 0, c.a_max[i], 0.0, 0.0, 1.0) for i in range(nv)
                 ]
         nb = len(self.box)
+        self.position_limits = [c for c in constraints if isinstance(c, JointPositionLimits)]
+        self.velocity_limits = [c for c in constraints if isinstance(c, JointVelocityLimits)]
         nr = (nv if torque is not None else 0) + nb
         ma = max(ml, nv)
         # labels of the hard rows in the kernel's order: torque rows, then the box rows
@@ -402,6 +407,18 @@ class FusedTick:
         else the kernel's code (<= 0; see :func:`wbqp._kernels.tick_active_set`)."""
         st = self.state
         return int(K.tick_active_set(self.fb, self.lay, self.ib, st.q, st.v, rtol, max_iter))
+
+    def warn_outside(self) -> None:
+        """After a tick whose kernel flagged a state outside a limit: each constraint warns
+        once (naming the joints)."""
+        flags = int(self.out[3])
+        st = self.state
+        if flags & 1:
+            for pc in self.position_limits:
+                pc.warn_outside(st.q)
+        if flags & 2:
+            for vc in self.velocity_limits:
+                vc.warn_outside(st.v)
 
 
 def kernels_cached() -> bool:

@@ -321,6 +321,8 @@ class CascadeQP(Controller):
             code = fused.cascade(self.rank_rtol)
             if code:
                 self._kernel_failure(code)
+            if fused.out[3]:
+                fused.warn_outside()
             # The cascade without inequalities is done (compiled, exact).  If its answer meets
             # every hard constraint with room to spare, it is also the constrained
             # lexicographic optimum (each level's unconstrained optimal set then meets the

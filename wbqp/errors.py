@@ -15,6 +15,12 @@ class WBQPError(Exception):
     """Root of every error raised by wbqp."""
 
 
+class WBQPWarning(UserWarning):
+    """A condition wbqp handles but the user should know about (given once per object):
+    a state outside a joint limit being brought back, gains that cannot be stable at the
+    control period."""
+
+
 class ModelError(WBQPError, ValueError):
     """A robot model cannot be loaded or lacks what is asked of it (limits, frames)."""
 

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidTaskError, ModelError
+from ..errors import InvalidTaskError, ModelError, WBQPWarning
 from ..model_state import ModelState
 from ..robot import Robot
 from .base import _NO_LIMIT, Constraint, Inequalities, positive_vector
@@ -54,13 +55,24 @@ class JointAccelerationLimits(Constraint):
 class JointVelocityLimits(Constraint):
     """``|v + dt qdd| <= v_max``: the velocity after one control period stays in bounds.
 
+    A joint already faster than ``v_max`` is slowed at up to ``max_deceleration`` (the
+    bound never asks for more), instead of an infeasible one-period correction.
+
     Args:
         robot: the robot.
         dt: control period (s).
         v_max: a scalar or nv positive values; default: the model's velocity limits.
+        max_deceleration: the largest deceleration asked of a joint beyond ``v_max``
+            (rad/s^2), scalar or nv values.
     """
 
-    def __init__(self, robot: Robot, dt: float = 1e-3, v_max: Any = None) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        dt: float = 1e-3,
+        v_max: Any = None,
+        max_deceleration: Any = 50.0,
+    ) -> None:
         super().__init__(robot)
         self.dt = _check_dt(dt, "JointVelocityLimits")
         if v_max is None:
@@ -72,17 +84,36 @@ class JointVelocityLimits(Constraint):
                     "set <limit velocity=...> in the URDF or pass v_max"
                 )
         self.v_max = positive_vector(v_max, robot.nv, "JointVelocityLimits: v_max")
+        self.max_deceleration = positive_vector(
+            max_deceleration, robot.nv, "JointVelocityLimits: max_deceleration"
+        )
         self._C = np.eye(robot.nv)
         self._labels = [f"JointVelocityLimits[{n}]" for n in robot.dof_names]
+        self._warned = False
 
     def inequalities(self, state: ModelState, tau_ext: np.ndarray) -> Inequalities:
         v = state.v
+        A = self.max_deceleration
+        if not self._warned and np.any(np.abs(v) > self.v_max):
+            self.warn_outside(v)
         return Inequalities(
             C=self._C,
-            lb=(-self.v_max - v) / self.dt,
-            ub=(self.v_max - v) / self.dt,
+            lb=np.minimum((-self.v_max - v) / self.dt, A),
+            ub=np.maximum((self.v_max - v) / self.dt, -A),
             labels=self._labels,
         )
+
+    def warn_outside(self, v: np.ndarray) -> None:
+        """Warn (once per object) that joints are faster than their limits."""
+        bad = [self.robot.dof_names[i] for i in np.flatnonzero(np.abs(v) > self.v_max)]
+        if bad and not self._warned:
+            self._warned = True
+            warnings.warn(
+                f"JointVelocityLimits: {bad} move faster than v_max; they are slowed at up to "
+                f"max_deceleration (warned once)",
+                WBQPWarning,
+                stacklevel=4,
+            )
 
 
 def _upper_acc_bound(D: np.ndarray, v: np.ndarray, dt: float, A: np.ndarray) -> np.ndarray:
@@ -96,11 +127,16 @@ def _upper_acc_bound(D: np.ndarray, v: np.ndarray, dt: float, A: np.ndarray) -> 
     ``0.6 A dt^2`` (6e-6 rad at dt = 1 ms, A = 10 rad/s^2); a ``margin`` of ``A dt^2``
     covers that.  We require ``q1 <= q_max``, i.e. ``v1 <= D / dt``, and that the joint can
     still brake at ``A`` from the next state: ``v1^2 <= 2 A (q_max - q1)``, i.e.
-    ``v1 <= -A dt + sqrt(A^2 dt^2 + 2 A D)``.  For a state that cannot stop in time any
-    more (or is past the limit) the bound is ``-A``: brake at the allowed rate.
+    ``v1 <= -A dt + sqrt(A^2 dt^2 + 2 A D)``.  A joint already past its limit (``D < 0``) is
+    brought back: ``v1 <= -min(sqrt(2 A |D|), |D| / dt)``, the speed from which braking at
+    ``A`` covers the overshoot.  The required deceleration never exceeds ``A`` (the bound is
+    at least ``-A``), so a joint that cannot stop in time is asked to brake at ``A``.
     """
     Dp = np.clip(D, 0.0, None)
-    v1_max = np.minimum(Dp / dt, -A * dt + np.sqrt((A * dt) ** 2 + 2.0 * A * Dp))
+    inside = np.minimum(Dp / dt, -A * dt + np.sqrt((A * dt) ** 2 + 2.0 * A * Dp))
+    over = np.clip(-D, 0.0, None)
+    back = -np.minimum(np.sqrt(2.0 * A * over), over / dt)
+    v1_max = np.where(D >= 0.0, inside, back)
     return np.maximum((v1_max - v) / dt, -A)
 
 
@@ -151,10 +187,13 @@ class JointPositionLimits(Constraint):
         self._C = np.zeros((iv.size, robot.nv))
         self._C[np.arange(iv.size), iv] = 1.0
         self._labels = [f"JointPositionLimits[{robot.dof_names[i]}]" for i in iv]
+        self._warned = False
 
     def inequalities(self, state: ModelState, tau_ext: np.ndarray) -> Inequalities:
         q = state.q[self._iq]
         v = state.v[self._iv]
+        if not self._warned and (np.any(q > self.q_max) or np.any(q < self.q_min)):
+            self.warn_outside(state.q)
         # both sides in one vectorised call: the lower bound is the upper one of (-q, -v)
         both = _upper_acc_bound(
             np.concatenate([self.q_max - q, q - self.q_min]),
@@ -164,3 +203,17 @@ class JointPositionLimits(Constraint):
         )
         k = q.shape[0]
         return Inequalities(C=self._C, lb=-both[k:], ub=both[:k], labels=self._labels)
+
+    def warn_outside(self, q: np.ndarray) -> None:
+        """Warn (once per object) that joints are outside their position limits."""
+        qi = q[self._iq]
+        out = (qi > self.q_max) | (qi < self.q_min)
+        bad = [self.robot.dof_names[i] for i in self._iv[out]]
+        if bad and not self._warned:
+            self._warned = True
+            warnings.warn(
+                f"JointPositionLimits: {bad} are outside their limits; they are brought back "
+                "at up to max_deceleration (warned once)",
+                WBQPWarning,
+                stacklevel=4,
+            )
