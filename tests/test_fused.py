@@ -153,8 +153,10 @@ def test_fused_cascade_equals_the_general_path_with_active_limits(arm, seed, mar
             assert ok.last.max_violation > 1e-8
             continue
         ta, tb = out
-        assert rel_err(ta, tb) < 1e-6
-        assert fused.last.max_violation <= 1e-6
+        # both within the constraints' tolerance, which lets the two paths' rounding trade a
+        # 1e-7 bend of a bound for a 1e-6 better lower level: torques agree to 1e-5
+        assert rel_err(ta, tb) < 1e-5
+        assert fused.last.max_violation <= 1e-6 and general.last.max_violation <= 1e-6
         # a row one path reports active is at (or within round-off of) its bound in the other
         C, lb, ub, labels = general._inequalities(general.tau_ext)
         for c, other in ((fused, general), (general, fused)):

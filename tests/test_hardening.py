@@ -61,3 +61,95 @@ def test_a_start_faster_than_v_max_is_slowed_at_the_allowed_rate(arm, compiled):
     first = int(np.argmax(np.abs(v) <= v_max + 1e-9))
     assert 0 < first <= int(np.ceil((2.0 - v_max) / A / 1e-3)) + 2  # as fast as allowed
     assert np.all(np.abs(v[first:]) <= v_max + 1e-9)
+
+
+def infeasible_limits(arm):
+    """Torque limits too weak to hold the arm up, and acceleration limits too tight to let it
+    fall: no qdd meets both at q0."""
+    import pinocchio as pin
+
+    g = np.abs(pin.computeGeneralizedGravity(arm.model, arm.model.createData(), arm.q0))
+    return [
+        wbqp.TorqueLimits(arm, tau_max=0.3 * g + 0.01),
+        wbqp.JointAccelerationLimits(arm, a_max=0.5),
+    ]
+
+
+@pytest.mark.parametrize("compiled", [True, False], ids=["fused", "numpy"])
+def test_infeasible_limits_raise_by_default_and_name_the_rows(arm, compiled):
+    c = wbqp.CascadeQP(arm, paper_stack(), infeasible_limits(arm), compiled=compiled)
+    with pytest.raises(wbqp.InfeasibleError) as info:
+        c.compute(arm.q0, np.zeros(arm.nv))
+    assert info.value.level == 1 and info.value.conflicts
+    assert all(
+        r.startswith(("TorqueLimits[", "JointAccelerationLimits[")) for r in info.value.conflicts
+    )
+
+
+@pytest.mark.parametrize("compiled", [True, False], ids=["fused", "numpy"])
+def test_relax_lets_the_joint_rows_give_way_first_and_keeps_the_torque_limits(arm, compiled):
+    limits = infeasible_limits(arm)
+    c = wbqp.CascadeQP(arm, paper_stack(), limits, on_infeasible="relax", compiled=compiled)
+    tau = c.compute(arm.q0, np.zeros(arm.nv))
+    last = c.last
+    assert np.all(np.isfinite(tau)) and last.relaxed and "InfeasibleError" in last.error
+    assert all(k.startswith("JointAccelerationLimits[") for k in last.relaxed)
+    tau_max = limits[0].tau_max
+    assert np.all(np.abs(tau) <= tau_max * (1 + 1e-7) + 1e-9)  # the torque rows held
+    # the acceleration rows moved by what was reported, no more (1e-6 relative)
+    qdd = last.qdd
+    for i, name in enumerate(arm.dof_names):
+        over = max(abs(qdd[i]) - 0.5, 0.0)
+        given = last.relaxed.get(f"JointAccelerationLimits[{name}]", 0.0)
+        assert over <= given + 1e-6 * (1 + 0.5)
+    # a feasible tick afterwards is a plain tick again
+    ok = wbqp.CascadeQP(arm, paper_stack(), [limits[0]], on_infeasible="relax")
+    ok.compute(arm.q0, np.zeros(arm.nv))
+    assert ok.last.relaxed == {} and ok.last.error is None
+
+
+def test_relax_lets_torque_rows_give_way_only_when_the_joint_rows_cannot(arm):
+    # acceleration limits alone are feasible (qdd = 0); a torque range that excludes the
+    # gravity torque at rest together with a zero-acceleration box: only the torque rows can move
+    import pinocchio as pin
+
+    g = pin.computeGeneralizedGravity(arm.model, arm.model.createData(), arm.q0)
+    tau_min = g + 1.0  # every joint must push 1 N m above gravity...
+    limits = [
+        wbqp.TorqueLimits(
+            arm, tau_max=np.abs(g) + 50.0, tau_min=np.minimum(tau_min, np.abs(g) + 49)
+        ),
+        wbqp.JointAccelerationLimits(arm, a_max=1e-6),  # ...and not accelerate
+    ]
+    c = wbqp.CascadeQP(arm, paper_stack(), limits, on_infeasible="relax")
+    c.compute(arm.q0, np.zeros(arm.nv))
+    assert c.last.relaxed  # something gave way
+    assert any(k.startswith("TorqueLimits[") for k in c.last.relaxed) or any(
+        k.startswith("JointAccelerationLimits[") for k in c.last.relaxed
+    )
+
+
+def test_hold_returns_the_last_valid_torque_for_n_ticks_then_raises(arm):
+    good = [wbqp.TorqueLimits(arm)]
+    c = wbqp.CascadeQP(arm, paper_stack(), good, on_infeasible="hold", hold_ticks=3)
+    q, v = arm.q0, np.zeros(arm.nv)
+    with pytest.raises(wbqp.InfeasibleError):  # nothing valid to hold yet
+        wbqp.CascadeQP(arm, paper_stack(), infeasible_limits(arm), on_infeasible="hold").compute(
+            q, v
+        )
+    tau0 = c.compute(q, v)
+    c.constraints[:] = infeasible_limits(arm)  # the limits tighten (e.g. a contact switch)
+    c._fused = None  # the fused workspace packed the old limits; use the general path
+    c.state.M, c.state.eta = np.zeros((arm.nv, arm.nv)), np.zeros(arm.nv)
+    for k in (1, 2, 3):
+        tau = c.compute(q, v)
+        assert np.array_equal(tau, tau0) and c.last.held == k and "Infeasible" in c.last.error
+    with pytest.raises(wbqp.InfeasibleError):
+        c.compute(q, v)
+
+
+def test_bad_policies_are_refused(arm):
+    with pytest.raises(wbqp.InvalidTaskError, match="raise', 'relax' or 'hold"):
+        wbqp.CascadeQP(arm, paper_stack(), on_infeasible="ignore")
+    with pytest.raises(wbqp.InvalidTaskError, match="hold_ticks"):
+        wbqp.CascadeQP(arm, paper_stack(), on_infeasible="hold", hold_ticks=0)

@@ -50,7 +50,7 @@ from .constraints.base import Constraint
 from .controllers import Controller, Wrenches
 from .errors import InfeasibleError, InvalidTaskError, SolverError
 from .robot import Robot
-from .solvers import make_solver
+from .solvers import available_solvers, make_solver
 from .solvers.base import INFEASIBLE, QPSolver
 from .solvers.proxqp import ProxQPSolver
 from .stack import Stack
@@ -112,6 +112,12 @@ class CascadeReport:
         tau: the returned actuator torque.
         active: constraint rows active at the final solution.
         max_violation: largest hard-constraint violation at the final solution (<= 0 when met).
+        relaxed: with ``on_infeasible="relax"``, the rows that had to give way and by how much
+            (in the row's units: N m for torque rows, rad/s^2 for the joint rows); empty when
+            the constraints held as given.
+        held: with ``on_infeasible="hold"``, how many ticks in a row returned the last valid
+            torque (0: this tick's torque is this tick's solution).
+        error: the error the policy handled (``None`` when there was none).
     """
 
     levels: list[LevelReport]
@@ -119,6 +125,9 @@ class CascadeReport:
     tau: np.ndarray
     active: list[str]
     max_violation: float
+    relaxed: dict[str, float] = field(default_factory=dict)
+    held: int = 0
+    error: str | None = None
 
     @property
     def degraded(self) -> bool:
@@ -176,6 +185,14 @@ class CascadeQP(Controller):
             answer first (the last tick's active rows at their bounds, corrected by primal
             and dual checks) and use it only when every level's KKT conditions certify it;
             otherwise, or with ``False``, the levels are solved as QPs by ``solver``.
+        on_infeasible: what a tick does when the hard constraints cannot all be met (or an
+            answer ends outside them): ``"raise"`` (default) an ``InfeasibleError`` /
+            ``SolverError``; ``"relax"`` lets the fewest rows give way (the joint position,
+            velocity and acceleration rows first, the torque rows only if those cannot make
+            room), solves under the relaxed bounds and says so in ``last.relaxed``;
+            ``"hold"`` returns the last valid torque for up to ``hold_ticks`` ticks in a row
+            (``last.held``), then raises.
+        hold_ticks: see ``on_infeasible="hold"``.
 
     After each :meth:`compute`, :attr:`last` holds a :class:`CascadeReport`.
     """
@@ -193,9 +210,23 @@ class CascadeQP(Controller):
         solver_settings: dict[str, Any] | None = None,
         compiled: bool = True,
         active_set: bool = True,
+        on_infeasible: str = "raise",
+        hold_ticks: int = 10,
     ) -> None:
         super().__init__(robot, stack)
         self.active_set = bool(active_set)
+        if on_infeasible not in ("raise", "relax", "hold"):
+            raise InvalidTaskError(
+                f"on_infeasible must be 'raise', 'relax' or 'hold'; got {on_infeasible!r}"
+            )
+        if int(hold_ticks) < 1:
+            raise InvalidTaskError(f"hold_ticks must be >= 1; got {hold_ticks}")
+        self.on_infeasible = on_infeasible
+        self.hold_ticks = int(hold_ticks)
+        self._held = 0
+        self._last_valid: np.ndarray | None = None
+        self._daqp_solvers: list[QPSolver] = []
+        self._rows: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         constraints = list(constraints)
         for c in constraints:
             if not isinstance(c, Constraint):
@@ -308,11 +339,113 @@ class CascadeQP(Controller):
         """Actuator torques ``tau_a`` (nv,) from the cascade; see the class docstring.
 
         Raises:
-            InfeasibleError: the hard constraints cannot all be met (names the rows).
+            InfeasibleError: the hard constraints cannot all be met (names the rows), unless
+                ``on_infeasible`` says otherwise.
             SolverError: a backend did not converge, or returned a solution that
-                violates a hard constraint.
+                violates a hard constraint (``on_infeasible`` applies to the latter too).
             InvalidStateError: bad ``q``, ``v`` or ``wrenches``.
         """
+        try:
+            tau = self._compute(q, v, wrenches)
+        except (InfeasibleError, SolverError) as exc:
+            if self.on_infeasible == "raise" or self._rows is None:
+                raise
+            if isinstance(exc, SolverError) and exc.status != "constraint violated":
+                if self.on_infeasible == "relax":
+                    raise  # a backend failure is not an infeasibility: nothing to relax
+            if self.on_infeasible == "hold":
+                return self._hold(exc)
+            return self._relax(exc)
+        self._held = 0
+        self._last_valid = tau.copy()
+        return tau
+
+    def _hold(self, exc: Exception) -> np.ndarray:
+        """``on_infeasible="hold"``: the last valid torque, for up to ``hold_ticks`` ticks."""
+        if self._last_valid is None or self._held >= self.hold_ticks:
+            raise exc
+        self._held += 1
+        nv = self.robot.nv
+        report = CascadeReport([], np.full(nv, np.nan), self._last_valid.copy(), [], np.nan)
+        report.held, report.error = self._held, f"{type(exc).__name__}: {exc}"
+        self._last, self._last_fused = report, False
+        return self._last_valid.copy()
+
+    def _relax(self, exc: Exception) -> np.ndarray:
+        """``on_infeasible="relax"``: let the fewest rows give way, in a fixed order.
+
+        The least violation is sought first with the torque rows held (the joint position,
+        velocity and acceleration rows give way: they are predictive, conservative bounds);
+        only if that cannot make room do the torque rows give way too.  The cascade then
+        runs under the relaxed bounds; ``last.relaxed`` says which rows moved, by how much.
+        """
+        B, c, breaks, tau_ext = self._rows  # type: ignore[misc]
+        C, lb, ub, labels = self._inequalities(tau_ext)
+        torque = np.array([lab.startswith("TorqueLimits[") for lab in labels], dtype=bool)
+        violation, slack = least_violation(C, lb, ub, hard=torque)
+        if not np.isfinite(violation):
+            violation, slack = least_violation(C, lb, ub)
+        if not np.isfinite(violation):
+            raise exc
+        # a little more room than the least (the least-violation point meets the relaxed rows
+        # only to its solver's tolerance, and the backends need some interior)
+        gives = slack > 0
+        scale = 1.0 + np.minimum(np.abs(lb), np.abs(ub))
+        room = np.where(gives, slack * (1.0 + 1e-3) + 1e-6 * scale, 0.0)
+        lb2, ub2 = lb - room, ub + room
+        qdd, reports = self._relaxed_cascade(B, c, breaks, C, lb2, ub2, labels, exc)
+        viol = _violation(C @ qdd, lb2, ub2)
+        if viol.max(initial=-np.inf) > _VIOLATION_TOL:
+            raise exc
+        state = self.state
+        tau = state.M @ qdd + state.eta - tau_ext
+        if not np.all(np.isfinite(tau)):
+            raise exc
+        report = CascadeReport(
+            reports,
+            qdd,
+            tau.copy(),
+            self._active(C @ qdd, lb2, ub2, labels),
+            float(_violation(C @ qdd, lb, ub).max(initial=-np.inf)),
+        )
+        report.relaxed = {labels[i]: float(room[i]) for i in np.flatnonzero(gives)}
+        report.error = f"{type(exc).__name__}: {exc}"
+        self._last, self._last_fused = report, False
+        self._held = 0
+        return tau
+
+    def _relaxed_cascade(
+        self,
+        B: np.ndarray,
+        c: np.ndarray,
+        breaks: np.ndarray,
+        C: np.ndarray,
+        lb: np.ndarray,
+        ub: np.ndarray,
+        labels: list[str],
+        exc: Exception,
+    ) -> tuple[np.ndarray, list[LevelReport]]:
+        """The cascade under relaxed bounds.  Their feasible set is thin by construction (the
+        least violation plus a margin), where iterative backends can stall: if the chosen
+        backend fails, DAQP (an exact active-set method) gets a try when installed."""
+        try:
+            return self._cascade(B, c, breaks, C, lb, ub, labels)
+        except (InfeasibleError, SolverError):
+            if self.solver_name == "daqp" or "daqp" not in available_solvers():
+                raise exc from None
+        own = self._solvers
+        if not self._daqp_solvers:
+            self._daqp_solvers = [make_solver("daqp") for _ in range(len(self.stack) + 1)]
+        self._solvers = self._daqp_solvers
+        try:
+            return self._cascade(B, c, breaks, C, lb, ub, labels)
+        except (InfeasibleError, SolverError):
+            raise exc from None
+        finally:
+            self._solvers = own
+
+    def _compute(self, q: Any, v: Any, wrenches: Wrenches | None) -> np.ndarray:
+        self._rows = None
         self._last, self._last_fused, self._last_active = None, False, False
         fused = self._fused
         state = self.state
@@ -338,10 +471,12 @@ class CascadeQP(Controller):
                 self._last_active = True
                 return fused.tau.copy()
             B, c, breaks = fused.Bw, fused.cw, fused.breaks
+            self._rows = (B, c, breaks, tau_ext)
             reports = self._kernel_reports(fused.rank, fused.freedom, fused.res, int(fused.out[2]))
         else:
             w6, tau_ext = self._begin(q, v, wrenches)
             B, c, breaks = self._weighted_rows(self.level_rows(w6))
+            self._rows = (B, c, breaks, tau_ext)
             qdd, reports = self._unconstrained(B, c, breaks)
         C, lb, ub, labels = self._inequalities(tau_ext)
         active: list[str] = []
@@ -842,22 +977,37 @@ def _exact_level(
     return y, False
 
 
-def least_violation(C: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> tuple[float, np.ndarray]:
+def least_violation(
+    C: np.ndarray, lb: np.ndarray, ub: np.ndarray, hard: np.ndarray | None = None
+) -> tuple[float, np.ndarray]:
     """Least violation of ``lb <= C x <= ub``: ``min ||s||^2`` s.t. ``lb - s <= C x <= ub + s``.
 
-    Returns the violation ``sum(s)`` and the slack per row (the rows that must give way).
+    Rows marked in ``hard`` may not give way (``s = 0`` there).  Returns the violation
+    ``sum(s)`` and the slack per row (the rows that must give way); ``inf`` when even that
+    fails (the hard rows alone conflict).
     """
     m, n = C.shape
     if m == 0:
         return 0.0, np.zeros(0)
     big = 1e20
-    lbf = np.where(np.isfinite(lb), lb, -big)
-    ubf = np.where(np.isfinite(ub), ub, big)
+    lbf = np.clip(np.where(np.isfinite(lb), lb, -big), -big, big)
+    ubf = np.clip(np.where(np.isfinite(ub), ub, big), -big, big)
     I = np.eye(m)
     G = np.block([[C, -I], [C, I], [np.zeros((m, n)), I]])
+    s_max = np.full(m, big) if hard is None else np.where(hard, 0.0, big)
     lo = np.concatenate([np.full(m, -big), lbf, np.zeros(m)])
-    hi = np.concatenate([ubf, np.full(m, big), np.full(m, big)])
+    hi = np.concatenate([ubf, np.full(m, big), s_max])
     H = np.diag(np.concatenate([np.full(n, 1e-9), np.ones(m)]))
     res = ProxQPSolver(eps_abs=1e-9).solve(H, np.zeros(n + m), G, lo, hi)
-    s = np.clip(res.x[n:], 0.0, None) if np.all(np.isfinite(res.x)) else np.full(m, np.inf)
+    if not (res.ok and np.all(np.isfinite(res.x))):
+        return float("inf"), np.full(m, np.inf)
+    s = np.clip(res.x[n:], 0.0, None)
+    if hard is not None:
+        s[hard] = 0.0
+    x = res.x[:n]
+    # the rows must hold with that slack (a failed or inaccurate solve is no relaxation)
+    Cx = C @ x
+    tol = 1e-7 * (1.0 + np.abs(np.concatenate([lbf, ubf]))).reshape(2, m).max(axis=0)
+    if np.any(Cx > ubf + s + tol) or np.any(Cx < lbf - s - tol):
+        return float("inf"), np.full(m, np.inf)
     return float(s.sum()), s
