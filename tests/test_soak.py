@@ -1,0 +1,53 @@
+"""A soak run: the regrasp scenario for 100,000 control ticks (100 s at 1 kHz)."""
+
+from __future__ import annotations
+
+import time
+import tracemalloc
+
+import numpy as np
+
+import wbqp
+from wbqp.sim import Simulator
+
+
+def test_regrasp_for_100k_ticks_stays_finite_bounded_and_on_task():
+    sc = wbqp.scenarios.regrasp(
+        "cascade",
+        tau_max=wbqp.scenarios.tight_torque_limits(wbqp.robots.load("bifurcated"), margin_Nm=2.0),
+    )
+    robot, ctrl = sc.robot, sc.controller
+    sim = Simulator(robot, ctrl, dt=sc.dt, log_frames=[])
+    q, v = robot.q0.copy(), np.zeros(robot.nv)
+    n = 100_000
+    times = np.empty(n)
+    por1_err = []
+    binding = 0
+    mem = {}
+    tracemalloc.start()
+    try:
+        for i in range(n):
+            if i == 10_000:
+                mem["early"] = tracemalloc.get_traced_memory()[0]
+            t0 = time.perf_counter()
+            tau = ctrl.compute(q, v)
+            times[i] = time.perf_counter() - t0
+            assert np.all(np.isfinite(tau))
+            if i % 500 == 0:
+                e = sc.por1.error(ctrl.state.frame("por1").pose)
+                por1_err.append(np.linalg.norm(e[:3]))
+                binding += bool(ctrl.last.active)
+            q, v = sim.step(q, v, tau)
+        mem["late"] = tracemalloc.get_traced_memory()[0]
+    finally:
+        tracemalloc.stop()
+    assert np.all(np.isfinite(q)) and np.all(np.isfinite(v))
+    assert binding > 0.5 * len(por1_err)  # the constrained path ran most of the time
+    # memory: no growth from tick 10,000 to tick 100,000 beyond a few kB of noise
+    assert mem["late"] - mem["early"] < 64_000, mem
+    # POR 1 held throughout (the first priority)
+    assert max(por1_err) < 1e-6  # m
+    # the time per tick does not drift upward: the last 10,000 ticks' median against the
+    # second 10,000's (after warm-up), side by side in one run; generous for a noisy machine
+    early, late = np.median(times[10_000:20_000]), np.median(times[-10_000:])
+    assert late < 1.5 * early, (early, late)
