@@ -36,13 +36,14 @@ def test_regrasp_for_100k_ticks_stays_finite_bounded_and_on_task():
             if i % 500 == 0:
                 e = sc.por1.error(ctrl.state.frame("por1").pose)
                 por1_err.append(np.linalg.norm(e[:3]))
-                binding += bool(ctrl.last.active)
+            # a limit bound this tick: the active-set answer or the QPs ran (cheap flags)
+            binding += ctrl._last_active or not ctrl._last_fused
             q, v = sim.step(q, v, tau)
         mem["late"] = tracemalloc.get_traced_memory()[0]
     finally:
         tracemalloc.stop()
     assert np.all(np.isfinite(q)) and np.all(np.isfinite(v))
-    assert binding > 0.5 * len(por1_err)  # the constrained path ran most of the time
+    assert binding > 0.5 * n  # the constrained path ran on most ticks
     # memory: no growth from tick 10,000 to tick 100,000 beyond a few kB of noise
     assert mem["late"] - mem["early"] < 64_000, mem
     # POR 1 held throughout (the first priority)
