@@ -12,10 +12,9 @@ from wbqp.sim import Simulator
 
 
 def test_regrasp_for_100k_ticks_stays_finite_bounded_and_on_task():
-    sc = wbqp.scenarios.regrasp(
-        "cascade",
-        tau_max=wbqp.scenarios.tight_torque_limits(wbqp.robots.load("bifurcated"), margin_Nm=2.0),
-    )
+    # the scenario's tight torque limits (0.6 N m above gravity): they bind on most ticks
+    arm = wbqp.robots.load("bifurcated")
+    sc = wbqp.scenarios.regrasp("cascade", tau_max=wbqp.scenarios.tight_torque_limits(arm))
     robot, ctrl = sc.robot, sc.controller
     sim = Simulator(robot, ctrl, dt=sc.dt, log_frames=[])
     q, v = robot.q0.copy(), np.zeros(robot.nv)
