@@ -153,3 +153,34 @@ def test_bad_policies_are_refused(arm):
         wbqp.CascadeQP(arm, paper_stack(), on_infeasible="ignore")
     with pytest.raises(wbqp.InvalidTaskError, match="hold_ticks"):
         wbqp.CascadeQP(arm, paper_stack(), on_infeasible="hold", hold_ticks=0)
+
+
+def discrete_response_grows(k: float, b: float, dt: float) -> bool:
+    """Step x'' = -k x - b x' with semi-implicit Euler for 2000 periods: does it blow up?"""
+    x, v = 1.0, 0.0
+    for _ in range(2000):
+        v += dt * (-k * x - b * v)
+        x += dt * v
+    return abs(x) + abs(v) * dt > 10.0
+
+
+@pytest.mark.parametrize("k, b", [(4e6, 10.0), (1e3, 2.1e3), (1e5, 900.0), (100.0, 20.0)])
+def test_the_gain_check_agrees_with_a_stepped_spring_damper(arm, k, b):
+    """A joint task with unit inertia is exactly k = K, b = B: the check's verdict is the
+    stepped system's."""
+    posture = wbqp.JointImpedance(K=k, B=b, inertia=None)
+    msgs = wbqp.check_gains(arm, wbqp.Stack(posture), dt=1e-3, warn=False)
+    assert bool(msgs) == discrete_response_grows(k, b, 1e-3)
+
+
+def test_unstable_gains_warn_once_when_simulated(arm):
+    stiff = wbqp.CartesianImpedance("por1", K=5e7, B=10.0)  # passive inertia: rates ~ K / m
+    c = wbqp.ClosedForm(
+        arm, wbqp.Stack(stiff, wbqp.CartesianImpedance("por2", K=20, B=25, axes="position"))
+    )
+    with pytest.warns(wbqp.WBQPWarning, match="por1:pose: K and B cannot be stable"):
+        Simulator(arm, c, log_frames=[]).run(0.002)
+    ok = wbqp.check_gains(arm, paper_stack(), dt=1e-3, warn=False)
+    assert ok == []  # the paper's gains are fine at 1 kHz
+    with pytest.raises(wbqp.InvalidTaskError, match="dt"):
+        wbqp.check_gains(arm, paper_stack(), dt=0.0)

@@ -165,7 +165,11 @@ def test_fact5_sentis_khatib_realises_level1(seed, d):
     for beta in (None, P["beta"]):
         u = laws.sentis_khatib(P["M"], P["J1"], P["J2"], a1, a2, beta=beta)
         qdd = np.linalg.solve(P["M"], u)
-        assert close(P["J1"] @ qdd, a1)
+        # round-off scales with qdd, which a nearly singular J21 M^-1 J21^T makes large
+        err = np.linalg.norm(P["J1"] @ qdd - a1)
+        assert err <= 1e-8 * (1 + np.linalg.norm(a1)) + 1e-10 * np.linalg.norm(P["J1"]) * (
+            np.linalg.norm(qdd)
+        )
 
 
 def test_fact5_sentis_khatib_not_optimal_for_level2():

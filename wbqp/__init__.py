@@ -35,6 +35,7 @@ from .solvers import available_solvers
 from .stack import Level, Stack
 from .taskfile import StackFile, dump_stack, load_stack, loads_stack
 from .tasks import CartesianImpedance, JointImpedance, Task, TaskRows
+from .tasks.checks import check_gains
 
 __version__ = "0.1.0"
 
@@ -71,6 +72,7 @@ __all__ = [
     "WBQPError",
     "WBQPWarning",
     "available_solvers",
+    "check_gains",
     "dump_stack",
     "laws",
     "load_stack",

@@ -23,6 +23,7 @@ import pinocchio as pin
 from .errors import InvalidStateError, InvalidTaskError
 from .model_state import ModelState
 from .robot import Robot
+from .stack import Stack
 
 Integrator = Literal["semi-implicit", "rk4"]
 
@@ -235,6 +236,7 @@ class Simulator:
             )
         self.robot = robot
         self.controller = controller
+        self._gains_checked = False
         self.dt = float(dt)
         self.integrator = integrator
         self.contacts = list(contacts)
@@ -328,6 +330,13 @@ class Simulator:
         robot = self.robot
         q = robot.q0.copy() if q0 is None else robot.check_state(q0, np.zeros(robot.nv))[0]
         v = np.zeros(robot.nv) if v0 is None else robot.check_state(robot.q0, v0)[1]
+        stack = getattr(self.controller, "stack", None)
+        if isinstance(stack, Stack) and not self._gains_checked:
+            # warn (once per simulator) about gains that cannot be stable at this period
+            from .tasks.checks import check_gains
+
+            check_gains(robot, stack, self.dt, q)
+            self._gains_checked = True
         if not (np.isfinite(duration) and duration >= 0):
             raise InvalidTaskError(f"duration must be >= 0 seconds; got {duration}")
         n = round(duration / self.dt) + 1
