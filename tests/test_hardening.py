@@ -6,7 +6,9 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import paper_stack
+from conftest import paper_stack, random_spd
+from hypothesis import given
+from hypothesis import strategies as st
 
 import wbqp
 from wbqp.sim import Simulator
@@ -184,3 +186,78 @@ def test_unstable_gains_warn_once_when_simulated(arm):
     assert ok == []  # the paper's gains are fine at 1 kHz
     with pytest.raises(wbqp.InvalidTaskError, match="dt"):
         wbqp.check_gains(arm, paper_stack(), dt=0.0)
+
+
+@given(
+    eps=st.floats(1e-3, 0.5),
+    lam=st.floats(1e-4, 0.5),
+    s_max=st.floats(1e-3, 1e3),
+    seed=st.integers(0, 2**31),
+)
+def test_the_damped_inverse_is_exact_above_its_threshold_and_bounded_below(eps, lam, s_max, seed):
+    from wbqp._linalg import damped_inverse
+
+    rng = np.random.default_rng(seed)
+    s = s_max * np.concatenate([10 ** rng.uniform(-12, 0, 200), [eps * (1 - 1e-12), eps]])
+    inv = damped_inverse(s, s_max, (eps, lam))
+    above = s >= eps * s_max
+    assert np.allclose(inv[above], 1.0 / s[above], rtol=1e-14)
+    assert np.all(inv <= 1.0 / s * (1 + 1e-12))  # damping never amplifies
+    bound = max(np.sqrt(2) / eps, 1 / (np.sqrt(2) * lam)) / s_max
+    assert np.all(inv <= bound * (1 + 1e-12))
+    assert abs(inv[-2] - inv[-1]) <= 1e-6 * inv[-1]  # continuous at the threshold
+
+
+def test_damped_laws_stay_bounded_where_the_plain_ones_blow_up():
+    """A nearly singular J1 (one singular value 1e-8): Eq. 18's accelerations grow like
+    1 / sigma; with damping they stay bounded, and away from singularity nothing changes."""
+    rng = np.random.default_rng(3)
+    n = 7
+    M = random_spd(rng, n, 10.0)
+    U, _, Vt = np.linalg.svd(rng.standard_normal((3, n)), full_matrices=False)
+    J1 = U @ np.diag([1.0, 0.5, 1e-8]) @ Vt
+    J2 = rng.standard_normal((2, n))
+    a1, a2 = rng.standard_normal(3), rng.standard_normal(2)
+    plain = wbqp.laws.platt_dual_priority(M, J1, J2, a1, a2)
+    damped = wbqp.laws.platt_dual_priority(M, J1, J2, a1, a2, damping=(0.05, 0.02))
+    assert np.abs(plain).max() > 1e6
+    assert np.abs(damped).max() < 1e3
+    J1_ok = U @ np.diag([1.0, 0.5, 0.2]) @ Vt
+    assert np.allclose(
+        wbqp.laws.platt_dual_priority(M, J1_ok, J2, a1, a2, damping=(0.05, 0.02)),
+        wbqp.laws.platt_dual_priority(M, J1_ok, J2, a1, a2),
+        rtol=1e-12,
+        atol=1e-12,
+    )
+
+
+def test_closed_form_damping_option_and_the_near_singular_flag(arm):
+    cf = wbqp.ClosedForm(arm, paper_stack(), "platt", damping=(0.05, 0.02))
+    assert cf._fused is None  # the damped law runs on the numpy path
+    ref = wbqp.ClosedForm(arm, paper_stack(), "platt")
+    q, v = arm.q0, np.zeros(arm.nv)
+    assert np.allclose(cf.compute(q, v), ref.compute(q, v), rtol=1e-6, atol=1e-8)
+    with pytest.raises(wbqp.InvalidStackError, match="damping"):
+        wbqp.ClosedForm(arm, paper_stack(), damping=(0.0, 0.1))
+    # the cascade's reports: the paper's stack at q0 is well conditioned ...
+    c = wbqp.CascadeQP(arm, paper_stack())
+    c.compute(q, v)
+    assert not any(lv.near_singular for lv in c.last.levels)
+    # ... while two nearly coincident frames in one level are not
+    import pinocchio as pin
+
+    model = arm.model.copy()
+    f = model.frames[model.getFrameId("por1")]
+    model.addFrame(
+        pin.Frame(
+            "por1b", f.parentJoint, f.placement * pin.SE3(np.eye(3), np.full(3, 1e-7)), pin.OP_FRAME
+        )
+    )
+    twin = wbqp.Robot(model, name="twin", q0=arm.q0)
+    level = [
+        wbqp.CartesianImpedance("por1", K=10, B=5, axes="position"),
+        wbqp.CartesianImpedance("por1b", K=10, B=5, axes="position", name="b"),
+    ]
+    c = wbqp.CascadeQP(twin, wbqp.Stack(level, wbqp.JointImpedance(K=1.0, B=1.0)))
+    c.compute(arm.q0 + 0.1, np.zeros(arm.nv))
+    assert c.last.levels[0].near_singular and c.last.levels[0].sigma_ratio < 1e-3

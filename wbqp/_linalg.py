@@ -25,14 +25,40 @@ def cutoff(s_max: float, rtol: float, ref: float | None) -> float:
     return rtol * max(s_max, ref or 0.0, _TINY)
 
 
-def pinv(A: np.ndarray, rtol: float = RANK_RTOL, ref: float | None = None) -> np.ndarray:
-    """Moore-Penrose pseudo-inverse with a relative singular-value threshold (:func:`cutoff`)."""
+#: ``(threshold, lam)``: singular values below ``threshold * sigma_max`` are damped.
+Damping = tuple[float, float]
+
+
+def damped_inverse(s: np.ndarray, s_max: float, damping: Damping | None) -> np.ndarray:
+    """``1 / s``, or with ``damping = (eps, lam)`` the damped least-squares inverse
+    ``s / (s^2 + l^2)`` below ``eps * s_max``, with ``l^2 = (lam s_max)^2 (1 - (s / (eps
+    s_max))^2)``: continuous at the threshold (no damping there), bounded by ``1 / (2 l)``
+    and vanishing as ``s -> 0`` (a variable damping in the manner of Maciejewski & Klein)."""
+    if damping is None or damping[1] <= 0.0 or damping[0] <= 0.0:
+        return 1.0 / s
+    eps, lam = float(damping[0]) * s_max, float(damping[1]) * s_max
+    out = 1.0 / s
+    low = s < eps
+    l2 = lam**2 * (1.0 - (s[low] / eps) ** 2)
+    out[low] = s[low] / (s[low] ** 2 + l2)
+    return out
+
+
+def pinv(
+    A: np.ndarray,
+    rtol: float = RANK_RTOL,
+    ref: float | None = None,
+    damping: Damping | None = None,
+) -> np.ndarray:
+    """Moore-Penrose pseudo-inverse with a relative singular-value threshold (:func:`cutoff`);
+    with ``damping``, a damped least-squares inverse near singularity (:func:`damped_inverse`)."""
     A = np.asarray(A, dtype=float)
     if A.size == 0:
         return np.zeros((A.shape[1], A.shape[0]))
     U, s, Vt = np.linalg.svd(A, full_matrices=False)
     keep = s > cutoff(s[0], rtol, ref)
-    return (Vt[keep].T / s[keep]) @ U[:, keep].T
+    inv = damped_inverse(s[keep], max(s[0], ref or 0.0), damping)
+    return (Vt[keep].T * inv) @ U[:, keep].T
 
 
 def sqrtm_spd(W: np.ndarray) -> np.ndarray:
@@ -41,9 +67,16 @@ def sqrtm_spd(W: np.ndarray) -> np.ndarray:
     return (V * np.sqrt(np.clip(w, 0.0, None))) @ V.T
 
 
-def pinv_spd(S: np.ndarray, rtol: float = RANK_RTOL, ref: float | None = None) -> np.ndarray:
-    """Pseudo-inverse of a symmetric positive semidefinite matrix (eigenvalue threshold)."""
+def pinv_spd(
+    S: np.ndarray,
+    rtol: float = RANK_RTOL,
+    ref: float | None = None,
+    damping: Damping | None = None,
+) -> np.ndarray:
+    """Pseudo-inverse of a symmetric positive semidefinite matrix (eigenvalue threshold);
+    with ``damping``, eigenvalues near zero are damped (:func:`damped_inverse`)."""
     w, V = np.linalg.eigh(0.5 * (S + S.T))
     wmax = float(w[-1]) if w.size else 0.0
     keep = w > cutoff(wmax, rtol, ref)
-    return (V[:, keep] / w[keep]) @ V[:, keep].T
+    inv = damped_inverse(w[keep], max(wmax, ref or 0.0), damping)
+    return (V[:, keep] * inv) @ V[:, keep].T

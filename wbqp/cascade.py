@@ -56,6 +56,8 @@ from .solvers.proxqp import ProxQPSolver
 from .stack import Stack
 from .tasks.joint import JointImpedance
 
+#: A level whose kept singular values span more than this ratio is flagged near-singular.
+NEAR_SINGULAR = 1e-3
 _ACTIVE_TOL = 1e-7
 _VIOLATION_TOL = 1e-6
 _NO_BOUND = 1e300
@@ -87,6 +89,9 @@ class LevelReport:
         iterations: solver iterations.
         time_s: solver wall time (s).
         active: labels of the constraint rows active at this level's solution.
+        sigma_ratio: the smallest singular value the level keeps over its largest (of its
+            weighted rows in the space the levels above leave): 1 for well-conditioned rows,
+            towards 0 near a singular configuration (``near_singular`` below 1e-3).
     """
 
     level: int
@@ -100,6 +105,14 @@ class LevelReport:
     iterations: int = 0
     time_s: float = 0.0
     active: list[str] = field(default_factory=list)
+    sigma_ratio: float = 1.0
+
+    @property
+    def near_singular(self) -> bool:
+        """Whether the level's rows are nearly singular in the space the levels above leave
+        (``sigma_ratio`` below :data:`NEAR_SINGULAR`): its accelerations grow like
+        ``1 / sigma`` there."""
+        return self.sigma_ratio < NEAR_SINGULAR
 
 
 @dataclass
@@ -133,6 +146,26 @@ class CascadeReport:
     def degraded(self) -> bool:
         """Whether a level below the first kept the solution above it (backend failure)."""
         return any(r.status.startswith("unsolved") for r in self.levels)
+
+
+def _sigma_ratios(
+    B: np.ndarray, breaks: np.ndarray, rtol: float, reports: list[LevelReport]
+) -> None:
+    """Fill each task level's ``sigma_ratio``: kept singular values of ``B_k Z_k`` (``Z_k`` an
+    orthonormal basis of what the levels above leave), smallest over largest."""
+    n = B.shape[1]
+    Z = np.eye(n)
+    for k in range(len(breaks) - 1):
+        if k >= len(reports) or Z.shape[1] == 0:
+            break
+        Bk = B[breaks[k] : breaks[k + 1]]
+        A = Bk @ Z
+        _, s, Vt = np.linalg.svd(A, full_matrices=True)
+        tol = cutoff(s[0] if s.size else 0.0, rtol, fro(Bk))
+        kept = s[s > tol]
+        if kept.size:
+            reports[k].sigma_ratio = float(kept[-1] / kept[0])
+        Z = Z @ Vt[kept.size :].T
 
 
 def _violation(Cq: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
@@ -327,6 +360,7 @@ class CascadeQP(Controller):
             for rep in reports:
                 rep.backend_status = status
                 rep.active = list(active)
+            _sigma_ratios(f.Bw, f.breaks, self.rank_rtol, reports)
             self._last = CascadeReport(reports, f.qdd.copy(), f.tau.copy(), active, worst)
         return self._last
 
@@ -492,6 +526,7 @@ class CascadeQP(Controller):
                 active = self._active(C @ qdd, lb, ub, labels)
         tau = state.M @ qdd + state.eta - tau_ext
         max_violation = float(viol.max()) if viol.size else -np.inf
+        _sigma_ratios(B, breaks, self.rank_rtol, reports)
         self._last = CascadeReport(reports, qdd, tau.copy(), active, max_violation)
         if max_violation > _VIOLATION_TOL:
             worst = labels[int(np.argmax(viol))]

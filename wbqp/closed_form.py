@@ -41,6 +41,11 @@ class ClosedForm(Controller):
             an optional level 3 holds one :class:`JointImpedance`.
         law: one of :data:`LAWS`.
         rank_rtol: relative rank threshold of the pseudo-inverses.
+        damping: ``(eps, lam)``: damped least-squares inverses for singular values below
+            ``eps`` times the largest, with damping up to ``lam`` times the largest
+            (:func:`wbqp._linalg.damped_inverse`; e.g. ``(0.05, 0.02)``): bounded torques
+            through a singular configuration, exact elsewhere.  Off by default (the paper's
+            law as printed); when set, the law runs on the numpy path.
         compiled: run ``"platt"`` in the fused kernel (:func:`wbqp._kernels.tick_platt`, Eq. 15
             on compiled task rows); ``False`` evaluates :mod:`wbqp.laws` on the tasks' numpy
             rows (the reference the tests compare it with).
@@ -58,9 +63,23 @@ class ClosedForm(Controller):
         *,
         rank_rtol: float = RANK_RTOL,
         compiled: bool = True,
+        damping: tuple[float, float] | None = None,
     ) -> None:
         if law not in LAWS:
             raise InvalidStackError(f"unknown law {law!r}; choose one of {', '.join(LAWS)}")
+        if damping is not None:
+            try:
+                eps, lam = (float(x) for x in damping)
+            except (TypeError, ValueError):
+                raise InvalidStackError(
+                    f"damping must be a pair (eps, lam) of numbers in (0, 1]; got {damping!r}"
+                ) from None
+            if not (0 < eps <= 1 and 0 < lam <= 1):
+                raise InvalidStackError(
+                    f"damping = (eps, lam) must both lie in (0, 1]; got {damping!r}"
+                )
+            damping = (eps, lam)
+        self.damping = damping
         super().__init__(robot, stack)
         self.law = law
         self.rank_rtol = float(rank_rtol)
@@ -93,7 +112,7 @@ class ClosedForm(Controller):
         # Eq. 18 runs in the fused kernel (wbqp._tick) when every task type has one.
         self._fused = (
             FusedTick(robot, stack, (), self.state)
-            if compiled and law == "platt" and supported(stack, ())
+            if compiled and damping is None and law == "platt" and supported(stack, ())
             else None
         )
         if self._fused is not None:
@@ -120,9 +139,10 @@ class ClosedForm(Controller):
         M, eta = self.state.M, self.state.eta
         W1 = None if np.array_equal(l1.W, np.eye(l1.W.shape[0])) else l1.W
         rt = self.rank_rtol
+        dmp = self.damping
         if self.law == "platt":
             u = laws.platt_dual_priority(
-                M, l1.J, l2.J, l1.a, l2.a, W=l2.W, beta=beta, W1=W1, rtol=rt
+                M, l1.J, l2.J, l1.a, l2.a, W=l2.W, beta=beta, W1=W1, rtol=rt, damping=dmp
             )
             u = u - tau_ext
         elif self.law == "platt_zero_force":
@@ -138,16 +158,20 @@ class ClosedForm(Controller):
                 gamma=beta,
                 W1=W1,
                 rtol=rt,
+                damping=dmp,
             )
         elif self.law == "sentis_khatib":
-            u = laws.sentis_khatib(M, l1.J, l2.J, l1.a, l2.a, beta=beta, rtol=rt) - tau_ext
+            u = (
+                laws.sentis_khatib(M, l1.J, l2.J, l1.a, l2.a, beta=beta, rtol=rt, damping=dmp)
+                - tau_ext
+            )
         else:
             J = np.vstack([l1.J, l2.J])
             f_star = np.concatenate([_cat(l1, "f_star"), _cat(l2, "f_star")])
             dJv = np.concatenate([_cat(l1, "drift"), _cat(l2, "drift")])
             posture = self.stack[2].tasks[0] if len(rows) == 3 else None
             Bj = posture.B if isinstance(posture, JointImpedance) else None
-            u = laws.single_priority(M, J, f_star, dJv, Bj=Bj, v=self.state.v, rtol=rt)
+            u = laws.single_priority(M, J, f_star, dJv, Bj=Bj, v=self.state.v, rtol=rt, damping=dmp)
         self.qdd = self.state.M_inv @ (u + tau_ext)
         return u + eta
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._linalg import RANK_RTOL, pinv, pinv_spd, sqrtm_spd
+from ._linalg import RANK_RTOL, Damping, pinv, pinv_spd, sqrtm_spd
 from .errors import InvalidStateError
 
 
@@ -44,18 +44,25 @@ def dual_priority_projectors(
     *,
     W1: np.ndarray | None = None,
     rtol: float = RANK_RTOL,
+    damping: Damping | None = None,
 ) -> DualPriorityProjectors:
-    """``J1^+``, ``N1``, ``J2hat`` (Eq. 12) and ``N2hat`` (Eq. 16)."""
+    """``J1^+``, ``N1``, ``J2hat`` (Eq. 12) and ``N2hat`` (Eq. 16).
+
+    With ``damping = (eps, lam)`` the two inverses are damped least-squares inverses near
+    singularity (singular values below ``eps sigma_max``; see
+    :func:`wbqp._linalg.damped_inverse`): bounded accelerations through a singular
+    configuration, at the price of exactness there (``N1`` then is no exact projector).
+    """
     n = J1.shape[1]
     if W1 is None:
-        J1p = pinv(J1, rtol)
+        J1p = pinv(J1, rtol, damping=damping)
     else:
         S1 = sqrtm_spd(W1)
-        J1p = pinv(S1 @ J1, rtol) @ S1
+        J1p = pinv(S1 @ J1, rtol, damping=damping) @ S1
     N1 = np.eye(n) - J1p @ J1
     S = np.eye(J2.shape[0]) if W is None else sqrtm_spd(W)
     SJ2 = S @ J2
-    J2_hat = pinv(SJ2 @ N1, rtol, ref=float(np.linalg.norm(SJ2))) @ S
+    J2_hat = pinv(SJ2 @ N1, rtol, ref=float(np.linalg.norm(SJ2)), damping=damping) @ S
     N2_hat = np.eye(n) - J2_hat @ J2
     return DualPriorityProjectors(J1p, N1, J2_hat, N2_hat)
 
@@ -70,9 +77,10 @@ def dual_priority_acceleration(
     *,
     W1: np.ndarray | None = None,
     rtol: float = RANK_RTOL,
+    damping: Damping | None = None,
 ) -> np.ndarray:
     """Eq. 15: ``qdd = N2hat J1^+ a1 + J2hat a2 + N1 N2hat N1 beta``."""
-    P = dual_priority_projectors(J1, J2, W, W1=W1, rtol=rtol)
+    P = dual_priority_projectors(J1, J2, W, W1=W1, rtol=rtol, damping=damping)
     qdd = P.N2_hat @ (P.J1_pinv @ a1) + P.J2_hat @ a2
     if beta is not None:
         qdd = qdd + P.N1 @ (P.N2_hat @ (P.N1 @ beta))
@@ -92,6 +100,7 @@ def platt_dual_priority(
     *,
     W1: np.ndarray | None = None,
     rtol: float = RANK_RTOL,
+    damping: Damping | None = None,
 ) -> np.ndarray:
     """Eq. 18, the dual-priority law with force feedback.
 
@@ -101,7 +110,7 @@ def platt_dual_priority(
     ``W`` is the level-2 weight (Eq. 6), ``beta`` the free term.  ``W1`` (not in the
     paper) weights level 1 and only matters when ``J1`` loses row rank.
     """
-    u = M @ dual_priority_acceleration(J1, J2, a1, a2, W, beta, W1=W1, rtol=rtol)
+    u = M @ dual_priority_acceleration(J1, J2, a1, a2, W, beta, W1=W1, rtol=rtol, damping=damping)
     if f1 is not None:
         u = u - J1.T @ f1
     if f2 is not None:
@@ -122,6 +131,7 @@ def platt_zero_force(
     *,
     W1: np.ndarray | None = None,
     rtol: float = RANK_RTOL,
+    damping: Damping | None = None,
 ) -> np.ndarray:
     """Eq. 26, the "zero-force" law (passive inertias, no force sensing).
 
@@ -129,7 +139,7 @@ def platt_zero_force(
     + M N2hat N1 gamma`` with ``Lambda_i^-1 = J_i M^-1 J_i^T``.
     """
     M_inv = np.linalg.inv(M)
-    P = dual_priority_projectors(J1, J2, W, W1=W1, rtol=rtol)
+    P = dual_priority_projectors(J1, J2, W, W1=W1, rtol=rtol, damping=damping)
     L1_inv = J1 @ M_inv @ J1.T
     L2_inv = J2 @ M_inv @ J2.T
     qdd = -P.N2_hat @ (P.J1_pinv @ (L1_inv @ f1_star + dJ1v)) - P.J2_hat @ (L2_inv @ f2_star + dJ2v)
@@ -147,6 +157,7 @@ def sentis_khatib(
     beta: np.ndarray | None = None,
     *,
     rtol: float = RANK_RTOL,
+    damping: Damping | None = None,
 ) -> np.ndarray:
     """Eq. 22 as printed: ``u = J1^T Lambda1 a1 + J21^T Lambda21 a2``.
 
@@ -160,16 +171,18 @@ def sentis_khatib(
     """
     n = M.shape[0]
     M_inv = np.linalg.inv(M)
-    L1 = pinv_spd(J1 @ M_inv @ J1.T, rtol)
+    L1 = pinv_spd(J1 @ M_inv @ J1.T, rtol, damping=damping)
     N_M = np.eye(n) - M_inv @ J1.T @ L1 @ J1
     J21 = J2 @ N_M
-    L21 = pinv_spd(J21 @ M_inv @ J21.T, rtol, ref=float(np.linalg.norm(J2 @ M_inv @ J2.T)))
+    L21 = pinv_spd(
+        J21 @ M_inv @ J21.T, rtol, ref=float(np.linalg.norm(J2 @ M_inv @ J2.T)), damping=damping
+    )
     u = J1.T @ (L1 @ a1) + J21.T @ (L21 @ a2)
     if beta is not None:
         Jp = np.vstack([J1, J2])
-        Lp = pinv_spd(Jp @ M_inv @ Jp.T, rtol)
+        Lp = pinv_spd(Jp @ M_inv @ Jp.T, rtol, damping=damping)
         N = np.eye(n) - M_inv @ Jp.T @ Lp @ Jp
-        L3 = pinv_spd(N @ M_inv @ N.T, rtol, ref=float(np.linalg.norm(M_inv)))
+        L3 = pinv_spd(N @ M_inv @ N.T, rtol, ref=float(np.linalg.norm(M_inv)), damping=damping)
         u = u + N.T @ (L3 @ beta)
     return u
 
@@ -183,6 +196,7 @@ def single_priority(
     v: np.ndarray | None = None,
     *,
     rtol: float = RANK_RTOL,
+    damping: Damping | None = None,
 ) -> np.ndarray:
     """Eq. 29 with its signs corrected: ``u = -J^T f* - M J^+ dJ v - M N Bj v``.
 
@@ -193,7 +207,7 @@ def single_priority(
     relative rank threshold ``rtol``, needed because the stacked Jacobian of the
     paper's scenario is rank-deficient.  ``Bj`` (joint damping) acts in the null space.
     """
-    Jp = pinv(J, rtol)
+    Jp = pinv(J, rtol, damping=damping)
     u = -J.T @ f_star - M @ (Jp @ dJv)
     if Bj is not None:
         if v is None:
