@@ -685,6 +685,29 @@ def _torque_and_slack(fb, lay, ib, q, v) -> None:  # type: ignore[no-untyped-def
 
 
 @njit(cache=True)
+def _residuals(fb, lay, ib) -> None:  # type: ignore[no-untyped-def]
+    """``F_RES``: each level's ``||F_k (J_k x - a_k)||`` at ``x = F_X``, then ``||x||``."""
+    nv, nlev, mt = ib[I_NV], ib[I_NLEV], ib[I_MT]
+    Bw = _f2(fb, lay, F_BW, mt, nv)
+    cw = _f1(fb, lay, F_CW, mt)
+    x = _f1(fb, lay, F_X, nv)
+    breaks = _i1(ib, I_BREAKS, nlev + 1)
+    res = _f1(fb, lay, F_RES, nlev + 1)
+    for k in range(nlev):
+        acc = 0.0
+        for i in range(breaks[k], breaks[k + 1]):
+            r = -cw[i]
+            for j in range(nv):
+                r += Bw[i, j] * x[j]
+            acc += r * r
+        res[k] = np.sqrt(acc)
+    acc = 0.0
+    for j in range(nv):
+        acc += x[j] * x[j]
+    res[nlev] = np.sqrt(acc)
+
+
+@njit(cache=True)
 def tick_cascade(fb, lay, ib, q, v, Jj, Mu, nle, rtol) -> int:  # type: ignore[no-untyped-def]
     """One cascade tick without inequalities: rows, the lexicographic solution ``qdd``, each
     level's residual, the torque, and the constraint check (``out``).  Returns the code of
@@ -714,19 +737,7 @@ def tick_cascade(fb, lay, ib, q, v, Jj, Mu, nle, rtol) -> int:  # type: ignore[n
         _f3(fb, lay, F_PS, nlev + 1, nv, nv),
         True,
     )
-    res = _f1(fb, lay, F_RES, nlev + 1)
-    for k in range(nlev):
-        acc = 0.0
-        for i in range(breaks[k], breaks[k + 1]):
-            r = -cw[i]
-            for j in range(nv):
-                r += Bw[i, j] * x[j]
-            acc += r * r
-        res[k] = np.sqrt(acc)
-    acc = 0.0
-    for j in range(nv):
-        acc += x[j] * x[j]
-    res[nlev] = np.sqrt(acc)
+    _residuals(fb, lay, ib)
     _torque_and_slack(fb, lay, ib, q, v)
     _f1(fb, lay, F_OUT, 4)[2] = free
     return 0
@@ -1144,29 +1155,16 @@ def tick_active_set(fb, lay, ib, q, v, rtol, max_iter) -> int:  # type: ignore[n
         if dropped:
             continue
         ib[I_NS] = ns
-        nvv = nv
-        M = _f2(fb, lay, F_M, nvv, nvv)
-        eta = _f1(fb, lay, F_ETA, nvv)
-        text = _f1(fb, lay, F_TEXT, nvv)
-        tau = _f1(fb, lay, F_TAU, nvv)
-        res = _f1(fb, lay, F_RES, nlev + 1)
-        for i in range(nvv):
+        M = _f2(fb, lay, F_M, nv, nv)
+        eta = _f1(fb, lay, F_ETA, nv)
+        text = _f1(fb, lay, F_TEXT, nv)
+        tau = _f1(fb, lay, F_TAU, nv)
+        for i in range(nv):
             acc = 0.0
-            for j in range(nvv):
+            for j in range(nv):
                 acc += M[i, j] * x[j]
             tau[i] = acc + eta[i] - text[i]
-        for k in range(nlev):
-            acc = 0.0
-            for i in range(breaks[k], breaks[k + 1]):
-                r = -cw[i]
-                for j in range(nvv):
-                    r += Bw[i, j] * x[j]
-                acc += r * r
-            res[k] = np.sqrt(acc)
-        acc = 0.0
-        for j in range(nvv):
-            acc += x[j] * x[j]
-        res[nlev] = np.sqrt(acc)
+        _residuals(fb, lay, ib)
         return 1
     ib[I_NS] = 0
     return -3

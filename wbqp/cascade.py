@@ -340,7 +340,8 @@ class CascadeQP(Controller):
         """The report of the last tick (built on first access after a tick)."""
         if self._last is None and self._last_fused:
             f = self._fused
-            assert f is not None  # set together with _last_fused
+            if f is None:  # (set together with _last_fused; never None here)
+                return None
             reports = self._kernel_reports(f.rank, f.freedom, f.res, int(f.out[2]))
             active: list[str] = []
             if self._last_active:
