@@ -261,3 +261,62 @@ def test_closed_form_damping_option_and_the_near_singular_flag(arm):
     c = wbqp.CascadeQP(twin, wbqp.Stack(level, wbqp.JointImpedance(K=1.0, B=1.0)))
     c.compute(arm.q0 + 0.1, np.zeros(arm.nv))
     assert c.last.levels[0].near_singular and c.last.levels[0].sigma_ratio < 1e-3
+
+
+def test_a_tick_time_limit_bounds_the_qp_levels(arm):
+    from test_fused import tight_limits
+
+    with pytest.raises(wbqp.InvalidTaskError, match="time_limit_s"):
+        wbqp.CascadeQP(arm, paper_stack(), time_limit_s=0.0)
+    # a state whose level 1 and level 2 both need the backend
+    rng = np.random.default_rng(5)
+    found = None
+    for _ in range(40):
+        q = arm.q0 + 0.3 * rng.standard_normal(arm.nv)
+        v = 0.5 * rng.standard_normal(arm.nv)
+        c = wbqp.CascadeQP(arm, paper_stack(), tight_limits(arm, 3.0), "daqp", active_set=False)
+        try:
+            c.compute(q, v)
+        except wbqp.WBQPError:
+            continue
+        lv = c.last.levels
+        if lv[0].iterations and lv[1].iterations:
+            found = (q, v)
+            break
+    assert found is not None
+    q, v = found
+    # a budget spent before level 1: a SolverError that says so, and no torque
+    c = wbqp.CascadeQP(
+        arm, paper_stack(), tight_limits(arm, 3.0), "daqp", active_set=False, time_limit_s=1e-12
+    )
+    with pytest.raises(wbqp.SolverError) as info:
+        c.compute(q, v)
+    assert info.value.status == "time limit" and info.value.level == 1
+    # a budget that ends right after level 1's solve (the deadline moved into the past when
+    # level 1's backend returns): the levels below keep level 1's solution, and say so
+    c = wbqp.CascadeQP(
+        arm, paper_stack(), tight_limits(arm, 3.0), "daqp", active_set=False, time_limit_s=1e3
+    )
+    c.compute(q, v)  # fills the tick's rows
+    B, cw, breaks, tau_ext = c._rows
+    C, lb, ub, labels = c._inequalities(tau_ext)
+    first = c._solvers[0]
+    solve = first.solve
+
+    def solve_then_expire(*args):
+        out = solve(*args)
+        c._deadline = -1.0
+        return out
+
+    first.solve = solve_then_expire
+    c._deadline = float("inf")
+    qdd, reports = c._cascade(B, cw, breaks, C, lb, ub, labels)
+    assert reports[0].status == "solved" and reports[0].iterations > 0
+    # after the deadline no backend runs: a lower level is certified without one, or keeps
+    # the levels above's solution and says so
+    for r in reports[1:]:
+        assert r.iterations == 0
+        assert "time limit" in r.status or "certified" in r.backend_status or not r.freedom
+    assert any("time limit" in r.status for r in reports[1:])  # the branch ran
+    Cq = C @ qdd
+    assert np.all(Cq <= ub + 1e-6 * (1 + np.abs(ub))) and np.all(Cq >= lb - 1e-6 * (1 + np.abs(lb)))

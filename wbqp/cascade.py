@@ -34,6 +34,7 @@ slack is below 1e-3 at the unconstrained solution), grown until every row holds.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -226,6 +227,11 @@ class CascadeQP(Controller):
             ``"hold"`` returns the last valid torque for up to ``hold_ticks`` ticks in a row
             (``last.held``), then raises.
         hold_ticks: see ``on_infeasible="hold"``.
+        time_limit_s: a wall-time budget per tick for the QP levels (each backend call is
+            also capped by its iteration limit, ``solver_settings["max_iter"]``).  When it is
+            spent, a level below the first keeps the levels above's solution (reported as
+            ``"unsolved (time limit)"``, ``last.degraded``); at level 1 a ``SolverError`` with
+            status ``"time limit"`` is raised.  The compiled paths are not interrupted.
 
     After each :meth:`compute`, :attr:`last` holds a :class:`CascadeReport`.
     """
@@ -245,6 +251,7 @@ class CascadeQP(Controller):
         active_set: bool = True,
         on_infeasible: str = "raise",
         hold_ticks: int = 10,
+        time_limit_s: float | None = None,
     ) -> None:
         super().__init__(robot, stack)
         self.active_set = bool(active_set)
@@ -256,6 +263,10 @@ class CascadeQP(Controller):
             raise InvalidTaskError(f"hold_ticks must be >= 1; got {hold_ticks}")
         self.on_infeasible = on_infeasible
         self.hold_ticks = int(hold_ticks)
+        if time_limit_s is not None and not (np.isfinite(time_limit_s) and time_limit_s > 0):
+            raise InvalidTaskError(f"time_limit_s must be a positive number; got {time_limit_s}")
+        self.time_limit_s = None if time_limit_s is None else float(time_limit_s)
+        self._deadline: float | None = None
         self._held = 0
         self._last_valid: np.ndarray | None = None
         self._daqp_solvers: list[QPSolver] = []
@@ -481,6 +492,8 @@ class CascadeQP(Controller):
 
     def _compute(self, q: Any, v: Any, wrenches: Wrenches | None) -> np.ndarray:
         self._rows = None
+        limit = self.time_limit_s
+        self._deadline = None if limit is None else time.perf_counter() + limit
         self._last, self._last_fused, self._last_active = None, False, False
         fused = self._fused
         state = self.state
@@ -759,6 +772,21 @@ class CascadeQP(Controller):
                 y, backend = cand, "certified at the levels above's solution"
         w_prev = None
         for _ in range(self.prox_iterations if y is None else 0):
+            if self._deadline is not None and time.perf_counter() > self._deadline:
+                # the tick's time budget is spent: keep what is certified so far
+                if y is not None:
+                    break
+                if k == 1:
+                    raise SolverError(
+                        f"the tick's time limit ({self.time_limit_s:g} s) was reached before "
+                        f"level 1 ({name!r}) was solved; no torque returned",
+                        solver=self.solver_name,
+                        status="time limit",
+                        level=1,
+                    )
+                y = np.zeros(n_free)
+                status = "unsolved (time limit): kept the levels above's solution"
+                break
             res = solver.solve(H, -y0, Cy, lo, hi)
             iters, t, backend = iters + res.iterations, t + res.time_s, res.backend_status
             cand, Cy_y, certified = _polish(res.x, res.dual, y0, Cy, lo, hi, held)
