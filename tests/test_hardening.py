@@ -320,3 +320,52 @@ def test_a_tick_time_limit_bounds_the_qp_levels(arm):
     assert any("time limit" in r.status for r in reports[1:])  # the branch ran
     Cq = C @ qdd
     assert np.all(Cq <= ub + 1e-6 * (1 + np.abs(ub))) and np.all(Cq >= lb - 1e-6 * (1 + np.abs(lb)))
+
+
+@pytest.mark.parametrize("law", ["cascade-fused", "cascade-numpy", "platt"])
+def test_a_ramped_target_change_keeps_the_torque_from_jumping(arm, law):
+    """POR 2's reference moves 4 cm at t = 0.3 s: in one tick the torque jumps; ramped over
+    200 ticks its change per tick stays an order of magnitude smaller, and the ramp ends on
+    the new reference."""
+
+    def run(ramp):
+        stack = paper_stack(posture=True)
+        if law == "platt":
+            ctrl = wbqp.ClosedForm(arm, stack, "platt")
+        else:
+            ctrl = wbqp.CascadeQP(arm, stack, compiled=law == "cascade-fused")
+        por2 = stack[1].tasks[0]
+        goal = np.array([0.96, 1.016, 0.0]) + np.array([-0.03, 0.0, 0.025])
+        log = Simulator(arm, ctrl, log_frames=[]).run(
+            0.8, events=[(0.3, lambda: por2.set_target(goal, ramp_ticks=ramp))]
+        )
+        return log, por2, goal
+
+    (jump, _, _), (smooth, task, goal) = run(0), run(200)
+    i0 = int(0.29 / 1e-3)
+    d_jump = np.abs(np.diff(jump.tau[i0:], axis=0)).max()
+    d_smooth = np.abs(np.diff(smooth.tau[i0:], axis=0)).max()
+    assert d_smooth < 0.1 * d_jump, (d_smooth, d_jump)
+    assert task._ramp is None and np.allclose(task.target.translation, goal, atol=1e-12)
+
+
+def test_ramp_ticks_must_be_a_whole_number(arm):
+    t = wbqp.CartesianImpedance("por2", K=1, B=1, axes="position", target=[0.9, 1.0, 0.0])
+    with pytest.raises(wbqp.InvalidTaskError, match="ramp_ticks"):
+        t.set_target([0.9, 1.0, 0.1], ramp_ticks=-3)
+    assert np.allclose(t.target.translation, [0.9, 1.0, 0.0])  # nothing applied
+
+
+def test_a_joint_target_ramp_moves_a_tick_at_a_time(arm):
+    posture = wbqp.JointImpedance(K=1.0, B=1.0, target=arm.q0)
+    c = wbqp.CascadeQP(arm, wbqp.Stack(posture))
+    q, v = arm.q0, np.zeros(arm.nv)
+    c.compute(q, v)
+    goal = arm.q0 + 0.2
+    posture.set_target(goal, ramp_ticks=10)
+    for _ in range(5):
+        c.compute(q, v)
+    assert np.allclose(posture.target, arm.q0 + 0.1, atol=1e-12)  # halfway after 5 of 10
+    for _ in range(5):
+        c.compute(q, v)
+    assert np.allclose(posture.target, goal, atol=1e-12) and posture._ramp is None

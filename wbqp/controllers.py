@@ -48,6 +48,7 @@ class Controller(ABC):
                 self._frame_axes.setdefault(frame, set()).add(str(axes))
         self.tau_ext = np.zeros(robot.nv)
         self._loads_set = False
+        self._tasks = stack.tasks
 
     def _wrench6(self, frame: str, value: Any) -> np.ndarray:
         self.robot.frame_id(frame)
@@ -86,6 +87,7 @@ class Controller(ABC):
         q, v = self.robot.check_state(q, v)
         w6 = {} if wrenches is None else self._wrenches6(wrenches)
         self.state.update(q, v)
+        self._advance_ramps()
         tau_ext = self.tau_ext
         tau_ext[:] = 0.0
         for frame, f in w6.items():
@@ -105,6 +107,7 @@ class Controller(ABC):
             v = vector_state(v, robot.nv, "v")
         if not fused.begin(q, v):
             robot.check_state(q, v)  # raises, naming the non-finite entries
+        self._advance_ramps()
         tau_ext = self.tau_ext
         if wrenches:
             w6 = self._wrenches6(wrenches)
@@ -121,6 +124,12 @@ class Controller(ABC):
                 self._loads_set = False
             fused.prepare(None, None)
         return tau_ext
+
+    def _advance_ramps(self) -> None:
+        """Move every ramped target change one tick on."""
+        for task in self._tasks:
+            if task._ramp is not None:
+                task.advance()
 
     def _kernel_failure(self, code: int) -> None:
         """Raise the error of a failed fused tick (``wbqp._kernels.tick_rows`` codes)."""

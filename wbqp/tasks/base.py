@@ -5,6 +5,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.linalg.lapack import dpotrf, dpotri
@@ -56,6 +57,23 @@ class Task(ABC):
     name: str
     #: Bumped whenever a parameter or the target changes (compiled paths repack then).
     _version: int = 0
+    #: A target change in progress: (start, end, ticks, ticks done), or None.
+    _ramp: Any = None
+
+    def advance(self) -> None:
+        """Move a ramped target change one tick on (controllers call this every tick)."""
+        ramp = self._ramp
+        if ramp is None:
+            return
+        start, end, total, done = ramp
+        done += 1
+        self._target = self._interpolate(start, end, done / total)
+        self._ramp = None if done >= total else (start, end, total, done)
+        self._version += 1
+
+    def _interpolate(self, start: Any, end: Any, s: float) -> Any:
+        """The target a fraction ``s`` of the way from ``start`` to ``end``."""
+        return end
 
     @property
     @abstractmethod

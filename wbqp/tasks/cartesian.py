@@ -31,6 +31,12 @@ def _as_rotation(R: Any, name: str) -> np.ndarray:
     return U @ Vt
 
 
+def _ticks(value: Any, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise InvalidTaskError(f"{name}: ramp_ticks must be a whole number >= 0; got {value!r}")
+    return int(value)
+
+
 class CartesianImpedance(Task):
     """Impedance at a frame: ``Omega xdd + f_star = f`` with ``f_star = B xd + K x_err`` (Eq. 2-5).
 
@@ -157,14 +163,26 @@ class CartesianImpedance(Task):
         """The reference pose (``None`` until latched or set)."""
         return None if self._target is None else self._target.copy()
 
-    def set_target(self, target: Any) -> None:
+    def set_target(self, target: Any, ramp_ticks: int = 0) -> None:
         """Set the reference: ``pin.SE3``, 4x4 matrix, 3-vector (position) or 3x3 (orientation).
 
+        With ``ramp_ticks = N > 0`` the reference moves there over the next ``N`` control
+        ticks (position linearly, rotation along the geodesic), so the torque does not jump.
         The old target stays in place if the new one is invalid.
         """
         new = self._parse_target(target)
-        self._target = new
+        n = _ticks(ramp_ticks, self.name)
+        if n and self._target is not None:
+            self._ramp = (self._target.copy(), new, n, 0)
+        else:
+            self._ramp = None
+            self._target = new
         self._version += 1
+
+    def _interpolate(self, start: pin.SE3, end: pin.SE3, s: float) -> pin.SE3:
+        p = start.translation + s * (end.translation - start.translation)
+        R = start.rotation @ pin.exp3(s * pin.log3(start.rotation.T @ end.rotation))
+        return pin.SE3(R, p)
 
     def _parse_target(self, target: Any) -> pin.SE3:
         where = f"{self.name}: target"

@@ -13,6 +13,7 @@ from ..errors import InvalidStateError, InvalidTaskError
 from ..model_state import ModelState
 from ..robot import Robot
 from .base import Task, TaskRows
+from .cartesian import _ticks
 
 
 def _check_raw(value: Any, name: str) -> Any:
@@ -163,8 +164,13 @@ class JointImpedance(Task):
         if self._target_raw is not None and self._target is None:
             self.set_target(self._target_raw)
 
-    def set_target(self, target: Any) -> None:
-        """Set the reference configuration (validated; the old one stays if invalid)."""
+    def set_target(self, target: Any, ramp_ticks: int = 0) -> None:
+        """Set the reference configuration (validated; the old one stays if invalid).
+
+        With ``ramp_ticks = N > 0`` (once bound, with a target already set) the reference
+        moves there over the next ``N`` control ticks (``pin.interpolate``).
+        """
+        n = _ticks(ramp_ticks, self.name)
         if self._robot is None:
             self._target_raw = np.asarray(target, dtype=float).copy()
             return
@@ -172,8 +178,18 @@ class JointImpedance(Task):
             q_ref = vector_state(target, self._robot.nq, f"{self.name}: target")
         except InvalidStateError as exc:
             raise InvalidTaskError(str(exc)) from None
-        self._target = q_ref
+        if n and self._target is not None:
+            self._ramp = (self._target.copy(), q_ref, n, 0)
+        else:
+            self._ramp = None
+            self._target = q_ref
         self._version += 1
+
+    def _interpolate(self, start: np.ndarray, end: np.ndarray, s: float) -> np.ndarray:
+        robot = self._robot
+        if robot is None:
+            return end
+        return np.asarray(pin.interpolate(robot.model, start, end, s), dtype=float)
 
     def rows(self, state: ModelState, wrenches: Mapping[str, np.ndarray]) -> TaskRows:
         if self._target is None:
