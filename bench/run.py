@@ -25,11 +25,8 @@ The machine is shared and noisy: compare ratios from one run, not numbers across
 from __future__ import annotations
 
 import argparse
-import gc
 import platform
 import sys
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -44,6 +41,7 @@ sys.path.insert(0, str(HERE.parent))
 from models import chained_arms  # noqa: E402
 
 import wbqp  # noqa: E402
+from wbqp._timing import time_calls  # noqa: E402
 from wbqp.sim import Simulator  # noqa: E402
 
 Row = dict[str, object]
@@ -135,22 +133,6 @@ def bench_tight(ticks: int, warmup: int, solvers: list[str]) -> list[Row]:
             label_row = f"CascadeQP 3 levels + limits [{solver}]{suffix}"
             rows.append(summarise(label, label_row, group, time_calls(tick, ticks, warmup)))
     return rows
-
-
-def time_calls(f: Callable[[int], object], n: int, warmup: int) -> np.ndarray:
-    for i in range(warmup):
-        f(i)
-    out = np.empty(n)
-    gc.collect()
-    gc.disable()
-    try:
-        for i in range(n):
-            t0 = time.perf_counter()
-            f(i)
-            out[i] = time.perf_counter() - t0
-    finally:
-        gc.enable()
-    return out * 1e6
 
 
 def summarise(robot: str, label: str, group: str, ts: np.ndarray) -> Row:

@@ -8,7 +8,6 @@
 from __future__ import annotations
 
 import argparse
-import gc
 import sys
 import time
 from collections.abc import Sequence
@@ -254,6 +253,7 @@ def cmd_compare_file(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    from ._timing import time_calls
     from .cascade import CascadeQP
     from .closed_form import ClosedForm
     from .solvers import native_solvers
@@ -266,19 +266,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     rows: list[tuple[str, np.ndarray]] = []
 
     def timed(label: str, ctrl) -> None:  # type: ignore[no-untyped-def]
-        for i in range(args.warmup):
+        def tick(i: int) -> None:
             ctrl.compute(Q[i % len(Q)], V[i % len(Q)])
-        ts = np.empty(n)
-        gc.collect()
-        gc.disable()
-        try:
-            for i in range(n):
-                t0 = time.perf_counter()
-                ctrl.compute(Q[i % len(Q)], V[i % len(Q)])
-                ts[i] = time.perf_counter() - t0
-        finally:
-            gc.enable()
-        rows.append((label, 1e6 * ts))
+
+        rows.append((label, time_calls(tick, n, args.warmup)))
 
     for solver in native_solvers():
         f = sf.fresh()
