@@ -341,8 +341,18 @@ def test_unconverged_solver_is_an_error_not_an_answer(arm):
     j = int(np.argmax(np.abs(tau_1 - level1.state.eta)))
     tau_max = np.full(arm.nv, 200.0)
     tau_max[j] = abs(tau_1[j]) - 0.1 * abs(tau_1[j] - level1.state.eta[j])
-    c = wbqp.CascadeQP(arm, stack1, [wbqp.TorqueLimits(arm, tau_max=tau_max)], active_set=False)
+    limits = [wbqp.TorqueLimits(arm, tau_max=tau_max)]
+    # the DAQP fallback solves the level the broken backend failed
+    c = wbqp.CascadeQP(arm, stack1, limits, active_set=False)
     c._solvers = [_Broken() for _ in c._solvers]
+    tau = c.compute(q, v)
+    assert "daqp fallback" in c.last.levels[0].backend_status
+    good = wbqp.CascadeQP(arm, stack1, limits, solver="daqp", active_set=False)
+    assert rel_err(tau, good.compute(q, v)) < 1e-9
+    # ... and when that fails too, no torque
+    c = wbqp.CascadeQP(arm, stack1, limits, active_set=False)
+    c._solvers = [_Broken() for _ in c._solvers]
+    c._daqp_solvers = [_Broken() for _ in c._solvers]
     with pytest.raises(wbqp.SolverError) as info:
         c.compute(q, v)
     assert info.value.status == "max_iter"

@@ -369,3 +369,54 @@ def test_a_joint_target_ramp_moves_a_tick_at_a_time(arm):
     for _ in range(5):
         c.compute(q, v)
     assert np.allclose(posture.target, goal, atol=1e-12) and posture._ramp is None
+
+
+def tightest_torque_scale(arm, a_max):
+    """The smallest ``t`` with ``|M qdd + g| <= t |g|`` and ``|qdd| <= a_max`` at rest at q0:
+    an independent linear program (SciPy's HiGHS)."""
+    import pinocchio as pin
+    from scipy.optimize import linprog
+
+    data = arm.model.createData()
+    g = pin.computeGeneralizedGravity(arm.model, data, arm.q0)
+    M = pin.crba(arm.model, data, arm.q0)
+    M = np.triu(M) + np.triu(M, 1).T
+    n = arm.nv
+    # variables (qdd, t): min t  s.t.  +-(M qdd + g) <= t |g|
+    A = np.block([[M, -np.abs(g)[:, None]], [-M, -np.abs(g)[:, None]]])
+    b = np.concatenate([-g, g])
+    res = linprog(
+        np.r_[np.zeros(n), 1.0], A_ub=A, b_ub=b, bounds=[(-a_max, a_max)] * n + [(0, None)]
+    )
+    assert res.status == 0
+    return float(res.x[-1]), np.abs(g)
+
+
+@pytest.mark.parametrize("solver", ["proxqp", "daqp", "osqp"])
+@pytest.mark.parametrize("compiled", [True, False], ids=["fused", "numpy"])
+def test_marginal_infeasibility_is_an_infeasible_error_and_marginal_feasibility_a_torque(
+    arm, solver, compiled
+):
+    """Torque limits 1e-8 (relative) tighter than the tightest that an acceleration box allows
+    are infeasible with every row giving way by far less than the 1e-6 relative tolerance:
+    still an ``InfeasibleError`` naming the rows, never a ``SolverError``.  1e-6 looser, the
+    cascade returns a torque inside every row."""
+    t, g = tightest_torque_scale(arm, a_max=0.5)
+    assert 0.05 < t < 0.999  # the box matters: below the gravity torque, not trivially
+    for eps, feasible in ((-1e-8, False), (1e-6, True)):
+        limits = [
+            wbqp.TorqueLimits(arm, tau_max=t * (1 + eps) * g + 1e-300),
+            wbqp.JointAccelerationLimits(arm, a_max=0.5),
+        ]
+        c = wbqp.CascadeQP(arm, paper_stack(), limits, solver=solver, compiled=compiled)
+        if feasible:
+            tau = c.compute(arm.q0, np.zeros(arm.nv))
+            tau_max = t * (1 + eps) * g
+            assert np.all(np.abs(tau) <= tau_max + 1e-6 * (1 + tau_max))
+            assert np.all(np.abs(c.last.qdd) <= 0.5 * (1 + 1e-6))
+        else:
+            with pytest.raises(wbqp.InfeasibleError) as info:
+                c.compute(arm.q0, np.zeros(arm.nv))
+            assert info.value.conflicts and "marginally" in str(info.value)
+            for row, slack in info.value.details.items():  # each row gives way very little
+                assert slack < 1e-6 * (1 + 0.5 + g.max()), (row, slack)

@@ -81,6 +81,8 @@ def lexicographic_ls(
     identity: np.ndarray,
     Ps: np.ndarray,
     save: bool,
+    deps: float = 0.0,
+    dlam: float = 0.0,
 ) -> int:
     """The unconstrained cascade: ``x`` = the lexicographic minimum-norm solution.
 
@@ -94,6 +96,10 @@ def lexicographic_ls(
             the step is ``P (c - x)`` and nothing is left free (no SVD needed).
         Ps, save: with ``save``, ``Ps[k]`` receives the projector onto the null space of the
             levels above level ``k`` (``Ps[nlev]``: of every level); shape (nlev+1, n, n).
+        deps, dlam: with ``deps > 0``, a level's step along a singular value ``s`` below
+            ``deps * scale`` (``scale = max(sigma_max, ||B_k||)``) is damped: ``1 / s`` becomes
+            ``s / (s^2 + l^2)``, ``l^2 = (dlam scale)^2 (1 - (s / (deps scale))^2)``, as in
+            ``wbqp._linalg.damped_inverse``; the projectors stay undamped.
 
     Returns the dimension left free after the last level.
     """
@@ -142,6 +148,7 @@ def lexicographic_ls(
         for j in range(m):
             smax = max(smax, s[j])
         tol = rtol * max(smax, ref, 1e-300)
+        dscale = max(smax, ref)
         for j in range(m):
             if s[j] <= tol:
                 continue
@@ -154,8 +161,12 @@ def lexicographic_ls(
                     ri -= B[r0 + i, l] * x[l]
                 vr += V[i, j] * ri
             inv2 = 1.0 / (s[j] * s[j])
+            step = inv2
+            if deps > 0.0 and s[j] < deps * dscale:
+                r = s[j] / (deps * dscale)
+                step = 1.0 / (s[j] * s[j] + (dlam * dscale) ** 2 * (1.0 - r * r))
             for l in range(n):
-                x[l] += Wt[l, j] * vr * inv2
+                x[l] += Wt[l, j] * vr * step
             for a in range(n):
                 wa = Wt[a, j] * inv2
                 for b in range(n):
@@ -708,7 +719,7 @@ def _residuals(fb, lay, ib) -> None:  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def tick_cascade(fb, lay, ib, q, v, Jj, Mu, nle, rtol) -> int:  # type: ignore[no-untyped-def]
+def tick_cascade(fb, lay, ib, q, v, Jj, Mu, nle, rtol, deps, dlam) -> int:  # type: ignore[no-untyped-def]
     """One cascade tick without inequalities: rows, the lexicographic solution ``qdd``, each
     level's residual, the torque, and the constraint check (``out``).  Returns the code of
     :func:`tick_rows`; ``out[2]`` is the dimension left free after the last level."""
@@ -736,6 +747,8 @@ def tick_cascade(fb, lay, ib, q, v, Jj, Mu, nle, rtol) -> int:  # type: ignore[n
         _i1(ib, I_IDENT, nlev),
         _f3(fb, lay, F_PS, nlev + 1, nv, nv),
         True,
+        deps,
+        dlam,
     )
     _residuals(fb, lay, ib)
     _torque_and_slack(fb, lay, ib, q, v)

@@ -29,6 +29,32 @@ def cutoff(s_max: float, rtol: float, ref: float | None) -> float:
 Damping = tuple[float, float]
 
 
+def check_damping(damping: object, error: type[Exception]) -> Damping | None:
+    """Validate a ``damping = (eps, lam)`` option (``None``: no damping).
+
+    Raises:
+        error: not a pair of numbers, or one of them outside ``(0, 1]``.
+    """
+    if damping is None:
+        return None
+    try:
+        eps, lam = (float(x) for x in damping)  # type: ignore[attr-defined]
+    except (TypeError, ValueError):
+        raise error(
+            f"damping must be a pair (eps, lam) of numbers in (0, 1]; got {damping!r}"
+        ) from None
+    if not (0 < eps <= 1 and 0 < lam <= 1):
+        raise error(f"damping = (eps, lam) must both lie in (0, 1]; got {damping!r}")
+    return (eps, lam)
+
+
+def damped_gain(s: np.ndarray, scale: float, damping: Damping | None) -> np.ndarray:
+    """``s * damped_inverse(s)``: 1 above the threshold, ``s^2 / (s^2 + l^2)`` below it."""
+    if damping is None:
+        return np.ones_like(s)
+    return s * damped_inverse(s, scale, damping)
+
+
 def damped_inverse(s: np.ndarray, s_max: float, damping: Damping | None) -> np.ndarray:
     """``1 / s``, or with ``damping = (eps, lam)`` the damped least-squares inverse
     ``s / (s^2 + l^2)`` below ``eps * s_max``, with ``l^2 = (lam s_max)^2 (1 - (s / (eps

@@ -387,11 +387,12 @@ class FusedTick:
         J = self.state.data.J
         return J if J.ndim == 2 else J.reshape(6, 1)
 
-    def cascade(self, rtol: float) -> int:
+    def cascade(self, rtol: float, deps: float = 0.0, dlam: float = 0.0) -> int:
         st = self.state
         d = st.data
+        J = self._J()
         return int(
-            K.tick_cascade(self.fb, self.lay, self.ib, st.q, st.v, self._J(), d.M, d.nle, rtol)
+            K.tick_cascade(self.fb, self.lay, self.ib, st.q, st.v, J, d.M, d.nle, rtol, deps, dlam)
         )
 
     def platt(self, rtol: float, has_beta: bool) -> int:

@@ -45,11 +45,12 @@ from scipy.optimize import nnls
 
 from ._kernels import F_CXA, F_LB, F_UB, lexicographic_ls
 from ._kernels import I_ITER as K_ITER
-from ._linalg import RANK_RTOL, cutoff, fro, sqrtm_spd
+from ._linalg import RANK_RTOL, check_damping, cutoff, damped_gain, fro, sqrtm_spd
+from ._params import number_param
 from ._tick import FusedTick, supported
 from .constraints.base import Constraint
 from .controllers import Controller, Wrenches
-from .errors import InfeasibleError, InvalidTaskError, SolverError
+from .errors import InfeasibleError, InvalidStackError, InvalidTaskError, SolverError
 from .robot import Robot
 from .solvers import available_solvers, make_solver
 from .solvers.base import INFEASIBLE, QPSolver
@@ -61,6 +62,9 @@ from .tasks.joint import JointImpedance
 NEAR_SINGULAR = 1e-3
 _ACTIVE_TOL = 1e-7
 _VIOLATION_TOL = 1e-6
+#: How far (relative to ``1 + ||qdd||``) the end of the cascade may be moved onto the hard
+#: rows when the levels' backends left it just outside them.
+_RESTORE_RTOL = 1e-4
 _NO_BOUND = 1e300
 #: Rows whose relative slack at the unconstrained solution is below this enter the QPs.
 _SCREEN = 1e-3
@@ -132,6 +136,9 @@ class CascadeReport:
         held: with ``on_infeasible="hold"``, how many ticks in a row returned the last valid
             torque (0: this tick's torque is this tick's solution).
         error: the error the policy handled (``None`` when there was none).
+        restored: how far (2-norm, in the units of ``qdd``) the cascade's answer was moved onto
+            the hard rows because its levels' backends left it just outside them (more than
+            the 1e-6 relative tolerance); 0 when it was not.
     """
 
     levels: list[LevelReport]
@@ -142,6 +149,7 @@ class CascadeReport:
     relaxed: dict[str, float] = field(default_factory=dict)
     held: int = 0
     error: str | None = None
+    restored: float = 0.0
 
     @property
     def degraded(self) -> bool:
@@ -232,6 +240,13 @@ class CascadeQP(Controller):
             spent, a level below the first keeps the levels above's solution (reported as
             ``"unsolved (time limit)"``, ``last.degraded``); at level 1 a ``SolverError`` with
             status ``"time limit"`` is raised.  The compiled paths are not interrupted.
+        damping: ``(eps, lam)``: near a singularity, each level's step along a singular value
+            ``s`` of its rows (in the null space of the levels above) below ``eps`` times the
+            largest is damped, ``1/s -> s / (s^2 + l^2)`` with ``l`` growing to ``lam`` times
+            the largest as ``s -> 0`` (as in :class:`ClosedForm`); the null spaces handed to
+            lower levels stay exact.  Away from singularities the torque is unchanged.  Under
+            active limits the levels' QPs aim at the damped solution; the compiled active-set
+            path is not used.  ``None`` (default): no damping.
 
     After each :meth:`compute`, :attr:`last` holds a :class:`CascadeReport`.
     """
@@ -252,45 +267,60 @@ class CascadeQP(Controller):
         on_infeasible: str = "raise",
         hold_ticks: int = 10,
         time_limit_s: float | None = None,
+        damping: tuple[float, float] | None = None,
     ) -> None:
-        super().__init__(robot, stack)
-        self.active_set = bool(active_set)
+        # every argument is checked before the stack is bound to the robot
+        self.damping = check_damping(damping, InvalidTaskError)
         if on_infeasible not in ("raise", "relax", "hold"):
             raise InvalidTaskError(
                 f"on_infeasible must be 'raise', 'relax' or 'hold'; got {on_infeasible!r}"
             )
-        if int(hold_ticks) < 1:
-            raise InvalidTaskError(f"hold_ticks must be >= 1; got {hold_ticks}")
         self.on_infeasible = on_infeasible
-        self.hold_ticks = int(hold_ticks)
-        if time_limit_s is not None and not (np.isfinite(time_limit_s) and time_limit_s > 0):
-            raise InvalidTaskError(f"time_limit_s must be a positive number; got {time_limit_s}")
-        self.time_limit_s = None if time_limit_s is None else float(time_limit_s)
-        self._deadline: float | None = None
-        self._held = 0
-        self._last_valid: np.ndarray | None = None
-        self._daqp_solvers: list[QPSolver] = []
-        self._rows: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.hold_ticks = int(number_param(hold_ticks, "hold_ticks", low=1, integer=True))
+        self.time_limit_s = (
+            None
+            if time_limit_s is None
+            else number_param(time_limit_s, "time_limit_s (s)", low=0.0, low_open=True)
+        )
+        self.null_weight = number_param(null_weight, "null_weight", low=0.0, low_open=True)
+        self.prox_iterations = int(
+            number_param(prox_iterations, "prox_iterations", low=1, integer=True)
+        )
+        self.rank_rtol = number_param(
+            rank_rtol, "rank_rtol", low=0.0, high=1.0, low_open=True, high_open=True
+        )
+        if solver_settings is not None and not isinstance(solver_settings, dict):
+            raise InvalidTaskError(
+                f"solver_settings must be a dict or None; got {type(solver_settings).__name__}"
+            )
+        self.solver_name = solver
+        self._solver_settings = dict(solver_settings or {})
+        if not isinstance(stack, Stack):
+            raise InvalidStackError(f"expected a wbqp.Stack; got {type(stack).__name__}")
+        self._solvers: list[QPSolver] = [
+            make_solver(solver, **self._solver_settings) for _ in range(len(stack) + 1)
+        ]
+        if isinstance(constraints, Constraint) or not isinstance(constraints, (list, tuple)):
+            raise InvalidTaskError(
+                "constraints must be a list or tuple of wbqp constraint objects (may be empty); "
+                f"got {type(constraints).__name__}"
+            )
         constraints = list(constraints)
         for c in constraints:
             if not isinstance(c, Constraint):
                 raise InvalidTaskError(
                     f"constraints must be wbqp constraint objects; got {type(c).__name__}"
                 )
-            c.bind(robot)
-        if not (np.isfinite(null_weight) and null_weight > 0):
-            raise InvalidTaskError(f"null_weight must be a finite number > 0; got {null_weight}")
+            if isinstance(robot, Robot):
+                c.bind(robot)
+        super().__init__(robot, stack)
+        self.active_set = bool(active_set)
         self.constraints = constraints
-        self.null_weight = float(null_weight)
-        if int(prox_iterations) < 1:
-            raise InvalidTaskError(f"prox_iterations must be >= 1; got {prox_iterations}")
-        self.prox_iterations = int(prox_iterations)
-        self.rank_rtol = float(rank_rtol)
-        self.solver_name = solver
-        self._solver_settings = dict(solver_settings or {})
-        self._solvers: list[QPSolver] = [
-            make_solver(solver, **self._solver_settings) for _ in range(len(stack) + 1)
-        ]
+        self._deadline: float | None = None
+        self._held = 0
+        self._last_valid: np.ndarray | None = None
+        self._daqp_solvers: list[QPSolver] = []
+        self._rows: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._eye = np.eye(robot.nv)
         self._zeros = np.zeros(robot.nv)
         dims = [sum(t.dim for t in level.tasks) for level in stack]
@@ -499,7 +529,8 @@ class CascadeQP(Controller):
         state = self.state
         if fused is not None:
             tau_ext = self._fused_begin(fused, q, v, wrenches)
-            code = fused.cascade(self.rank_rtol)
+            deps, dlam = self.damping or (0.0, 0.0)
+            code = fused.cascade(self.rank_rtol, deps, dlam)
             if code:
                 self._kernel_failure(code)
             if fused.out[3]:
@@ -514,7 +545,11 @@ class CascadeQP(Controller):
             # Some row binds: first the compiled active-set answer (warm-started with the last
             # tick's rows), used only when every level's optimality conditions certify it.
             qdd = fused.qdd.copy()  # the unconstrained solution (the active set reuses F_X)
-            if self.active_set and fused.active_set(self.rank_rtol, 3 * self.robot.nv + 3) == 1:
+            if (
+                self.active_set
+                and self.damping is None
+                and fused.active_set(self.rank_rtol, 3 * self.robot.nv + 3) == 1
+            ):
                 self._last_fused = True
                 self._last_active = True
                 return fused.tau.copy()
@@ -542,6 +577,25 @@ class CascadeQP(Controller):
         max_violation = float(viol.max()) if viol.size else -np.inf
         _sigma_ratios(B, breaks, self.rank_rtol, reports)
         self._last = CascadeReport(reports, qdd, tau.copy(), active, max_violation)
+        if max_violation > _VIOLATION_TOL:
+            # The levels ended just outside a row (their backends' tolerances, amplified by a
+            # badly scaled row): restore feasibility with the smallest change of qdd, or
+            # prove there is none (then the constraints are, marginally, infeasible).
+            moved = self._restore(C, lb, ub, qdd, labels)
+            if moved is not None:
+                qdd_r, dist = moved
+                viol = _violation(C @ qdd_r, lb, ub)
+                tau = state.M @ qdd_r + state.eta - tau_ext
+                report = CascadeReport(
+                    reports,
+                    qdd_r,
+                    tau.copy(),
+                    self._active(C @ qdd_r, lb, ub, labels),
+                    float(viol.max()),
+                    restored=dist,
+                )
+                self._last = report
+                max_violation = report.max_violation
         if max_violation > _VIOLATION_TOL:
             worst = labels[int(np.argmax(viol))]
             raise SolverError(
@@ -623,6 +677,7 @@ class CascadeQP(Controller):
             ws["identity"],
             self._no_ps,
             False,
+            *(self.damping or (0.0, 0.0)),
         )
         qdd = ws["x"].copy()
         res = B @ qdd - c
@@ -726,6 +781,9 @@ class CascadeQP(Controller):
         c_free = 1.0 / np.sqrt(self.null_weight * (s[0] ** 2 if rank else 1.0))
         D = np.hstack([Vt[:rank].T / s[:rank], c_free * V_null])
         y0 = np.concatenate([U[:, :rank].T @ b, np.zeros(n_free - rank)])
+        if self.damping is not None and rank:
+            # the damped level optimum (as in the unconstrained kernel): the QP aims there
+            y0[:rank] *= damped_gain(s[:rank], max(float(s[0]), fro(A_full)), self.damping)
         Cq = C @ qdd
         lo, hi = lb - Cq, ub - Cq
         if k > 1:
@@ -790,11 +848,16 @@ class CascadeQP(Controller):
             res = solver.solve(H, -y0, Cy, lo, hi)
             iters, t, backend = iters + res.iterations, t + res.time_s, res.backend_status
             cand, Cy_y, certified = _polish(res.x, res.dual, y0, Cy, lo, hi, held)
-            usable = certified or (
-                res.ok
-                and np.all(Cy_y <= hi + _FEASIBLE_TOL * (1.0 + np.abs(hi)))
-                and np.all(Cy_y >= lo - _FEASIBLE_TOL * (1.0 + np.abs(lo)))
-            )
+            usable = certified or _inside(res, Cy_y, lo, hi)
+            fallback = self._fallback(k) if not usable else None
+            if fallback is not None:
+                # an iterative backend that stalls on a thin or degenerate level: DAQP, an
+                # exact active-set method, gets the same unit problem once
+                res = fallback.solve(H, -y0, Cy, lo, hi)
+                iters, t = iters + res.iterations, t + res.time_s
+                backend = f"{backend}; daqp fallback: {res.backend_status}"
+                cand, Cy_y, certified = _polish(res.x, res.dual, y0, Cy, lo, hi, held)
+                usable = certified or _inside(res, Cy_y, lo, hi)
             if not usable:
                 why = res.status if not res.ok else "answer outside the constraints"
                 if y is not None:  # an earlier proximal step was solved: keep it
@@ -841,6 +904,62 @@ class CascadeQP(Controller):
         )
         return qdd, Z @ V_null, report
 
+    def _restore(
+        self, C: np.ndarray, lb: np.ndarray, ub: np.ndarray, qdd: np.ndarray, labels: list[str]
+    ) -> tuple[np.ndarray, float] | None:
+        """The point of ``lb <= C x <= ub`` nearest to ``qdd`` (rows normalised), if it is
+        within ``_RESTORE_RTOL * (1 + ||qdd||)``; ``None`` if it is farther.
+
+        Raises:
+            InfeasibleError: an exact active-set solve finds no point inside the rows at all
+                (marginal infeasibility: the least violation is tiny but not zero).
+        """
+        res, d = _nearest_feasible(C, lb, ub, qdd)
+        if res.status == INFEASIBLE:
+            self._raise_infeasible(C, lb, ub, labels, None, "")
+        if d is None:
+            return None
+        dist = float(np.linalg.norm(d))
+        if dist > _RESTORE_RTOL * (1.0 + float(np.linalg.norm(qdd))):
+            return None
+        return qdd + d, dist
+
+    def _raise_infeasible(
+        self,
+        C: np.ndarray,
+        lb: np.ndarray,
+        ub: np.ndarray,
+        labels: list[str],
+        level: int | None,
+        name: str,
+    ) -> None:
+        violation, slack = least_violation(C, lb, ub)
+        order = np.argsort(-slack)
+        big = [i for i in order if slack[i] > _VIOLATION_TOL]
+        # a marginal conflict: name the rows that give way most
+        rows = big or [i for i in order[:5] if slack[i] > 0.0]
+        conflicts = [labels[i] for i in rows]
+        where = f" (found at level {level}, {name!r})" if level is not None else ""
+        marginal = "" if big else "marginally: "
+        raise InfeasibleError(
+            f"the hard constraints cannot all be met{where}; {marginal}the least-violation "
+            f"solution breaks: {', '.join(conflicts) or 'none'} (total violation "
+            f"{violation:.3g}); no torque returned",
+            level=level,
+            conflicts=conflicts,
+            violation=violation,
+            details={labels[i]: float(slack[i]) for i in rows},
+        )
+
+    def _fallback(self, k: int) -> QPSolver | None:
+        """Level ``k``'s DAQP fallback (``None`` when DAQP is the backend or not installed)."""
+        if self.solver_name == "daqp" or "daqp" not in available_solvers():
+            return None
+        while len(self._daqp_solvers) < k:
+            self._daqp_solvers.append(make_solver("daqp"))
+        fallback = self._daqp_solvers[k - 1]
+        return None if fallback is self._solvers[k - 1] else fallback
+
     def _solver(self, k: int) -> QPSolver:
         """The persistent backend of level ``k`` (one more for the final minimum-norm level)."""
         while len(self._solvers) < k:
@@ -870,19 +989,10 @@ class CascadeQP(Controller):
         labels: list[str],
     ) -> None:
         """Raise the right error for a failed level: infeasible constraints, or the solver."""
-        violation, slack = least_violation(C, lb, ub)
-        if violation > _VIOLATION_TOL:
-            order = np.argsort(-slack)
-            conflicts = [labels[i] for i in order if slack[i] > _VIOLATION_TOL]
-            raise InfeasibleError(
-                f"the hard constraints cannot all be met (found at level {level}, {name!r}); "
-                f"the least-violation solution breaks: {', '.join(conflicts) or 'none (marginal)'} "
-                f"(total violation {violation:.3g})",
-                level=level,
-                conflicts=conflicts,
-                violation=violation,
-                details={labels[i]: float(slack[i]) for i in order if slack[i] > _VIOLATION_TOL},
-            )
+        res, _ = _nearest_feasible(C, lb, ub, np.zeros(C.shape[1]))
+        violation, _slack = least_violation(C, lb, ub)
+        if res.status == INFEASIBLE or violation > _VIOLATION_TOL:
+            self._raise_infeasible(C, lb, ub, labels, level, name)
         note = (
             f" although the constraints can be met (least violation {violation:.2g})"
             if status == INFEASIBLE
@@ -895,6 +1005,43 @@ class CascadeQP(Controller):
             status=status,
             level=level,
         )
+
+
+def _nearest_feasible(
+    C: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.ndarray
+) -> tuple[Any, np.ndarray | None]:
+    """``d`` minimising ``||d||`` with ``lb <= C (x + d) <= ub`` (rows normalised, aimed a
+    little inside the rows that have room), solved by DAQP (an exact active-set method, so an
+    ``"infeasible"`` status is a proof) or ProxQP when DAQP is not installed.
+
+    Returns the backend's result and ``d`` (``None`` unless solved and finite).
+    """
+    norms = np.linalg.norm(C, axis=1)
+    norms = np.where(norms > 0.0, norms, 1.0)
+    Cn = C / norms[:, None]
+    Cx = Cn @ x
+    unit = max(1.0, float(np.abs(x).max(initial=0.0)))
+    lo, hi = (lb / norms - Cx) / unit, (ub / norms - Cx) / unit
+    with np.errstate(invalid="ignore"):
+        inset = np.minimum(1e-10 * (1.0 + np.abs(lb / norms) / unit), 0.25 * (hi - lo))
+    inset = np.where(np.isfinite(inset), np.maximum(inset, 0.0), 0.0)
+    lo = np.where(np.isfinite(lo), lo + inset, -np.inf)
+    hi = np.where(np.isfinite(hi), hi - inset, np.inf)
+    n = C.shape[1]
+    solver = make_solver("daqp") if "daqp" in available_solvers() else ProxQPSolver()
+    res = solver.solve(np.eye(n), np.zeros(n), Cn, lo, hi)
+    if not (res.ok and np.all(np.isfinite(res.x))):
+        return res, None
+    return res, unit * res.x
+
+
+def _inside(res: Any, Cy_y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Whether an uncertified backend answer is solved and inside the unit rows."""
+    return bool(
+        res.ok
+        and np.all(Cy_y <= hi + _FEASIBLE_TOL * (1.0 + np.abs(hi)))
+        and np.all(Cy_y >= lo - _FEASIBLE_TOL * (1.0 + np.abs(lo)))
+    )
 
 
 def _vertex(
@@ -1048,30 +1195,50 @@ def least_violation(
 
     Rows marked in ``hard`` may not give way (``s = 0`` there).  Returns the violation
     ``sum(s)`` and the slack per row (the rows that must give way); ``inf`` when even that
-    fails (the hard rows alone conflict).
+    fails (the hard rows alone conflict).  The rows are normalised first (the slack is
+    measured per unit row and scaled back), and DAQP, an exact active-set method, is tried
+    before ProxQP.
     """
     m, n = C.shape
     if m == 0:
         return 0.0, np.zeros(0)
+    norms = np.linalg.norm(C, axis=1)
+    norms = np.where(norms > 0.0, norms, 1.0)
+    Cn = C / norms[:, None]
+    lbn, ubn = lb / norms, ub / norms
+    finite = np.concatenate([lbn[np.isfinite(lbn)], ubn[np.isfinite(ubn)]])
+    unit = max(1.0, float(np.abs(finite).max(initial=0.0)))
+    lbn, ubn = lbn / unit, ubn / unit
     big = 1e20
-    lbf = np.clip(np.where(np.isfinite(lb), lb, -big), -big, big)
-    ubf = np.clip(np.where(np.isfinite(ub), ub, big), -big, big)
+    lbf = np.where(np.isfinite(lbn), lbn, -big)
+    ubf = np.where(np.isfinite(ubn), ubn, big)
     I = np.eye(m)
-    G = np.block([[C, -I], [C, I], [np.zeros((m, n)), I]])
+    G = np.block([[Cn, -I], [Cn, I], [np.zeros((m, n)), I]])
     s_max = np.full(m, big) if hard is None else np.where(hard, 0.0, big)
     lo = np.concatenate([np.full(m, -big), lbf, np.zeros(m)])
     hi = np.concatenate([ubf, np.full(m, big), s_max])
     H = np.diag(np.concatenate([np.full(n, 1e-9), np.ones(m)]))
-    res = ProxQPSolver(eps_abs=1e-9).solve(H, np.zeros(n + m), G, lo, hi)
-    if not (res.ok and np.all(np.isfinite(res.x))):
-        return float("inf"), np.full(m, np.inf)
-    s = np.clip(res.x[n:], 0.0, None)
-    if hard is not None:
-        s[hard] = 0.0
-    x = res.x[:n]
-    # the rows must hold with that slack (a failed or inaccurate solve is no relaxation)
-    Cx = C @ x
-    tol = 1e-7 * (1.0 + np.abs(np.concatenate([lbf, ubf]))).reshape(2, m).max(axis=0)
-    if np.any(Cx > ubf + s + tol) or np.any(Cx < lbf - s - tol):
-        return float("inf"), np.full(m, np.inf)
-    return float(s.sum()), s
+    g = np.zeros(n + m)
+    tol = 1e-7 * (1.0 + np.minimum(np.abs(lbf), np.abs(ubf)))
+    for make in _least_violation_solvers():
+        res = make().solve(H, g, G, lo, hi)
+        if not (res.ok and np.all(np.isfinite(res.x))):
+            continue
+        s = np.clip(res.x[n:], 0.0, None)
+        if hard is not None:
+            s[hard] = 0.0
+        # the rows must hold with that slack (a failed or inaccurate solve is no relaxation)
+        Cx = Cn @ res.x[:n]
+        if np.any(Cx > ubf + s + tol) or np.any(Cx < lbf - s - tol):
+            continue
+        s = s * unit * norms
+        return float(s.sum()), s
+    return float("inf"), np.full(m, np.inf)
+
+
+def _least_violation_solvers() -> list:
+    makers: list = []
+    if "daqp" in available_solvers():
+        makers.append(lambda: make_solver("daqp", eps_abs=1e-10))
+    makers.append(lambda: ProxQPSolver(eps_abs=1e-9))
+    return makers

@@ -7,7 +7,8 @@ from typing import Any, Literal
 import numpy as np
 
 from . import laws
-from ._linalg import RANK_RTOL
+from ._linalg import RANK_RTOL, check_damping
+from ._params import number_param
 from ._tick import FusedTick, supported
 from .controllers import Controller, Wrenches
 from .errors import InvalidStackError
@@ -67,22 +68,14 @@ class ClosedForm(Controller):
     ) -> None:
         if law not in LAWS:
             raise InvalidStackError(f"unknown law {law!r}; choose one of {', '.join(LAWS)}")
-        if damping is not None:
-            try:
-                eps, lam = (float(x) for x in damping)
-            except (TypeError, ValueError):
-                raise InvalidStackError(
-                    f"damping must be a pair (eps, lam) of numbers in (0, 1]; got {damping!r}"
-                ) from None
-            if not (0 < eps <= 1 and 0 < lam <= 1):
-                raise InvalidStackError(
-                    f"damping = (eps, lam) must both lie in (0, 1]; got {damping!r}"
-                )
-            damping = (eps, lam)
+        damping = check_damping(damping, InvalidStackError)
         self.damping = damping
-        super().__init__(robot, stack)
+        self.rank_rtol = number_param(
+            rank_rtol, "rank_rtol", low=0.0, high=1.0, low_open=True, high_open=True
+        )
+        if not isinstance(stack, Stack):
+            raise InvalidStackError(f"expected a wbqp.Stack; got {type(stack).__name__}")
         self.law = law
-        self.rank_rtol = float(rank_rtol)
         if not 2 <= len(stack) <= 3:
             raise InvalidStackError(
                 f"ClosedForm takes two Cartesian levels plus an optional posture level; "
@@ -107,6 +100,7 @@ class ClosedForm(Controller):
                     "ClosedForm: level 3 must be a single JointImpedance (the posture whose "
                     "desired acceleration is the paper's free term beta/gamma)"
                 )
+        super().__init__(robot, stack)  # (binds the stack: after every check above)
         self.uses_force_feedback = law in ("platt", "sentis_khatib")
         self.qdd: np.ndarray | None = None
         # Eq. 18 runs in the fused kernel (wbqp._tick) when every task type has one.
@@ -124,6 +118,9 @@ class ClosedForm(Controller):
         ``wrenches`` are used by ``"platt"`` and ``"sentis_khatib"`` (force feedback) and
         ignored by the passive laws, which need no force sensing.
         """
+        if wrenches is not None and not self.uses_force_feedback:
+            self._wrenches6(wrenches)  # checked (a bad load is an error), then not used
+            wrenches = None
         fused = self._fused
         if fused is not None:
             self._fused_begin(fused, q, v, wrenches)
