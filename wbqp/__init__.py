@@ -33,6 +33,7 @@ from .errors import (
 from .robot import Robot
 from .solvers import available_solvers
 from .stack import Level, Stack
+from .switch import Switch
 from .taskfile import StackFile, dump_stack, load_stack, loads_stack
 from .tasks import CartesianImpedance, JointImpedance, Task, TaskRows
 from .tasks.checks import check_gains
@@ -63,6 +64,7 @@ __all__ = [
     "SolverError",
     "Stack",
     "StackFile",
+    "Switch",
     "Task",
     "TaskFileError",
     "TaskRows",

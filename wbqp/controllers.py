@@ -105,30 +105,38 @@ class Controller(ABC):
             q = vector_state(q, robot.nq, "q")
         if not (type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (robot.nv,)):
             v = vector_state(v, robot.nv, "v")
+        # every input is checked before anything moves on (a target ramp included)
+        w6 = self._wrenches6(wrenches) if wrenches is not None else None
         if not fused.begin(q, v):
             robot.check_state(q, v)  # raises, naming the non-finite entries
         self._advance_ramps()
         tau_ext = self.tau_ext
-        if wrenches:
-            w6 = self._wrenches6(wrenches)
+        if w6:
             tau_ext[:] = 0.0
             for frame, f in w6.items():
                 tau_ext += self.state.frame(frame).J_world.T @ f
             fused.prepare(w6, tau_ext)
             self._loads_set = True
         else:
-            if wrenches is not None and not isinstance(wrenches, Mapping):
-                self._wrenches6(wrenches)  # raises
             if self._loads_set:
                 tau_ext[:] = 0.0
                 self._loads_set = False
             fused.prepare(None, None)
         return tau_ext
 
+    #: Set by :class:`~wbqp.Switch` while two controllers share a tick (and tasks).
+    _ramp_token: object | None = None
+
     def _advance_ramps(self) -> None:
-        """Move every ramped target change one tick on."""
+        """Move every ramped target change one tick on (once per tick, also for a task
+        that two controllers share during a :class:`~wbqp.Switch` ramp)."""
+        token = self._ramp_token
         for task in self._tasks:
             if task._ramp is not None:
+                if token is not None:
+                    if task._ramp_token is token:
+                        continue
+                    task._ramp_token = token
                 task.advance()
 
     def _kernel_failure(self, code: int) -> None:

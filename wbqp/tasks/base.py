@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -10,6 +11,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg.lapack import dpotrf, dpotri
 
+from ..errors import InvalidTaskError
 from ..model_state import ModelState
 from ..robot import Robot
 
@@ -59,6 +61,36 @@ class Task(ABC):
     _version: int = 0
     #: A target change in progress: (start, end, ticks, ticks done), or None.
     _ramp: Any = None
+    #: The tick token of the last :meth:`advance` under a :class:`~wbqp.Switch`.
+    _ramp_token: object | None = None
+
+    def replace(self, **params: Any) -> Task:
+        """A copy of the task with some parameters changed (``K``, ``B``, ``W``, ...), and the
+        same target (latched or set) and target ramp; for :meth:`wbqp.Switch.switch_to`.
+
+        The parameters are validated like assignments; this task is never changed.
+
+        Raises:
+            InvalidTaskError: an unknown parameter, or an invalid value.
+        """
+        allowed = self._replaceable()
+        unknown = sorted(set(params) - set(allowed))
+        if unknown:
+            raise InvalidTaskError(
+                f"{self.name}: replace() cannot change {', '.join(unknown)}; "
+                f"it changes {', '.join(allowed)}"
+            )
+        # (the bound robot model is shared, not copied)
+        memo = {id(v): v for v in vars(self).values() if isinstance(v, Robot)}
+        new = copy.deepcopy(self, memo)
+        new._ramp_token = None
+        for key, value in params.items():
+            setattr(new, key, value)
+        return new
+
+    def _replaceable(self) -> tuple[str, ...]:
+        """The parameters :meth:`replace` may change (validated, assignable properties)."""
+        return ("K", "B", "W")
 
     def advance(self) -> None:
         """Move a ramped target change one tick on (controllers call this every tick)."""
