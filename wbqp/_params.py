@@ -97,3 +97,43 @@ def frozen(a: np.ndarray) -> np.ndarray:
     """The array, made read-only: a task parameter changes by (validated) assignment only."""
     a.flags.writeable = False
     return a
+
+
+def number_param(
+    value: Any,
+    name: str,
+    *,
+    low: float = -np.inf,
+    high: float = np.inf,
+    low_open: bool = False,
+    high_open: bool = False,
+    integer: bool = False,
+    error: type[Exception] = InvalidTaskError,
+) -> float:
+    """A finite real number (or an integer, with ``integer=True``) within ``[low, high]``
+    (``low_open``/``high_open``: the bound itself is excluded).
+
+    Raises:
+        error: not a number (strings, ``None``, arrays and booleans are not), not finite,
+            not a whole number when one is required, or out of range; the message names
+            ``name`` and the allowed range.
+    """
+    lo = "(" if low_open else "["
+    hi = ")" if high_open else "]"
+    allowed = "an integer" if integer else "a finite number"
+    if np.isfinite(low) and np.isfinite(high):
+        allowed += f" in {lo}{low:g}, {high:g}{hi}"
+    elif np.isfinite(low):
+        allowed += f" {'>' if low_open else '>='} {low:g}"
+    elif np.isfinite(high):
+        allowed += f" {'<' if high_open else '<='} {high:g}"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise error(f"{name} must be {allowed}; got {value!r}")
+    x = float(value)
+    if integer and not (isinstance(value, (int, np.integer)) or x.is_integer()):
+        raise error(f"{name} must be {allowed}; got {value!r}")
+    if not np.isfinite(x):
+        raise error(f"{name} must be {allowed}; got {value!r}")
+    if x < low or x > high or (low_open and x == low) or (high_open and x == high):
+        raise error(f"{name} must be {allowed}; got {value!r}")
+    return x

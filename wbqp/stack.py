@@ -27,6 +27,11 @@ class Level:
     """One priority level: tasks whose rows are stacked and weighted together."""
 
     def __init__(self, tasks: Sequence[Task], name: str | None = None) -> None:
+        if isinstance(tasks, Task) or not isinstance(tasks, (list, tuple)):
+            raise InvalidStackError(
+                f"Level takes a list or tuple of Task objects; got {type(tasks).__name__} "
+                "(a single task: Level([task]))"
+            )
         tasks = list(tasks)
         if not tasks:
             raise InvalidStackError("a level needs at least one task; got an empty level")

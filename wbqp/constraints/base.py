@@ -57,9 +57,19 @@ class Constraint(ABC):
         """The rows at the current tick (``tau_ext``: measured external joint torque)."""
 
 
+def numeric_array(value: object, what: str) -> np.ndarray:
+    """``np.asarray(value, dtype=float)``, or an ``InvalidTaskError`` saying ``what``."""
+    if value is None or isinstance(value, (str, bytes, dict)):
+        raise InvalidTaskError(f"{what}; got {value!r}")
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidTaskError(f"{what}; got {value!r}") from None
+
+
 def positive_vector(value: object, size: int, name: str) -> np.ndarray:
     """A limit vector: a scalar or ``size`` values, all finite and > 0."""
-    arr = np.asarray(value, dtype=float)
+    arr = numeric_array(value, f"{name} must be a scalar or {size} numbers")
     if arr.ndim == 0:
         arr = np.full(size, float(arr))
     if arr.shape != (size,):

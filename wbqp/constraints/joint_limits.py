@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from .._params import number_param
 from ..errors import InvalidTaskError, ModelError, WBQPWarning
 from ..model_state import ModelState
 from ..robot import Robot
@@ -16,10 +17,7 @@ _NO_POSITION_LIMIT = 1e9
 
 
 def _check_dt(dt: float, name: str) -> float:
-    dt = float(dt)
-    if not np.isfinite(dt) or dt <= 0:
-        raise InvalidTaskError(f"{name}: dt must be a positive number of seconds; got {dt}")
-    return dt
+    return number_param(dt, f"{name}: dt (the control period, s)", low=0.0, low_open=True)
 
 
 def _scalar_dofs(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
@@ -164,9 +162,7 @@ class JointPositionLimits(Constraint):
         super().__init__(robot)
         self.dt = _check_dt(dt, "JointPositionLimits")
         A = positive_vector(max_deceleration, robot.nv, "JointPositionLimits: max_deceleration")
-        margin = float(margin)
-        if not np.isfinite(margin) or margin < 0:
-            raise InvalidTaskError(f"JointPositionLimits: margin must be >= 0; got {margin}")
+        margin = number_param(margin, "JointPositionLimits: margin (rad or m)", low=0.0)
         self.max_deceleration, self.margin = A, margin
         iv, iq = _scalar_dofs(robot)
         lo = robot.lower_position_limit[iq] + margin

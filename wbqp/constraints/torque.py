@@ -9,7 +9,7 @@ import numpy as np
 from ..errors import InvalidTaskError, ModelError
 from ..model_state import ModelState
 from ..robot import Robot
-from .base import _NO_LIMIT, Constraint, Inequalities, positive_vector
+from .base import _NO_LIMIT, Constraint, Inequalities, numeric_array, positive_vector
 
 
 class TorqueLimits(Constraint):
@@ -44,7 +44,7 @@ class TorqueLimits(Constraint):
         if tau_min is None:
             self.tau_min = -self.tau_max
         else:
-            tmin = np.asarray(tau_min, dtype=float)
+            tmin = numeric_array(tau_min, f"TorqueLimits: tau_min must be a scalar or {nv} numbers")
             tmin = np.full(nv, float(tmin)) if tmin.ndim == 0 else tmin
             if tmin.shape != (nv,) or not np.all(np.isfinite(tmin)):
                 raise InvalidTaskError(

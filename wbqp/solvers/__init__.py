@@ -10,7 +10,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from ..errors import UnknownSolverError
+from .._params import number_param
+from ..errors import InvalidTaskError, UnknownSolverError
 from .base import QPResult, QPSolver
 
 _NATIVE: dict[str, Callable[..., QPSolver]] = {}
@@ -60,6 +61,26 @@ def make_solver(name: str, **settings: Any) -> QPSolver:
     Raises:
         UnknownSolverError: the name is not installed; the message lists those that are.
     """
+    if not isinstance(name, str):
+        raise UnknownSolverError(
+            f"solver must be a name (str); got {name!r}; installed: "
+            f"{', '.join(available_solvers())}",
+            solver=repr(name),
+        )
+    unknown = sorted(set(settings) - {"eps_abs", "max_iter"})
+    if unknown:
+        raise InvalidTaskError(
+            f"solver_settings: unknown key(s) {', '.join(map(repr, unknown))}; every backend "
+            "takes 'eps_abs' (absolute tolerance, > 0) and 'max_iter' (iteration cap, >= 1)"
+        )
+    if "eps_abs" in settings:
+        settings["eps_abs"] = number_param(
+            settings["eps_abs"], "solver_settings['eps_abs']", low=0.0, low_open=True
+        )
+    if "max_iter" in settings:
+        settings["max_iter"] = int(
+            number_param(settings["max_iter"], "solver_settings['max_iter']", low=1, integer=True)
+        )
     if name in _NATIVE:
         return _NATIVE[name](**settings)
     if name in _qpsolvers_names():

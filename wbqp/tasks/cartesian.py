@@ -76,10 +76,12 @@ class CartesianImpedance(Task):
     ) -> None:
         if not isinstance(frame, str) or not frame:
             raise InvalidTaskError(f"frame must be a non-empty frame name; got {frame!r}")
-        if axes not in _SLICES:
+        if not isinstance(axes, str) or axes not in _SLICES:
             raise InvalidTaskError(
                 f"axes must be one of 'pose', 'position', 'orientation'; got {axes!r}"
             )
+        if name is not None and (not isinstance(name, str) or not name):
+            raise InvalidTaskError(f"name must be a non-empty string or None; got {name!r}")
         self.frame = frame
         self.axes: Axes = axes
         self._sel = _SLICES[axes]
@@ -187,7 +189,10 @@ class CartesianImpedance(Task):
     def _parse_target(self, target: Any) -> pin.SE3:
         where = f"{self.name}: target"
         if isinstance(target, pin.SE3):
-            return pin.SE3(_as_rotation(target.rotation, where), np.array(target.translation))
+            p = np.array(target.translation)
+            if not np.all(np.isfinite(p)):
+                raise InvalidTaskError(f"{where} has a non-finite translation: {p.tolist()}")
+            return pin.SE3(_as_rotation(target.rotation, where), p)
         try:
             arr = np.asarray(target, dtype=float)
         except (TypeError, ValueError) as exc:

@@ -8,7 +8,8 @@ from typing import Any
 import numpy as np
 
 from .._linalg import sqrtm_spd
-from ..errors import InvalidTaskError, WBQPWarning
+from .._params import number_param
+from ..errors import InvalidStackError, ModelError, WBQPWarning
 from ..model_state import ModelState
 from ..robot import Robot
 from ..stack import Stack
@@ -38,9 +39,13 @@ def check_gains(
     Returns one message per task that fails, and with ``warn`` issues each as a
     :class:`wbqp.WBQPWarning`.
     """
-    dt = float(dt)
-    if not (np.isfinite(dt) and dt > 0):
-        raise InvalidTaskError(f"dt must be a positive number of seconds; got {dt}")
+    dt = number_param(dt, "dt (the control period, s)", low=0.0, low_open=True)
+    if not isinstance(robot, Robot):
+        raise ModelError(f"check_gains: robot must be a wbqp.Robot; got {type(robot).__name__}")
+    if not isinstance(stack, Stack):
+        raise InvalidStackError(
+            f"check_gains: stack must be a wbqp.Stack; got {type(stack).__name__}"
+        )
     stack.bind(robot)
     state = ModelState(robot)
     state.update(

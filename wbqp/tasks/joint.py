@@ -31,6 +31,23 @@ def _check_raw(value: Any, name: str) -> Any:
     return value
 
 
+def _check_target_raw(target: Any, name: str) -> np.ndarray:
+    """Early checks of a configuration that need no robot: a finite 1-D vector."""
+    try:
+        arr = np.array(target, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidTaskError(
+            f"{name}: target must be a configuration vector (nq,); got {target!r}"
+        ) from None
+    if arr.ndim != 1:
+        raise InvalidTaskError(
+            f"{name}: target must be a configuration vector (nq,); got shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise InvalidTaskError(f"{name}: target has non-finite entries: {arr.tolist()}")
+    return arr
+
+
 class JointImpedance(Task):
     """Joint-space impedance: ``J = I``, ``a = Omega^-1 (Kq (q_ref - q) - Bq v)``.
 
@@ -57,6 +74,8 @@ class JointImpedance(Task):
         W: Any = None,
         name: str = "posture",
     ) -> None:
+        if not isinstance(name, str) or not name:
+            raise InvalidTaskError(f"name must be a non-empty string; got {name!r}")
         self.name = name
         self._K_raw = _check_raw(K, f"{name}: K")
         self._B_raw = _check_raw(B, f"{name}: B")
@@ -70,7 +89,7 @@ class JointImpedance(Task):
             else (_check_raw(inertia, f"{name}: inertia"))
         )
         self._W_raw = None if W is None else _check_raw(W, f"{name}: W")
-        self._target_raw = None if target is None else np.asarray(target, dtype=float).copy()
+        self._target_raw = None if target is None else _check_target_raw(target, name)
         self._robot: Robot | None = None
         self._target: np.ndarray | None = None
         self._nv = 0
@@ -172,7 +191,7 @@ class JointImpedance(Task):
         """
         n = _ticks(ramp_ticks, self.name)
         if self._robot is None:
-            self._target_raw = np.asarray(target, dtype=float).copy()
+            self._target_raw = _check_target_raw(target, self.name)
             return
         try:
             q_ref = vector_state(target, self._robot.nq, f"{self.name}: target")
