@@ -19,10 +19,14 @@ from .errors import ModelError, UnknownFrameError
 
 
 class Robot:
-    """A fixed-base robot model.
+    """A robot model: fixed base, or floating base (a free-flyer root joint).
 
     Args:
-        model: a pinocchio model.
+        model: a pinocchio model.  A model whose first joint is a free flyer
+            (``pin.JointModelFreeFlyer``) is a floating-base robot: ``q`` starts with the base
+            position and unit quaternion ``(x, y, z, qx, qy, qz, qw)`` in the world, ``v`` with
+            the base twist in the base frame ``(v, omega)``; configurations move with
+            ``pin.integrate`` and compare with ``pin.difference``.
         name: a display name (defaults to the model's name).
         q0: the initial configuration, shape ``(nq,)`` (defaults to ``pin.neutral``).
         urdf_path: the URDF the model came from (the viewer loads its visuals).
@@ -33,6 +37,9 @@ class Robot:
         frames: every frame name of the model, in pinocchio's order.
         dof_names: one label per velocity coordinate (the joint's name, suffixed with
             an index for multi-DOF joints).
+        floating_base: whether the root joint is a free flyer.
+        n_base: 6 for a floating base (the unactuated velocity coordinates), else 0.
+        actuated: indices of the actuated velocity coordinates (``n_base .. nv - 1``).
     """
 
     def __init__(
@@ -51,6 +58,8 @@ class Robot:
         self.name = name or model.name or "robot"
         self.nq = int(model.nq)
         self.nv = int(model.nv)
+        if urdf_path is not None and not isinstance(urdf_path, (str, Path)):
+            raise ModelError(f"urdf_path must be a path (str or Path) or None; got {urdf_path!r}")
         self.urdf_path = Path(urdf_path) if urdf_path is not None else None
         self.frames: list[str] = [f.name for f in model.frames]
         self._frame_ids: dict[str, int] = {}
@@ -64,9 +73,22 @@ class Robot:
                 self.dof_names.append(jname)
             else:
                 self.dof_names.extend(f"{jname}[{k}]" for k in range(nvj))
+        self.floating_base = (
+            model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer"
+        )
+        self.n_base = 6 if self.floating_base else 0
+        self.actuated = np.arange(self.n_base, self.nv)
         self.q0 = (
             pin.neutral(model).copy() if q0 is None else vector_state(q0, self.nq, "q0").copy()
         )
+        if self.floating_base:
+            quat = self.q0[3:7]
+            norm = float(np.linalg.norm(quat))
+            if abs(norm - 1.0) > 1e-6:
+                raise ModelError(
+                    f"q0[3:7] is the base quaternion (qx, qy, qz, qw) and must have unit norm; "
+                    f"got norm {norm:.6g}"
+                )
 
     @classmethod
     def from_urdf(
@@ -75,17 +97,24 @@ class Robot:
         *,
         name: str | None = None,
         q0: Sequence[float] | np.ndarray | None = None,
+        floating_base: bool = False,
     ) -> Robot:
-        """Load a fixed-base robot from a URDF file.
+        """Load a robot from a URDF file; ``floating_base=True`` adds a free-flyer root joint
+        (the URDF's root link becomes the floating base).
 
         Raises:
             ModelError: the file does not exist or pinocchio cannot parse it.
         """
+        if not isinstance(path, (str, Path)):
+            raise ModelError(f"the URDF path must be a str or Path; got {path!r}")
         path = Path(path)
         if not path.is_file():
             raise ModelError(f"URDF file not found: {path}")
         try:
-            model = pin.buildModelFromUrdf(str(path))
+            if floating_base:
+                model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+            else:
+                model = pin.buildModelFromUrdf(str(path))
         except (RuntimeError, ValueError) as exc:
             raise ModelError(f"pinocchio could not load the URDF {path}: {exc}") from exc
         return cls(model, name=name, q0=q0, urdf_path=path)
@@ -134,4 +163,5 @@ class Robot:
         return vector_state(q, self.nq, "q"), vector_state(v, self.nv, "v")
 
     def __repr__(self) -> str:
-        return f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, frames={len(self.frames)})"
+        base = ", floating base" if self.floating_base else ""
+        return f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}{base}, frames={len(self.frames)})"

@@ -39,7 +39,7 @@ def available() -> list[str]:
 def path(name: str) -> Path:
     """The folder of a shipped model."""
     dirs = _dirs()
-    if name not in dirs:
+    if not isinstance(name, str) or name not in dirs:
         raise ModelError(
             f"unknown robot {name!r}; shipped robots: {', '.join(sorted(dirs)) or 'none'}"
         )
@@ -59,7 +59,10 @@ def load(name: str) -> Robot:
         raise ModelError(f"{folder / 'robot.toml'}: {exc}") from exc
     urdf = folder / str(meta.get("urdf", f"{name}.urdf"))
     q0 = meta.get("initial", {}).get("q")
-    return Robot.from_urdf(urdf, name=str(meta.get("name", name)), q0=q0)
+    floating = meta.get("floating_base", False)
+    if not isinstance(floating, bool):
+        raise ModelError(f"{folder / 'robot.toml'}: floating_base must be true or false")
+    return Robot.from_urdf(urdf, name=str(meta.get("name", name)), q0=q0, floating_base=floating)
 
 
 __all__ = ["available", "load", "path"]
