@@ -12,12 +12,98 @@ as the paper's ``(.)^+`` and a product that vanishes up to round-off counts as z
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from scipy.linalg.lapack import dpotrf
 
-from ._linalg import RANK_RTOL, Damping, pinv, pinv_spd, sqrtm_spd
-from .errors import InvalidStateError
+from ._linalg import RANK_RTOL, Damping, check_damping, pinv, pinv_spd, sqrtm_spd
+from ._params import number_param
+from .errors import InvalidStateError, InvalidTaskError
+
+#: Relative tolerance of the symmetry check of ``M`` and the weights.
+_SYM_RTOL = 1e-9
+
+#: One argument of a law: ``(name, value, dims, optional)``; ``dims`` names each axis
+#: (``"n"`` joints, ``"m1"``/``"m2"``/``"m"`` task rows); axes of the same name must have
+#: the same size.  Square arguments named in ``spd`` must be symmetric positive definite.
+_Arg = tuple[str, Any, tuple[str, ...], bool]
+
+
+def _checked(
+    args: Sequence[_Arg], rtol: Any, damping: Any, spd: tuple[str, ...] = ("M", "W", "W1")
+) -> tuple[list[Any], float, Damping | None]:
+    """Validate a law's inputs; return the arrays (as float arrays, ``None`` for an absent
+    optional one), ``rtol`` and ``damping``.
+
+    Cheap on valid input (a few microseconds per array): finiteness is probed with one
+    dot product (an exact check only if that overflows), symmetry with a Frobenius norm
+    (``||A - A^T|| <= 1e-9 ||A||``), definiteness with a Cholesky factorisation.
+
+    Raises:
+        InvalidStateError: an array that is not numeric, of the wrong shape (the message
+            names the argument that fixed the size it disagrees with), non-finite, or, for
+            ``spd``, not symmetric positive definite.
+        InvalidTaskError: ``rtol`` not a number in ``(0, 1)``, a bad ``damping``.
+    """
+    if type(rtol) is not float or not 0.0 < rtol < 1.0:
+        rtol = number_param(rtol, "rtol", low=0.0, high=1.0, low_open=True, high_open=True)
+    damping = check_damping(damping, InvalidTaskError)
+    sizes: dict[str, tuple[int, str]] = {}  # axis name -> (size, argument that fixed it)
+
+    def shape_of(dims: tuple[str, ...]) -> str:
+        items = [str(sizes[d][0]) if d in sizes else d for d in dims]
+        return f"({items[0]},)" if len(items) == 1 else f"({', '.join(items)})"
+
+    out: list[Any] = []
+    for name, value, dims, optional in args:
+        if value is None and optional:
+            out.append(None)
+            continue
+        arr = value if isinstance(value, np.ndarray) else np.asarray(value)
+        if arr.dtype.kind not in "iuf":
+            raise InvalidStateError(
+                f"{name} must be an array of floats of shape {shape_of(dims)}; got {value!r:.80}"
+            )
+        if arr.ndim != len(dims):
+            raise InvalidStateError(
+                f"{name} has shape {arr.shape}, expected {shape_of(dims)}: {name} must be "
+                f"{'a vector' if len(dims) == 1 else 'a matrix'} of floats"
+            )
+        for d, k in zip(dims, arr.shape, strict=True):
+            if d not in sizes:
+                sizes[d] = (k, name)
+            elif sizes[d][0] != k:
+                size, src = sizes[d]
+                raise InvalidStateError(
+                    f"{name} has shape {arr.shape}, expected {shape_of(dims)}: {d} = {size} "
+                    f"is fixed by {src} (the sizes of {name} and {src} disagree)"
+                )
+        if arr.dtype.kind != "f":
+            arr = arr.astype(float)
+        sq = float(np.vdot(arr, arr))
+        if not math.isfinite(sq) and not np.isfinite(arr).all():
+            raise InvalidStateError(
+                f"{name} has non-finite entries (nan or inf): {name} must be finite"
+            )
+        if name in spd and arr.size:
+            D = arr - arr.T
+            if float(np.vdot(D, D)) > _SYM_RTOL**2 * sq:
+                raise InvalidStateError(
+                    f"{name} is not symmetric: {name} must be a symmetric positive definite "
+                    f"{shape_of(dims)} matrix"
+                )
+            if dpotrf(arr, lower=1, clean=0)[1] != 0:
+                eig_min = float(np.linalg.eigvalsh(0.5 * (arr + arr.T))[0])
+                raise InvalidStateError(
+                    f"{name} is not positive definite (smallest eigenvalue {eig_min:.3g}): "
+                    f"{name} must be a symmetric positive definite {shape_of(dims)} matrix"
+                )
+        out.append(arr)
+    return out, rtol, damping
 
 
 @dataclass
@@ -52,7 +138,34 @@ def dual_priority_projectors(
     singularity (singular values below ``eps sigma_max``; see
     :func:`wbqp._linalg.damped_inverse`): bounded accelerations through a singular
     configuration, at the price of exactness there (``N1`` then is no exact projector).
+
+    Raises:
+        InvalidStateError: a non-numeric, non-finite or mis-sized array, or a weight
+            that is not symmetric positive definite.
+        InvalidTaskError: ``rtol`` or ``damping`` out of range.
     """
+    (J1, J2, W, W1), rtol, damping = _checked(
+        [
+            ("J1", J1, ("m1", "n"), False),
+            ("J2", J2, ("m2", "n"), False),
+            ("W", W, ("m2", "m2"), True),
+            ("W1", W1, ("m1", "m1"), True),
+        ],
+        rtol,
+        damping,
+    )
+    return _projectors(J1, J2, W, W1, rtol, damping)
+
+
+def _projectors(
+    J1: np.ndarray,
+    J2: np.ndarray,
+    W: np.ndarray | None,
+    W1: np.ndarray | None,
+    rtol: float,
+    damping: Damping | None,
+) -> DualPriorityProjectors:
+    """:func:`dual_priority_projectors` on validated inputs."""
     n = J1.shape[1]
     if W1 is None:
         J1p = pinv(J1, rtol, damping=damping)
@@ -79,8 +192,40 @@ def dual_priority_acceleration(
     rtol: float = RANK_RTOL,
     damping: Damping | None = None,
 ) -> np.ndarray:
-    """Eq. 15: ``qdd = N2hat J1^+ a1 + J2hat a2 + N1 N2hat N1 beta``."""
-    P = dual_priority_projectors(J1, J2, W, W1=W1, rtol=rtol, damping=damping)
+    """Eq. 15: ``qdd = N2hat J1^+ a1 + J2hat a2 + N1 N2hat N1 beta``.
+
+    Raises:
+        InvalidStateError, InvalidTaskError: as :func:`dual_priority_projectors`.
+    """
+    (J1, J2, a1, a2, W, beta, W1), rtol, damping = _checked(
+        [
+            ("J1", J1, ("m1", "n"), False),
+            ("J2", J2, ("m2", "n"), False),
+            ("a1", a1, ("m1",), False),
+            ("a2", a2, ("m2",), False),
+            ("W", W, ("m2", "m2"), True),
+            ("beta", beta, ("n",), True),
+            ("W1", W1, ("m1", "m1"), True),
+        ],
+        rtol,
+        damping,
+    )
+    return _acceleration(J1, J2, a1, a2, W, beta, W1, rtol, damping)
+
+
+def _acceleration(
+    J1: np.ndarray,
+    J2: np.ndarray,
+    a1: np.ndarray,
+    a2: np.ndarray,
+    W: np.ndarray | None,
+    beta: np.ndarray | None,
+    W1: np.ndarray | None,
+    rtol: float,
+    damping: Damping | None,
+) -> np.ndarray:
+    """:func:`dual_priority_acceleration` on validated inputs."""
+    P = _projectors(J1, J2, W, W1, rtol, damping)
     qdd = P.N2_hat @ (P.J1_pinv @ a1) + P.J2_hat @ a2
     if beta is not None:
         qdd = qdd + P.N1 @ (P.N2_hat @ (P.N1 @ beta))
@@ -109,8 +254,29 @@ def platt_dual_priority(
     ``f2`` (sized like ``J1``, ``J2`` rows) are those loads, cancelled in joint space.
     ``W`` is the level-2 weight (Eq. 6), ``beta`` the free term.  ``W1`` (not in the
     paper) weights level 1 and only matters when ``J1`` loses row rank.
+
+    Raises:
+        InvalidStateError: a non-numeric, non-finite or mis-sized array, or ``M``, ``W``
+            or ``W1`` not symmetric positive definite.
+        InvalidTaskError: ``rtol`` or ``damping`` out of range.
     """
-    u = M @ dual_priority_acceleration(J1, J2, a1, a2, W, beta, W1=W1, rtol=rtol, damping=damping)
+    (M, J1, J2, a1, a2, f1, f2, W, beta, W1), rtol, damping = _checked(
+        [
+            ("M", M, ("n", "n"), False),
+            ("J1", J1, ("m1", "n"), False),
+            ("J2", J2, ("m2", "n"), False),
+            ("a1", a1, ("m1",), False),
+            ("a2", a2, ("m2",), False),
+            ("f1", f1, ("m1",), True),
+            ("f2", f2, ("m2",), True),
+            ("W", W, ("m2", "m2"), True),
+            ("beta", beta, ("n",), True),
+            ("W1", W1, ("m1", "m1"), True),
+        ],
+        rtol,
+        damping,
+    )
+    u = M @ _acceleration(J1, J2, a1, a2, W, beta, W1, rtol, damping)
     if f1 is not None:
         u = u - J1.T @ f1
     if f2 is not None:
@@ -137,9 +303,28 @@ def platt_zero_force(
 
     ``u = -M N2hat J1^+ (Lambda1^-1 f1* + dJ1 v) - M J2hat (Lambda2^-1 f2* + dJ2 v)
     + M N2hat N1 gamma`` with ``Lambda_i^-1 = J_i M^-1 J_i^T``.
+
+    Raises:
+        InvalidStateError, InvalidTaskError: as :func:`platt_dual_priority`.
     """
+    (M, J1, J2, f1_star, f2_star, dJ1v, dJ2v, W, gamma, W1), rtol, damping = _checked(
+        [
+            ("M", M, ("n", "n"), False),
+            ("J1", J1, ("m1", "n"), False),
+            ("J2", J2, ("m2", "n"), False),
+            ("f1_star", f1_star, ("m1",), False),
+            ("f2_star", f2_star, ("m2",), False),
+            ("dJ1v", dJ1v, ("m1",), False),
+            ("dJ2v", dJ2v, ("m2",), False),
+            ("W", W, ("m2", "m2"), True),
+            ("gamma", gamma, ("n",), True),
+            ("W1", W1, ("m1", "m1"), True),
+        ],
+        rtol,
+        damping,
+    )
     M_inv = np.linalg.inv(M)
-    P = dual_priority_projectors(J1, J2, W, W1=W1, rtol=rtol, damping=damping)
+    P = _projectors(J1, J2, W, W1, rtol, damping)
     L1_inv = J1 @ M_inv @ J1.T
     L2_inv = J2 @ M_inv @ J2.T
     qdd = -P.N2_hat @ (P.J1_pinv @ (L1_inv @ f1_star + dJ1v)) - P.J2_hat @ (L2_inv @ f2_star + dJ2v)
@@ -168,7 +353,24 @@ def sentis_khatib(
     the same printed pattern, ``N^T Lambda3 beta`` with ``N`` the dynamically consistent
     null-space projector of both tasks and ``Lambda3 = (N M^-1 N^T)^+``; it leaves both
     tasks' accelerations untouched.
+
+    Raises:
+        InvalidStateError: a non-numeric, non-finite or mis-sized array, or ``M`` not
+            symmetric positive definite.
+        InvalidTaskError: ``rtol`` or ``damping`` out of range.
     """
+    (M, J1, J2, a1, a2, beta), rtol, damping = _checked(
+        [
+            ("M", M, ("n", "n"), False),
+            ("J1", J1, ("m1", "n"), False),
+            ("J2", J2, ("m2", "n"), False),
+            ("a1", a1, ("m1",), False),
+            ("a2", a2, ("m2",), False),
+            ("beta", beta, ("n",), True),
+        ],
+        rtol,
+        damping,
+    )
     n = M.shape[0]
     M_inv = np.linalg.inv(M)
     L1 = pinv_spd(J1 @ M_inv @ J1.T, rtol, damping=damping)
@@ -206,7 +408,24 @@ def single_priority(
     away from the reference and the damping inject energy).  ``J^+`` uses the
     relative rank threshold ``rtol``, needed because the stacked Jacobian of the
     paper's scenario is rank-deficient.  ``Bj`` (joint damping) acts in the null space.
+
+    Raises:
+        InvalidStateError: a non-numeric, non-finite or mis-sized array, ``M`` not
+            symmetric positive definite, or ``Bj`` without ``v``.
+        InvalidTaskError: ``rtol`` or ``damping`` out of range.
     """
+    (M, J, f_star, dJv, Bj, v), rtol, damping = _checked(
+        [
+            ("M", M, ("n", "n"), False),
+            ("J", J, ("m", "n"), False),
+            ("f_star", f_star, ("m",), False),
+            ("dJv", dJv, ("m",), False),
+            ("Bj", Bj, ("n", "n"), True),
+            ("v", v, ("n",), True),
+        ],
+        rtol,
+        damping,
+    )
     Jp = pinv(J, rtol, damping=damping)
     u = -J.T @ f_star - M @ (Jp @ dJv)
     if Bj is not None:

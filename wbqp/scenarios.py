@@ -18,11 +18,12 @@ import numpy as np
 import pinocchio as pin
 
 from . import robots
+from ._params import number_param, vector_state
 from .cascade import CascadeQP
 from .closed_form import LAWS, ClosedForm
 from .constraints import TorqueLimits
 from .controllers import Controller
-from .errors import InvalidStackError
+from .errors import InvalidStackError, InvalidTaskError, ModelError
 from .model_state import ModelState
 from .robot import Robot
 from .sim import Contact, PlaneContact, SimLog, Simulator
@@ -37,6 +38,19 @@ K1_POSITION, B1_POSITION = 45.0, 25.0  # N/m, N s/m
 K1_ROTATION, B1_ROTATION = 10.0, 5.0  # N m/rad, N m s/rad
 K2_POSITION, B2_POSITION = 20.0, 25.0  # N/m, N s/m
 TARGET2 = (0.96, 1.016, 0.0)  # m
+
+#: The simulator's integrators (:class:`wbqp.sim.Simulator`).
+_INTEGRATORS = ("semi-implicit", "rk4")
+
+
+def _check_robot(robot: Any) -> Robot:
+    """``robot`` itself, if it is a :class:`wbqp.Robot`; a :class:`ModelError` otherwise."""
+    if not isinstance(robot, Robot):
+        raise ModelError(
+            f"robot must be a wbqp.Robot (for the shipped arm: wbqp.robots.load('bifurcated')); "
+            f"got {type(robot).__name__} {robot!r:.60}"
+        )
+    return robot
 
 
 @dataclass
@@ -57,10 +71,11 @@ class Scenario:
     meta: dict[str, Any] = field(default_factory=dict)
 
     def simulator(self) -> Simulator:
+        """A simulator of this scenario (raises :class:`InvalidTaskError` for a bad ``dt``)."""
         return Simulator(
             self.robot,
             self.controller,
-            dt=self.dt,
+            dt=number_param(self.dt, "dt", low=0.0, low_open=True),
             integrator=self.integrator,  # type: ignore[arg-type]
             contacts=self.contacts,
         )
@@ -71,16 +86,26 @@ class Scenario:
         """Simulate from the robot's initial configuration at rest.
 
         ``kwargs`` go to :meth:`wbqp.sim.Simulator.run` (``observer``, ``realtime``, ``events``).
+
+        Raises:
+            InvalidTaskError: ``duration`` not a number >= 0 (s), or a bad ``dt``.
         """
-        log = self.simulator().run(
-            self.duration if duration is None else duration, progress=progress, **kwargs
+        duration = number_param(
+            self.duration if duration is None else duration, "duration", low=0.0
         )
+        log = self.simulator().run(duration, progress=progress, **kwargs)
         log.meta.update({"scenario": self.name, **{k: str(v) for k, v in self.meta.items()}})
         return log
 
 
 def initial_poses(robot: Robot) -> dict[str, pin.SE3]:
-    """World poses of ``por1`` and ``por2`` at ``robot.q0``."""
+    """World poses of ``por1`` and ``por2`` at ``robot.q0``.
+
+    Raises:
+        ModelError: ``robot`` is not a :class:`wbqp.Robot`.
+        UnknownFrameError: the robot has no frame ``por1`` or ``por2``.
+    """
+    robot = _check_robot(robot)
     state = ModelState(robot)
     state.update(robot.q0, np.zeros(robot.nv))
     return {f: state.frame(f).pose.copy() for f in ("por1", "por2")}
@@ -120,12 +145,31 @@ def regrasp(
         integrator: ``"semi-implicit"`` or ``"rk4"``.
         posture_K, posture_B: the posture impedance (N m/rad, N m s/rad).
         robot: the arm (default: ``wbqp.robots.load("bifurcated")``).
+
+    Raises:
+        InvalidStackError: an unknown ``law``.
+        InvalidTaskError: ``duration`` not >= 0, ``dt`` not > 0, ``press_depth`` not >= 0
+            (m), ``contact`` not a bool, an unknown ``integrator``; bad gains, ``W2`` or
+            ``tau_max`` (from the tasks and :class:`wbqp.TorqueLimits`).
+        ModelError: ``robot`` is not a :class:`wbqp.Robot`.
+        UnknownFrameError: the robot has no frame ``por1`` or ``por2``.
+        UnknownSolverError: an unknown ``solver``.
     """
     if law not in CONTROLLERS:
         raise InvalidStackError(
             f"unknown controller {law!r}; choose one of {', '.join(CONTROLLERS)}"
         )
-    robot = robot or robots.load("bifurcated")
+    duration = number_param(duration, "duration", low=0.0)
+    dt = number_param(dt, "dt", low=0.0, low_open=True)
+    press_depth = number_param(press_depth, "press_depth", low=0.0)
+    if not isinstance(contact, (bool, np.bool_)):
+        raise InvalidTaskError(f"contact must be True or False; got {contact!r:.60}")
+    if not isinstance(integrator, str) or integrator not in _INTEGRATORS:
+        raise InvalidTaskError(
+            f"integrator must be one of {', '.join(map(repr, _INTEGRATORS))}; "
+            f"got {integrator!r:.60}"
+        )
+    robot = robots.load("bifurcated") if robot is None else _check_robot(robot)
     poses = initial_poses(robot)
     ref1 = poses["por1"].copy()
     contacts: list[Contact] = []
@@ -149,8 +193,10 @@ def regrasp(
     )
     posture = JointImpedance(K=posture_K, B=posture_B, target=robot.q0)
     stack = Stack(por1, por2, posture)
+    # (checked for every law, so that a bad tau_max is not silently ignored)
+    limits = None if tau_max is None else TorqueLimits(robot, tau_max=tau_max)
     if law == "cascade":
-        limits = TorqueLimits(robot) if tau_max is None else TorqueLimits(robot, tau_max=tau_max)
+        limits = TorqueLimits(robot) if limits is None else limits
         controller: Controller = CascadeQP(robot, stack, [limits], solver=solver)
     else:
         controller = ClosedForm(robot, stack, law=law)  # type: ignore[arg-type]
@@ -175,9 +221,16 @@ def tight_torque_limits(robot: Robot, margin_Nm: float = 0.6) -> np.ndarray:
     exceed them when POR 2's reference jumps (the shoulder joints), loose enough that the
     arm can hold itself and POR 1.  (With a 0.3 N m margin the posture's damping is
     starved under saturation and the null-space motion grows: a strict hierarchy gives
-    up its lowest level first.)"""
+    up its lowest level first.)
+
+    Raises:
+        ModelError: ``robot`` is not a :class:`wbqp.Robot`.
+        InvalidTaskError: ``margin_Nm`` not a finite number >= 0.
+    """
+    robot = _check_robot(robot)
+    margin = number_param(margin_Nm, "margin_Nm", low=0.0)
     g = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), robot.q0)
-    return np.abs(g) + float(margin_Nm)
+    return np.abs(g) + margin
 
 
 def nearest_allowed_point(
@@ -187,15 +240,21 @@ def nearest_allowed_point(
 
     Solved with SLSQP over the joint angles (POR 1's pose error ``log6 = 0`` as equality,
     joint limits as bounds).  Returns the point and the joint configuration.
+
+    Raises:
+        ModelError: ``robot`` is not a :class:`wbqp.Robot`.
+        InvalidStateError: ``target`` not 3 finite numbers, ``q_start`` not ``nq`` of them.
+        UnknownFrameError: the robot has no frame ``por1`` or ``por2``.
     """
     from scipy.optimize import minimize
 
-    q_start = robot.q0 if q_start is None else np.asarray(q_start, dtype=float)
+    robot = _check_robot(robot)
+    goal = vector_state(target, 3, "target")
+    q_start = robot.q0 if q_start is None else vector_state(q_start, robot.nq, "q_start")
     model, data = robot.model, robot.model.createData()
     f1, f2 = robot.frame_id("por1"), robot.frame_id("por2")
     pin.framesForwardKinematics(model, data, q_start)
     ref1 = data.oMf[f1].copy()
-    goal = np.asarray(target, dtype=float)
 
     def fk(q: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
         pin.framesForwardKinematics(model, data, q)

@@ -56,6 +56,7 @@ half-loaded.
 from __future__ import annotations
 
 import math
+import os
 import re
 import sys
 from collections.abc import Callable, Mapping, Sequence
@@ -68,6 +69,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import robots as shipped_robots
+from ._params import number_param, vector_state
 from .cascade import CascadeQP
 from .closed_form import LAWS, ClosedForm
 from .constraints import (
@@ -78,7 +80,7 @@ from .constraints import (
     TorqueLimits,
 )
 from .controllers import Controller
-from .errors import TaskFileError, WBQPError
+from .errors import InvalidStackError, ModelError, TaskFileError, WBQPError
 from .robot import Robot
 from .sim import SimLog, Simulator
 from .solvers import available_solvers
@@ -174,10 +176,18 @@ class StackFile:
         realtime: bool = False,
         log_frames: Sequence[str] | None = None,
     ) -> SimLog:
-        """Simulate the file with a controller (fresh tasks each call, so runs are independent)."""
+        """Simulate the file with a controller (fresh tasks each call, so runs are independent).
+
+        Raises:
+            TaskFileError: an unknown ``law``.
+            InvalidTaskError: a bad ``duration`` or ``log_frames``.
+            UnknownFrameError: a logged frame that the robot does not have.
+        """
+        if duration is not None:
+            duration = number_param(duration, "duration (s)", low=0.0)
         sf = self.fresh()
         ctrl = sf.controller(law)
-        frames = list(log_frames) if log_frames is not None else sf.frames()
+        frames = log_frames if log_frames is not None else sf.frames()
         events = [(e.t, _setter(sf.task(e.task), e.target)) for e in sf.events]
         log = Simulator(
             sf.robot,
@@ -186,7 +196,7 @@ class StackFile:
             integrator=sf.integrator,  # type: ignore[arg-type]
             log_frames=frames,
         ).run(
-            sf.duration if duration is None else float(duration),
+            sf.duration if duration is None else duration,
             q0=sf.q0,
             v0=sf.v0,
             events=events,
@@ -226,16 +236,46 @@ def load_stack(path: str | Path) -> StackFile:
             level, a missing robot file, ...); the message names the file, the key and,
             when known, the line.
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise TaskFileError(
+            "load_stack: path must be a file path (str or os.PathLike) or the name of a shipped "
+            f"stack ({', '.join(available())}); got {path!r}"
+        )
     p = _resolve(path)
     try:
         text = p.read_text()
     except OSError as exc:
-        raise TaskFileError(f"{p}: cannot read the file ({exc.strerror})", path=p) from None
+        raise TaskFileError(
+            f"{p}: cannot read the file ({exc.strerror or exc}); path must be a task-stack file "
+            "or the name of a shipped stack",
+            path=p,
+        ) from None
+    except UnicodeDecodeError:
+        raise TaskFileError(
+            f"{p}: not a text file (a task-stack file is TOML text)", path=p
+        ) from None
     return loads_stack(text, p)
 
 
 def loads_stack(text: str, path: str | Path | None = None) -> StackFile:
-    """Load a task-stack document from a string (``path`` is where relative files are)."""
+    """Load a task-stack document from a string (``path`` is where relative files are).
+
+    Raises:
+        TaskFileError: ``text`` is not a string, ``path`` is not a path, or the document is
+            not valid (see :func:`load_stack`).
+    """
+    if not isinstance(text, str):
+        hint = (
+            " (decode bytes first: data.decode())" if isinstance(text, (bytes, bytearray)) else ""
+        )
+        raise TaskFileError(
+            f"loads_stack: text must be a str holding the TOML document; got "
+            f"{type(text).__name__}{hint} (for a file: load_stack(path))"
+        )
+    if path is not None and not isinstance(path, (str, os.PathLike)):
+        raise TaskFileError(
+            f"loads_stack: path must be None or a file path (str or os.PathLike); got {path!r}"
+        )
     p = None if path is None else Path(path)
     where = str(p) if p is not None else "<text>"
     try:
@@ -642,58 +682,222 @@ def dump_stack(
     The robot is written as a shipped name when it is one, else as its URDF path relative to
     ``path``.  Gains and weights are written as vectors when diagonal, else as matrices;
     targets that are set are written out (a task whose target is not set yet latches it).
+    The text is read back with the loader's rules before anything is written: a file that
+    would not load is never written.
 
     Raises:
-        TaskFileError: the robot has no URDF file, or a task or constraint has no file form.
+        ModelError: ``robot`` is not a :class:`wbqp.Robot`.
+        InvalidStackError: ``stack`` is not a :class:`wbqp.Stack`.
+        InvalidStateError: ``q0`` or ``v0`` is not a finite vector of the robot's size.
+        TaskFileError: the robot has no URDF file, a task or constraint has no file form, a
+            constraint was built for another robot, ``settings``, ``name``, ``path`` or
+            ``events`` are not valid, the document would not load back, or ``path`` cannot
+            be written.
     """
+    if not isinstance(robot, Robot):
+        raise ModelError(f"dump_stack: robot must be a wbqp.Robot; got {type(robot).__name__}")
+    if not isinstance(stack, Stack):
+        hint = " (wrap the tasks: Stack(*tasks))" if isinstance(stack, (list, tuple)) else ""
+        raise InvalidStackError(
+            f"dump_stack: stack must be a wbqp.Stack; got {type(stack).__name__}{hint}"
+        )
+    if path is not None and not isinstance(path, (str, os.PathLike)):
+        raise TaskFileError(
+            f"dump_stack: path must be None or a file path (str or os.PathLike); got {path!r}"
+        )
+    if name is not None and not isinstance(name, str):
+        raise TaskFileError(f"dump_stack: name must be None or a string; got {name!r}")
+    if robot.urdf_path is None:
+        raise TaskFileError(
+            f"robot {robot.name!r} was not loaded from a URDF file: a stack file needs one"
+        )
+    cons = _dump_constraints(constraints, robot)
+    s = _dump_settings(settings)
+    q0 = None if q0 is None else vector_state(q0, robot.nq, "q0")
+    v0 = None if v0 is None else vector_state(v0, robot.nv, "v0")
+    evs = _dump_events(events, stack)
     stack.bind(robot)  # joint tasks are sized by the robot
     out = _Writer()
     out.kv("name", name or (Path(path).stem if path is not None else "stack"))
     out.header("robot")
     base = Path(path).resolve().parent if path is not None else Path.cwd()
-    shipped = (
-        robot.name in shipped_robots.available()
-        and robot.urdf_path is not None
-        and (robot.urdf_path.resolve().parent == shipped_robots.path(robot.name).resolve())
+    shipped = robot.name in shipped_robots.available() and (
+        robot.urdf_path.resolve().parent == shipped_robots.path(robot.name).resolve()
     )
     if shipped:
         out.kv("name", robot.name)
-    elif robot.urdf_path is not None:
-        out.kv("urdf", _relpath(robot.urdf_path.resolve(), base))
     else:
-        raise TaskFileError(
-            f"robot {robot.name!r} was not loaded from a URDF file: a stack file needs one"
-        )
+        out.kv("urdf", _relpath(robot.urdf_path.resolve(), base))
     out.kv("q0", robot.q0)
-    s = {"dt": 1e-3, "duration": 10.0, "solver": "proxqp", "integrator": "semi-implicit"}
-    s.update(settings or {})
     out.header("settings")
-    for k in ("dt", "duration", "solver", "integrator"):
+    for k in _SETTINGS:
         out.kv(k, s[k])
     if q0 is not None or v0 is not None:
         out.header("initial")
         if q0 is not None:
-            out.kv("q", np.asarray(q0, dtype=float))
+            out.kv("q", q0)
         if v0 is not None:
-            out.kv("v", np.asarray(v0, dtype=float))
+            out.kv("v", v0)
     for lvl in stack:
         out.header("levels", array=True)
         out.kv("name", lvl.name)
         for t in lvl.tasks:
             out.header("levels.tasks", array=True)
             _dump_task(out, t)
-    for c in constraints:
+    for i, c in enumerate(cons):
         out.header("constraints", array=True)
-        _dump_constraint(out, c)
-    for e in events:
+        _dump_constraint(out, c, f"constraints[{i}]")
+    for t_ev, task, target in evs:
         out.header("events", array=True)
-        out.kv("t", float(e.t))
-        out.kv("task", e.task)
-        out.kv("target", np.asarray(e.target, dtype=float))
+        out.kv("t", t_ev)
+        out.kv("task", task)
+        out.kv("target", target)
     text = out.text()
+    _check_loads(text, Path(path) if path is not None else None)
     if path is not None:
-        Path(path).write_text(text)
+        try:
+            Path(path).write_text(text)
+        except OSError as exc:
+            raise TaskFileError(
+                f"{path}: cannot write the file ({exc.strerror or exc})", path=Path(path)
+            ) from None
     return text
+
+
+_SETTINGS = ("dt", "duration", "solver", "integrator")
+_CONSTRAINT_FORMS = (
+    TorqueLimits,
+    JointPositionLimits,
+    JointVelocityLimits,
+    JointAccelerationLimits,
+)
+
+
+def _dump_settings(settings: Any) -> dict[str, Any]:
+    """``dump_stack``'s settings, checked with the loader's rules (defaults filled in)."""
+    s: dict[str, Any] = {"dt": 1e-3, "duration": 10.0, "solver": "proxqp"}
+    s["integrator"] = "semi-implicit"
+    if settings is None:
+        return s
+    if not isinstance(settings, Mapping):
+        raise TaskFileError(
+            f"dump_stack: settings must be None or a dict with keys {', '.join(_SETTINGS)}; "
+            f"got {settings!r}"
+        )
+    for k in settings:
+        if k not in _SETTINGS:
+            raise TaskFileError(
+                f"dump_stack: settings has an unknown key {k!r}; allowed: {', '.join(_SETTINGS)}"
+            )
+    s.update(settings)
+    s["dt"] = number_param(
+        s["dt"], "dump_stack: settings['dt'] (s)", low=0.0, low_open=True, error=TaskFileError
+    )
+    s["duration"] = number_param(
+        s["duration"], "dump_stack: settings['duration'] (s)", low=0.0, error=TaskFileError
+    )
+    known = available_solvers()
+    if not isinstance(s["solver"], str) or s["solver"] not in known:
+        raise TaskFileError(
+            f"dump_stack: settings['solver']: unknown solver {s['solver']!r}; "
+            f"installed: {', '.join(known)}"
+        )
+    if not isinstance(s["integrator"], str) or s["integrator"] not in INTEGRATORS:
+        raise TaskFileError(
+            f"dump_stack: settings['integrator'] must be one of {', '.join(INTEGRATORS)}; "
+            f"got {s['integrator']!r}"
+        )
+    return s
+
+
+def _dump_constraints(constraints: Any, robot: Robot) -> list[Constraint]:
+    """``dump_stack``'s constraints: a list of constraint objects with a file form, for
+    ``robot``'s size."""
+    forms = ", ".join(c.__name__ for c in _CONSTRAINT_FORMS)
+    if constraints is None or isinstance(constraints, (str, bytes, Mapping, Constraint)):
+        raise TaskFileError(
+            f"dump_stack: constraints must be a list of constraint objects ({forms}); "
+            f"got {constraints!r}"
+        )
+    try:
+        cons = list(constraints)
+    except TypeError:
+        raise TaskFileError(
+            f"dump_stack: constraints must be a list of constraint objects ({forms}); "
+            f"got {type(constraints).__name__}"
+        ) from None
+    for i, c in enumerate(cons):
+        if type(c) not in _CONSTRAINT_FORMS:
+            raise TaskFileError(
+                f"dump_stack: constraints[{i}] is {type(c).__name__} {c!r:.60}, which has no "
+                f"task-file form; allowed: {forms}"
+            )
+        other = c.robot
+        if (other.nq, other.nv) != (robot.nq, robot.nv):
+            raise TaskFileError(
+                f"dump_stack: constraints[{i}] ({type(c).__name__}) was built for robot "
+                f"{other.name!r} (nq={other.nq}, nv={other.nv}), but the stack's robot "
+                f"{robot.name!r} has nq={robot.nq}, nv={robot.nv}"
+            )
+    return cons
+
+
+def _dump_events(events: Any, stack: Stack) -> list[tuple[float, str, Any]]:
+    """``dump_stack``'s events as ``(t, task name, target)``; the targets themselves are
+    checked when the text is read back."""
+    if events is None or isinstance(events, (str, bytes, Mapping, TargetEvent)):
+        raise TaskFileError(
+            f"dump_stack: events must be a list of TargetEvent(t, task, target); got {events!r}"
+        )
+    try:
+        items = list(events)
+    except TypeError:
+        raise TaskFileError(
+            "dump_stack: events must be a list of TargetEvent(t, task, target); "
+            f"got {type(events).__name__}"
+        ) from None
+    names = [t.name for t in stack.tasks]
+    out: list[tuple[float, str, Any]] = []
+    for i, e in enumerate(items):
+        if not isinstance(e, TargetEvent):
+            raise TaskFileError(
+                f"dump_stack: events[{i}] must be a TargetEvent(t, task, target); got {e!r:.80}"
+            )
+        t_ev = number_param(e.t, f"dump_stack: events[{i}].t (s)", low=0.0, error=TaskFileError)
+        if e.task not in names:
+            raise TaskFileError(
+                f"dump_stack: events[{i}].task: no task named {e.task!r}; tasks: "
+                f"{', '.join(map(repr, names))}"
+            )
+        target = e.target
+        if not isinstance(target, pin.SE3):
+            try:
+                target = np.array(target, dtype=float)
+            except (TypeError, ValueError):
+                target = None
+            if target is None or target.ndim > 2 or target.size == 0:
+                raise TaskFileError(
+                    f"dump_stack: events[{i}].target must be a vector, a matrix or a pin.SE3; "
+                    f"got {e.target!r:.80}"
+                )
+        out.append((t_ev, e.task, target))
+    return out
+
+
+def _check_loads(text: str, path: Path | None) -> None:
+    """Read a written document back with the loader's rules (nothing is kept)."""
+    try:
+        doc = tomllib.loads(text)
+        _build(doc, path, text)
+    except tomllib.TOMLDecodeError as exc:  # pragma: no cover - the writer's own bug
+        raise TaskFileError(f"dump_stack: the written text is not valid TOML: {exc}") from None
+    except TaskFileError as exc:
+        raise TaskFileError(
+            f"dump_stack: not written, the file would not load back: {exc}",
+            path=exc.path,
+            key=exc.key,
+            line=exc.line,
+        ) from None
 
 
 def _relpath(p: Path, base: Path) -> str:
@@ -753,7 +957,7 @@ def _dump_task(out: _Writer, t: Task) -> None:
     raise TaskFileError(f"task {t.name!r} ({type(t).__name__}) has no task-file form")
 
 
-def _dump_constraint(out: _Writer, c: Constraint) -> None:
+def _dump_constraint(out: _Writer, c: Constraint, key: str = "constraint") -> None:
     if type(c) is TorqueLimits:
         out.kv("type", "torque")
         out.kv("tau_max", c.tau_max)
@@ -771,12 +975,18 @@ def _dump_constraint(out: _Writer, c: Constraint) -> None:
         out.kv("type", "joint_acceleration")
         out.kv("a_max", _vec(c.a_max))
     else:
-        raise TaskFileError(f"constraint {type(c).__name__} has no task-file form")
+        forms = ", ".join(k.__name__ for k in _CONSTRAINT_FORMS)
+        raise TaskFileError(
+            f"{key}: {type(c).__name__} {c!r:.60} has no task-file form; allowed: {forms}"
+        )
 
 
 def _vec(v: np.ndarray) -> Any:
     v = np.asarray(v, dtype=float)
     return float(v[0]) if np.all(v == v[0]) else v
+
+
+_TOML_ESCAPES = {"\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
 
 
 class _Writer:
@@ -789,11 +999,33 @@ class _Writer:
         self.lines += ["", f"[[{name}]]" if array else f"[{name}]"]
 
     def kv(self, key: str, value: Any) -> None:
-        self.lines.append(f"{key} = {self._value(value)}")
+        try:
+            text = self._value(value)
+        except (TypeError, ValueError):
+            raise TaskFileError(
+                f"dump_stack: {key} = {value!r:.80} cannot be written to a task file "
+                "(expected a string, a number, a vector or a matrix)"
+            ) from None
+        self.lines.append(f"{key} = {text}")
+
+    @staticmethod
+    def _string(v: str) -> str:
+        """A TOML basic string (quotes, backslashes and control characters escaped)."""
+        out = []
+        for ch in v:
+            if ch in ('"', "\\"):
+                out.append("\\" + ch)
+            elif ch in _TOML_ESCAPES:
+                out.append(_TOML_ESCAPES[ch])
+            elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+                out.append(f"\\u{ord(ch):04x}")
+            else:
+                out.append(ch)
+        return '"' + "".join(out) + '"'
 
     def _value(self, v: Any) -> str:
         if isinstance(v, str):
-            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+            return self._string(v)
         if isinstance(v, bool):
             return "true" if v else "false"
         if isinstance(v, (int, float, np.floating, np.integer)):
@@ -803,8 +1035,12 @@ class _Writer:
         if isinstance(v, pin.SE3):
             return self._value({"position": v.translation, "rotation": v.rotation})
         arr = np.asarray(v, dtype=float)
+        if arr.ndim == 0:
+            return repr(float(arr))
         if arr.ndim == 1:
             return "[" + ", ".join(repr(float(x)) for x in arr) + "]"
+        if arr.ndim > 2:
+            raise ValueError(f"an array of {arr.ndim} dimensions")
         return "[" + ", ".join(self._value(row) for row in arr) + "]"
 
     def text(self) -> str:
