@@ -22,6 +22,7 @@ PAGES = {
     wbqp.JointAccelerationLimits: "joint_acceleration_limits.md",
     wbqp.CascadeQP: "controllers.md",
     wbqp.ClosedForm: "controllers.md",
+    wbqp.Switch: "controllers.md",
 }
 
 
