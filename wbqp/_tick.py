@@ -17,6 +17,7 @@ hold the two paths to each other.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -39,9 +40,11 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _SEL0 = {"pose": 0, "position": 0, "orientation": 3}
 
 
-def supported(stack: Stack, constraints: Sequence[Constraint]) -> bool:
+def supported(stack: Stack, constraints: Sequence[Constraint], robot: Any = None) -> bool:
     """Whether every task and constraint has a fused implementation (exact types only:
-    a subclass may redefine its rows)."""
+    a subclass may redefine its rows), on a fixed-base robot."""
+    if robot is not None and robot.floating_base:
+        return False
     if not all(type(t) in (CartesianImpedance, JointImpedance) for t in stack.tasks):
         return False
     kinds = [type(c) for c in constraints]

@@ -49,14 +49,22 @@ from ._linalg import RANK_RTOL, check_damping, cutoff, damped_gain, fro, sqrtm_s
 from ._params import number_param
 from ._tick import FusedTick, supported
 from .constraints.base import Constraint
+from .contacts.base import RigidContact
 from .controllers import Controller, Wrenches
-from .errors import InfeasibleError, InvalidStackError, InvalidTaskError, SolverError
+from .errors import (
+    InfeasibleError,
+    InvalidStackError,
+    InvalidStateError,
+    InvalidTaskError,
+    SolverError,
+)
 from .robot import Robot
 from .solvers import available_solvers, make_solver
 from .solvers.base import INFEASIBLE, QPSolver
 from .solvers.proxqp import ProxQPSolver
 from .stack import Stack
 from .tasks.joint import JointImpedance
+from .tasks.wholebody import ContactForces
 
 #: A level whose kept singular values span more than this ratio is flagged near-singular.
 NEAR_SINGULAR = 1e-3
@@ -136,6 +144,10 @@ class CascadeReport:
         held: with ``on_infeasible="hold"``, how many ticks in a row returned the last valid
             torque (0: this tick's torque is this tick's solution).
         error: the error the policy handled (``None`` when there was none).
+        forces: with contacts, each contact's force (world-aligned, at its frame: ``[force;
+            moment]`` for a surface contact, a force for a point contact; N, N m).
+        x: with contacts, the whole decision vector ``(qdd, f_1, ..., f_k)`` (the
+            constraint rows act on it); ``None`` without.
         restored: how far (2-norm, in the units of ``qdd``) the cascade's answer was moved onto
             the hard rows because its levels' backends left it just outside them (more than
             the 1e-6 relative tolerance); 0 when it was not.
@@ -150,6 +162,8 @@ class CascadeReport:
     held: int = 0
     error: str | None = None
     restored: float = 0.0
+    forces: dict[str, np.ndarray] = field(default_factory=dict)
+    x: np.ndarray | None = None
 
     @property
     def degraded(self) -> bool:
@@ -268,6 +282,7 @@ class CascadeQP(Controller):
         hold_ticks: int = 10,
         time_limit_s: float | None = None,
         damping: tuple[float, float] | None = None,
+        contacts: Sequence[RigidContact] = (),
     ) -> None:
         # every argument is checked before the stack is bound to the robot
         self.damping = check_damping(damping, InvalidTaskError)
@@ -313,7 +328,10 @@ class CascadeQP(Controller):
                 )
             if isinstance(robot, Robot):
                 c.bind(robot)
+        contacts = _contact_list(contacts, robot)
         super().__init__(robot, stack)
+        self.contacts = contacts
+        self._setup_contacts(contacts)
         self.active_set = bool(active_set)
         self.constraints = constraints
         self._deadline: float | None = None
@@ -321,15 +339,20 @@ class CascadeQP(Controller):
         self._last_valid: np.ndarray | None = None
         self._daqp_solvers: list[QPSolver] = []
         self._rows: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
-        self._eye = np.eye(robot.nv)
-        self._zeros = np.zeros(robot.nv)
+        nx = self._nx
+        self._eye = np.eye(nx)
+        self._zeros = np.zeros(nx)
         dims = [sum(t.dim for t in level.tasks) for level in stack]
         # levels whose rows are J = I (one joint-space task): with W = I no SVD is needed
         self._joint_level = [
-            len(level.tasks) == 1 and isinstance(level.tasks[0], JointImpedance) for level in stack
+            len(level.tasks) == 1 and isinstance(level.tasks[0], JointImpedance) and nx == robot.nv
+            for level in stack
         ]
+        if self._contact_level:
+            dims = [self._contact_dim, *dims]
+            self._joint_level = [False, *self._joint_level]
         self._breaks = np.concatenate([[0], np.cumsum(dims)]).astype(np.int64)
-        m_total, m_max, nv = int(self._breaks[-1]), max(dims), robot.nv
+        m_total, m_max, nv = int(self._breaks[-1]), max(dims), nx
         self._B = np.zeros((m_total, nv))
         self._c = np.zeros(m_total)
         self._ws = {
@@ -350,7 +373,7 @@ class CascadeQP(Controller):
         self._last_fused = False
         self._fused = (
             FusedTick(robot, stack, constraints, self.state)
-            if compiled and supported(stack, constraints)
+            if compiled and not self._contact_level and supported(stack, constraints, robot)
             else None
         )
         if self._fused is not None:
@@ -360,13 +383,16 @@ class CascadeQP(Controller):
         self, tau_ext: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
         nv = self.robot.nv
-        if not self.constraints:
+        if self._contact_level:
+            C, lb, ub, labels = self._contact_inequalities(tau_ext)
+        elif not self.constraints:
             return np.zeros((0, nv)), np.zeros(0), np.zeros(0), []
-        parts = [c.inequalities(self.state, tau_ext) for c in self.constraints]
-        C = np.vstack([p.C for p in parts])
-        lb = np.concatenate([p.lb for p in parts])
-        ub = np.concatenate([p.ub for p in parts])
-        labels = [lab for p in parts for lab in p.labels]
+        else:
+            parts = [c.inequalities(self.state, tau_ext) for c in self.constraints]
+            C = np.vstack([p.C for p in parts])
+            lb = np.concatenate([p.lb for p in parts])
+            ub = np.concatenate([p.ub for p in parts])
+            labels = [lab for p in parts for lab in p.labels]
         keep = np.isfinite(lb) | np.isfinite(ub)
         if not keep.all():
             C, lb, ub = C[keep], lb[keep], ub[keep]
@@ -421,6 +447,14 @@ class CascadeQP(Controller):
                 violates a hard constraint (``on_infeasible`` applies to the latter too).
             InvalidStateError: bad ``q``, ``v`` or ``wrenches``.
         """
+        if self.contacts and wrenches:
+            frames = {c.frame for c in self.contacts}
+            bad = sorted(frames & {str(k) for k in wrenches}) if isinstance(wrenches, dict) else []
+            if bad:
+                raise InvalidStateError(
+                    f"wrenches at contact frames {bad}: a contact's force is a decision variable "
+                    "of the cascade, not a measured load; give loads at other frames only"
+                )
         try:
             tau = self._compute(q, v, wrenches)
         except (InfeasibleError, SolverError) as exc:
@@ -431,10 +465,28 @@ class CascadeQP(Controller):
                     raise  # a backend failure is not an infeasibility: nothing to relax
             if self.on_infeasible == "hold":
                 return self._hold(exc)
-            return self._relax(exc)
+            tau = self._relax(exc)
+            if self._contact_level:
+                self._split_forces()
+            return tau
         self._held = 0
         self._last_valid = tau.copy()
+        if self._contact_level:
+            self._split_forces()
         return tau
+
+    def _split_forces(self) -> None:
+        """With contacts: ``last.qdd`` is ``qdd``, ``last.x`` the whole decision vector,
+        ``last.forces`` each contact's force; the normal forces are kept for the ramps."""
+        last = self._last
+        if last is None or last.x is not None:
+            return
+        x, nv = last.qdd, self.robot.nv
+        last.x, last.qdd = x, x[:nv].copy()
+        for i, contact in enumerate(self.contacts):
+            f = x[self._slices[i]].copy()
+            last.forces[contact.name] = f
+            self._normal[i] = contact.normal_force(f, self.state) if contact.active else 0.0
 
     def _hold(self, exc: Exception) -> np.ndarray:
         """``on_infeasible="hold"``: the last valid torque, for up to ``hold_ticks`` ticks."""
@@ -473,8 +525,7 @@ class CascadeQP(Controller):
         viol = _violation(C @ qdd, lb2, ub2)
         if viol.max(initial=-np.inf) > _VIOLATION_TOL:
             raise exc
-        state = self.state
-        tau = state.M @ qdd + state.eta - tau_ext
+        tau = self._torque(qdd, tau_ext)
         if not np.all(np.isfinite(tau)):
             raise exc
         report = CascadeReport(
@@ -511,7 +562,7 @@ class CascadeQP(Controller):
                 raise exc from None
         own = self._solvers
         if not self._daqp_solvers:
-            self._daqp_solvers = [make_solver("daqp") for _ in range(len(self.stack) + 1)]
+            self._daqp_solvers = [make_solver("daqp") for _ in range(len(self._names) + 1)]
         self._solvers = self._daqp_solvers
         try:
             return self._cascade(B, c, breaks, C, lb, ub, labels)
@@ -526,7 +577,6 @@ class CascadeQP(Controller):
         self._deadline = None if limit is None else time.perf_counter() + limit
         self._last, self._last_fused, self._last_active = None, False, False
         fused = self._fused
-        state = self.state
         if fused is not None:
             tau_ext = self._fused_begin(fused, q, v, wrenches)
             deps, dlam = self.damping or (0.0, 0.0)
@@ -573,7 +623,7 @@ class CascadeQP(Controller):
             else:
                 qdd, reports, viol = self._screened(B, c, breaks, C, lb, ub, labels, slack)
                 active = self._active(C @ qdd, lb, ub, labels)
-        tau = state.M @ qdd + state.eta - tau_ext
+        tau = self._torque(qdd, tau_ext)
         max_violation = float(viol.max()) if viol.size else -np.inf
         _sigma_ratios(B, breaks, self.rank_rtol, reports)
         self._last = CascadeReport(reports, qdd, tau.copy(), active, max_violation)
@@ -585,7 +635,7 @@ class CascadeQP(Controller):
             if moved is not None:
                 qdd_r, dist = moved
                 viol = _violation(C @ qdd_r, lb, ub)
-                tau = state.M @ qdd_r + state.eta - tau_ext
+                tau = self._torque(qdd_r, tau_ext)
                 report = CascadeReport(
                     reports,
                     qdd_r,
@@ -609,19 +659,157 @@ class CascadeQP(Controller):
         return tau
 
     def _weighted_rows(self, level_rows: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Every level's weighted rows ``L^T J`` and ``L^T a`` (``W = L L^T``), stacked."""
+        """Every level's weighted rows ``L^T J`` and ``L^T a`` (``W = L L^T``), stacked; with
+        contacts, the contact level first and the force columns after ``qdd``'s."""
         B, c, breaks = self._B, self._c, self._breaks
-        for k, rows in enumerate(level_rows):
+        first = 0
+        if self._contact_level:
+            self._fill_contact_level(B, c)
+            first = 1
+        nv = self.robot.nv
+        for k0, rows in enumerate(level_rows):
+            k = k0 + first
             L, identity = _factor_flag(rows.W, self._factors)
             r0, r1 = breaks[k], breaks[k + 1]
             self._ws["identity"][k] = identity and self._joint_level[k]
-            if identity:
-                B[r0:r1] = rows.J
-                c[r0:r1] = rows.a
+            force_tasks = self._force_tasks[k0]
+            if force_tasks:  # rows on the contact forces: the full-width J of the level
+                J = np.zeros((r1 - r0, self._nx))
+                J[:, :nv] = rows.J
+                for offset, cols in force_tasks:
+                    J[offset + np.arange(cols.size), cols] = 1.0
+                B[r0:r1] = J if identity else L.T @ J
+                c[r0:r1] = rows.a if identity else L.T @ rows.a
+            elif self._nf == 0:
+                if identity:
+                    B[r0:r1] = rows.J
+                    c[r0:r1] = rows.a
+                else:
+                    np.matmul(L.T, rows.J, out=B[r0:r1])
+                    np.matmul(L.T, rows.a, out=c[r0:r1])
             else:
-                np.matmul(L.T, rows.J, out=B[r0:r1])
-                np.matmul(L.T, rows.a, out=c[r0:r1])
+                B[r0:r1, :nv] = rows.J if identity else L.T @ rows.J
+                c[r0:r1] = rows.a if identity else L.T @ rows.a
         return B, c, breaks
+
+    # --------------------------------------------------------------------- contacts
+    def _setup_contacts(self, contacts: list[RigidContact]) -> None:
+        """Sizes and columns: ``x = (qdd, f_1, ..., f_k)``; a contact level when the robot
+        has a floating base (its equation of motion's unactuated rows) or contacts."""
+        robot = self.robot
+        nv = robot.nv
+        self._slices: list[slice] = []
+        col = nv
+        for contact in contacts:
+            self._slices.append(slice(col, col + contact.dim))
+            col += contact.dim
+        self._nx = col
+        self._nf = col - nv
+        self._contact_level = bool(contacts) or robot.floating_base
+        self._contact_dim = robot.n_base + self._nf
+        self._Jc = np.zeros((self._nf, nv))
+        self._contact_rows: list[Any] = [None] * len(contacts)
+        self._normal = np.zeros(len(contacts))
+        self._weight = float(
+            sum(inertia.mass for inertia in robot.model.inertias)
+            * np.linalg.norm(robot.model.gravity.linear)
+        )
+        names = [level.name for level in self.stack]
+        self._names = (["contacts"] if self._contact_level else []) + names
+        by_id = {id(c): s for c, s in zip(contacts, self._slices, strict=True)}
+        self._force_tasks: list[list[tuple[int, np.ndarray]]] = []
+        for level in self.stack:
+            found, offset = [], 0
+            for task in level.tasks:
+                if isinstance(task, ContactForces):
+                    cols = []
+                    for contact in task.contacts:
+                        if id(contact) not in by_id:
+                            raise InvalidStackError(
+                                f"{task.name!r} regularises contact {contact.name!r}, which is "
+                                "not in this controller's contacts"
+                            )
+                        sl = by_id[id(contact)]
+                        cols.extend(range(sl.start, sl.stop))
+                    found.append((offset, np.array(cols, dtype=int)))
+                offset += task.dim
+            self._force_tasks.append(found)
+        if contacts:
+            self.uses_force_feedback = False  # the contact forces are decision variables
+
+    def _fill_contact_level(self, B: np.ndarray, c: np.ndarray) -> None:
+        """The contact level's rows: the unactuated rows of the equation of motion
+        ``M_b qdd + h_b = J_c,b^T f + tau_ext,b``, then each active contact's
+        ``J_c qdd = -dJ_c v - kd J_c v`` (an inactive contact's rows are zero)."""
+        state, nv, nb = self.state, self.robot.nv, self.robot.n_base
+        Jc = self._Jc
+        for i, contact in enumerate(self.contacts):
+            contact.advance(self._normal[i], self._weight)
+            sl = slice(self._slices[i].start - nv, self._slices[i].stop - nv)
+            if contact.active:
+                rows = contact.rows(state)
+                Jc[sl] = rows.J
+                self._contact_rows[i] = rows
+            else:
+                Jc[sl] = 0.0
+                self._contact_rows[i] = None
+        if nb:
+            B[:nb, :nv] = state.M[:nb]
+            B[:nb, nv:] = -Jc[:, :nb].T
+            c[:nb] = self.tau_ext[:nb] - state.eta[:nb]
+        r = nb
+        for i, contact in enumerate(self.contacts):
+            m = contact.dim
+            rows = self._contact_rows[i]
+            B[r : r + m] = 0.0
+            if rows is None:
+                c[r : r + m] = 0.0
+            else:
+                B[r : r + m, :nv] = rows.J
+                c[r : r + m] = -rows.drift - contact.kd * rows.velocity
+            r += m
+
+    def _contact_inequalities(
+        self, tau_ext: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+        """The constraints' rows widened to ``x`` (torque rows gain ``-J_c^T f``), then each
+        active contact's force rows (friction, normal force)."""
+        nv, nx = self.robot.nv, self._nx
+        Cs, lbs, ubs, labels = [], [], [], []
+        for con in self.constraints:
+            p = con.inequalities(self.state, tau_ext)
+            C = np.zeros((p.C.shape[0], nx))
+            C[:, :nv] = p.C
+            if p.torque_dofs is not None and self._nf:
+                C[:, nv:] = -self._Jc[:, p.torque_dofs].T
+            Cs.append(C)
+            lbs.append(p.lb)
+            ubs.append(p.ub)
+            labels.extend(p.labels)
+        for i, rows in enumerate(self._contact_rows):
+            if rows is None:
+                continue
+            C = np.zeros((rows.F.shape[0], nx))
+            C[:, self._slices[i]] = rows.F
+            Cs.append(C)
+            lbs.append(rows.lo)
+            ubs.append(rows.hi)
+            labels.extend(rows.labels)
+        if not Cs:
+            return np.zeros((0, nx)), np.zeros(0), np.zeros(0), []
+        return np.vstack(Cs), np.concatenate(lbs), np.concatenate(ubs), labels
+
+    def _torque(self, x: np.ndarray, tau_ext: np.ndarray) -> np.ndarray:
+        """``tau_a = M qdd + eta - tau_ext - J_c^T f`` (zero on a floating base's rows, which
+        the contact level holds at zero)."""
+        state, nv = self.state, self.robot.nv
+        tau = state.M @ x[:nv] + state.eta - tau_ext
+        if self._nf:
+            tau -= self._Jc.T @ x[nv:]
+        nb = self.robot.n_base
+        if nb:
+            tau[:nb] = 0.0
+        return tau
 
     def _screened(
         self,
@@ -681,7 +869,7 @@ class CascadeQP(Controller):
         )
         qdd = ws["x"].copy()
         res = B @ qdd - c
-        norms = [fro(res[breaks[k] : breaks[k + 1]]) for k in range(len(self.stack))]
+        norms = [fro(res[breaks[k] : breaks[k + 1]]) for k in range(len(self._names))]
         return qdd, self._kernel_reports(ws["rank"], ws["freedom"], [*norms, fro(qdd)], free)
 
     def _kernel_reports(
@@ -691,12 +879,12 @@ class CascadeQP(Controller):
         ``residual[-1]`` is ``||qdd||``, the final minimum-norm level's)."""
         breaks = self._breaks
         reports = []
-        for k, level in enumerate(self.stack):
+        for k, name in enumerate(self._names):
             f = int(freedom[k])
             reports.append(
                 LevelReport(
                     level=k + 1,
-                    name=level.name,
+                    name=name,
                     rows=int(breaks[k + 1] - breaks[k]),
                     freedom=f,
                     rank=int(rank[k]),
@@ -710,10 +898,10 @@ class CascadeQP(Controller):
                 LevelReport(
                     len(reports) + 1,
                     "minimum norm",
-                    self.robot.nv,
+                    self._nx,
                     int(free),
                     int(free),
-                    float(residual[len(self.stack)]),
+                    float(residual[len(self._names)]),
                     "solved",
                     "unconstrained (compiled kernel)",
                 )
@@ -731,15 +919,12 @@ class CascadeQP(Controller):
         labels: list[str],
     ) -> tuple[np.ndarray, list[LevelReport]]:
         """Every level in priority order, then the final minimum-norm level."""
-        nv = self.robot.nv
-        qdd = np.zeros(nv)
+        qdd = np.zeros(self._nx)
         Z = self._eye
         reports: list[LevelReport] = []
-        for k, level in enumerate(self.stack, start=1):
+        for k, name in enumerate(self._names, start=1):
             r0, r1 = breaks[k - 1], breaks[k]
-            qdd, Z, rep = self._solve_level(
-                k, level.name, B[r0:r1], c[r0:r1], qdd, Z, C, lb, ub, labels
-            )
+            qdd, Z, rep = self._solve_level(k, name, B[r0:r1], c[r0:r1], qdd, Z, C, lb, ub, labels)
             reports.append(rep)
         if Z.shape[1]:
             # The final minimum-norm level: min ||qdd||^2 over what the stack leaves free.
@@ -915,7 +1100,7 @@ class CascadeQP(Controller):
                 (marginal infeasibility: the least violation is tiny but not zero).
         """
         res, d = _nearest_feasible(C, lb, ub, qdd)
-        if res.status == INFEASIBLE:
+        if res.status == INFEASIBLE and least_violation(C, lb, ub)[0] > 0.0:
             self._raise_infeasible(C, lb, ub, labels, None, "")
         if d is None:
             return None
@@ -991,7 +1176,7 @@ class CascadeQP(Controller):
         """Raise the right error for a failed level: infeasible constraints, or the solver."""
         res, _ = _nearest_feasible(C, lb, ub, np.zeros(C.shape[1]))
         violation, _slack = least_violation(C, lb, ub)
-        if res.status == INFEASIBLE or violation > _VIOLATION_TOL:
+        if (res.status == INFEASIBLE and violation > 0.0) or violation > _VIOLATION_TOL:
             self._raise_infeasible(C, lb, ub, labels, level, name)
         note = (
             f" although the constraints can be met (least violation {violation:.2g})"
@@ -1020,6 +1205,9 @@ def _nearest_feasible(
     norms = np.where(norms > 0.0, norms, 1.0)
     Cn = C / norms[:, None]
     Cx = Cn @ x
+    # a missing side (stored as a huge bound) is no bound
+    lb = np.where(lb <= -_NO_BOUND, -np.inf, lb)
+    ub = np.where(ub >= _NO_BOUND, np.inf, ub)
     unit = max(1.0, float(np.abs(x).max(initial=0.0)))
     lo, hi = (lb / norms - Cx) / unit, (ub / norms - Cx) / unit
     with np.errstate(invalid="ignore"):
@@ -1028,11 +1216,35 @@ def _nearest_feasible(
     lo = np.where(np.isfinite(lo), lo + inset, -np.inf)
     hi = np.where(np.isfinite(hi), hi - inset, np.inf)
     n = C.shape[1]
-    solver = make_solver("daqp") if "daqp" in available_solvers() else ProxQPSolver()
+    solver = make_solver("daqp", eps_abs=1e-12) if "daqp" in available_solvers() else ProxQPSolver()
     res = solver.solve(np.eye(n), np.zeros(n), Cn, lo, hi)
     if not (res.ok and np.all(np.isfinite(res.x))):
         return res, None
     return res, unit * res.x
+
+
+def _contact_list(contacts: Any, robot: Any) -> list[RigidContact]:
+    """``contacts`` checked: a list or tuple of distinct rigid contacts with distinct names,
+    on frames of the robot."""
+    if isinstance(contacts, RigidContact) or not isinstance(contacts, (list, tuple)):
+        raise InvalidTaskError(
+            "contacts must be a list or tuple of wbqp contacts (SurfaceContact, PointContact); "
+            f"got {type(contacts).__name__}"
+        )
+    out = list(contacts)
+    for c in out:
+        if not isinstance(c, RigidContact):
+            raise InvalidTaskError(
+                f"contacts must be wbqp contacts (SurfaceContact, PointContact); got "
+                f"{type(c).__name__}"
+            )
+        if isinstance(robot, Robot):
+            c.bind(robot)
+    names = [c.name for c in out]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup or len({id(c) for c in out}) != len(out):
+        raise InvalidTaskError(f"contacts must be distinct, with distinct names; repeated: {dup}")
+    return out
 
 
 def _inside(res: Any, Cy_y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:

@@ -442,6 +442,82 @@ __all__ = [
     "dual_priority_projectors",
     "platt_dual_priority",
     "platt_zero_force",
+    "prioritized",
     "sentis_khatib",
     "single_priority",
 ]
+
+
+def prioritized(
+    levels: Sequence[tuple[Any, Any] | tuple[Any, Any, Any]],
+    beta: np.ndarray | None = None,
+    *,
+    rtol: float = RANK_RTOL,
+    damping: Damping | None = None,
+) -> np.ndarray:
+    """Eq. 15 generalised by recursion to any number of weighted equality levels.
+
+    Each level is ``(J_k, a_k)`` or ``(J_k, a_k, W_k)`` (``W_k`` SPD, identity by default):
+    the level asks for ``J_k x = a_k`` in the norm ``W_k``, strictly below the levels before
+    it.  With ``P_0 = I`` and ``x_0 = 0``::
+
+        Jhat_k = (W_k^(1/2) J_k P_(k-1))^+ W_k^(1/2)                    (Eq. 12 for level k)
+        x_k    = x_(k-1) + Jhat_k (a_k - J_k x_(k-1))                    (Eq. 15's terms)
+        P_k    = P_(k-1) - (J_k P_(k-1))^+ (J_k P_(k-1))                 (N1, then N1 N2hat N1)
+
+    and ``x = x_K + P_K beta``.  For two levels with ``W_1 = I`` this is Eq. 15 exactly
+    (``N2hat J1^+ a1 + J2hat a2 + N1 N2hat N1 beta``); ``x`` may be any vector (``qdd``, or
+    ``(qdd, f)`` with contact forces).  Pseudo-inverses use ``rtol`` (relative to the larger
+    of ``sigma_max`` and ``||W^(1/2) J_k||``) and, with ``damping``, damped inverses.
+
+    Raises:
+        InvalidStateError: a level that is not 2 or 3 arrays of matching sizes, non-finite
+            entries, or a weight that is not symmetric positive definite.
+        InvalidTaskError: ``rtol`` or ``damping`` out of range.
+    """
+    if isinstance(levels, np.ndarray) or not isinstance(levels, (list, tuple)) or not levels:
+        raise InvalidStateError(
+            "levels must be a non-empty list of (J, a) or (J, a, W) tuples, highest first"
+        )
+    checked: list[tuple[np.ndarray, np.ndarray, np.ndarray | None]] = []
+    n: int | None = None
+    for k, level in enumerate(levels, start=1):
+        if not isinstance(level, (list, tuple)) or len(level) not in (2, 3):
+            raise InvalidStateError(
+                f"levels[{k - 1}] must be a (J, a) or (J, a, W) tuple; got {type(level).__name__}"
+            )
+        J, a = level[0], level[1]
+        W = level[2] if len(level) == 3 else None
+        args: list[_Arg] = [
+            (f"J{k}", J, (f"m{k}", "n"), False),
+            (f"a{k}", a, (f"m{k}",), False),
+            (f"W{k}", W, (f"m{k}", f"m{k}"), True),
+        ]
+        if n is not None:
+            args.insert(0, ("x", np.zeros(n), ("n",), False))
+        arrays, rtol, damping = _checked(args, rtol, damping, spd=(f"W{k}",))
+        if n is not None:
+            arrays = arrays[1:]
+        Jk, ak, Wk = arrays
+        n = Jk.shape[1]
+        checked.append((np.asarray(Jk, dtype=float), np.asarray(ak, dtype=float), Wk))
+    if n is None:  # (not reached: levels is not empty)
+        raise InvalidStateError("levels must not be empty")
+    if beta is not None:
+        (beta,), rtol, damping = _checked([("beta", beta, ("n",), False)], rtol, damping)
+        if np.shape(beta) != (n,):
+            raise InvalidStateError(f"beta has shape {np.shape(beta)}, expected ({n},)")
+    x = np.zeros(n)
+    P = np.eye(n)
+    for J, a, W in checked:
+        S = np.eye(J.shape[0]) if W is None else sqrtm_spd(W)
+        SJ = S @ J
+        A = SJ @ P
+        ref = float(np.linalg.norm(SJ))
+        Jhat = pinv(A, rtol, ref, damping) @ S
+        x = x + Jhat @ (a - J @ x)
+        JP = J @ P
+        P = P - pinv(JP, rtol, float(np.linalg.norm(J))) @ JP
+    if beta is not None:
+        x = x + P @ np.asarray(beta, dtype=float)
+    return x

@@ -11,6 +11,8 @@ from ._kernels import symmetrize_upper
 from .robot import Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: The key of the centre of mass in the per-tick frame cache (not a frame name: it has a space).
+_COM = "centre of mass"
 
 
 @dataclass
@@ -82,6 +84,41 @@ class ModelState:
             symmetrize_upper(self.data.Minv, self._M_inv)
             self._M_inv_valid = True
         return self._M_inv
+
+    def com(self) -> FrameQuantities:
+        """The centre of mass as a frame: ``pose`` its position (identity rotation), the
+        3 x nv ``J_world`` (``pin.jacobianCenterOfMass``, as the linear rows of a 6 x nv
+        array whose angular rows are zero), its velocity and its drift ``dJ_com v`` (the
+        centre of mass acceleration at ``qdd = 0``); computed once per tick."""
+        fq = self._frames.get(_COM)
+        if fq is None:
+            model, data = self.model, self.data
+            nv = self.robot.nv
+            J = np.zeros((6, nv))
+            J[:3] = pin.jacobianCenterOfMass(model, data, self.q, False).reshape(3, nv)
+            # (after jacobianCenterOfMass: centerOfMass with a = 0 refills data.acom[0])
+            pin.centerOfMass(model, data, self.q, self.v, self._zero_a, False)
+            twist = np.zeros(6)
+            twist[:3] = data.vcom[0]
+            drift = np.zeros(6)
+            drift[:3] = data.acom[0]
+            fq = FrameQuantities(
+                pose=pin.SE3(np.eye(3), data.com[0].copy()),
+                J_world=J,
+                twist_world=twist,
+                drift_world=drift,
+            )
+            self._frames[_COM] = fq
+        return fq
+
+    @property
+    def mass(self) -> float:
+        """The robot's total mass (kg)."""
+        return (
+            float(self.data.mass[0])
+            if self.data.mass[0] > 0
+            else float(sum(i.mass for i in self.model.inertias))
+        )
 
     def frame(self, name: str) -> FrameQuantities:
         """Pose, Jacobian, twist and drift of a frame (computed once per tick)."""

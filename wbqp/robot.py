@@ -119,6 +119,14 @@ class Robot:
             raise ModelError(f"pinocchio could not load the URDF {path}: {exc}") from exc
         return cls(model, name=name, q0=q0, urdf_path=path)
 
+    @property
+    def base_frame(self) -> str:
+        """The body frame of the root joint (a floating base's root link, e.g. the pelvis)."""
+        for f in self.model.frames:
+            if f.parentJoint == 1 and f.type == pin.FrameType.BODY:
+                return str(f.name)
+        raise ModelError("the model has no body on its root joint")
+
     def frame_id(self, name: str) -> int:
         """The pinocchio index of a frame.
 

@@ -9,10 +9,12 @@ measured loads.
 
 from __future__ import annotations
 
+import os
 import sys
 import time
+import zipfile
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, Protocol
@@ -20,7 +22,8 @@ from typing import Any, Literal, Protocol
 import numpy as np
 import pinocchio as pin
 
-from .errors import InvalidStateError, InvalidTaskError
+from ._params import number_param, vector_state
+from .errors import InvalidStackError, InvalidStateError, InvalidTaskError, ModelError, WBQPError
 from .model_state import ModelState
 from .robot import Robot
 from .stack import Stack
@@ -58,16 +61,24 @@ class Contact(ABC):
         friction: float = 0.0,
         slip_speed: float = 1e-3,
     ) -> None:
-        for name, value in (("stiffness", stiffness), ("damping", damping), ("friction", friction)):
-            if not np.isfinite(value) or value < 0:
-                raise InvalidTaskError(f"contact at {frame!r}: {name} must be >= 0; got {value}")
-        if not (np.isfinite(slip_speed) and slip_speed > 0):
-            raise InvalidTaskError(f"contact at {frame!r}: slip_speed must be > 0")
+        kind = type(self).__name__
+        if not isinstance(frame, str):
+            raise InvalidTaskError(f"{kind}: frame must be a frame name (a string); got {frame!r}")
+        where = f"({kind} at {frame!r})"
+        gains = {
+            name: number_param(value, f"{name} {where}", low=0.0)
+            for name, value in (
+                ("stiffness", stiffness),
+                ("damping", damping),
+                ("friction", friction),
+            )
+        }
+        slip = number_param(slip_speed, f"slip_speed {where}", low=0.0, low_open=True)
         self.frame = frame
-        self.stiffness = float(stiffness)
-        self.damping = float(damping)
-        self.friction = float(friction)
-        self.slip_speed = float(slip_speed)
+        self.stiffness = gains["stiffness"]
+        self.damping = gains["damping"]
+        self.friction = gains["friction"]
+        self.slip_speed = slip
 
     @abstractmethod
     def penetration(self, p: np.ndarray) -> tuple[float, np.ndarray]:
@@ -91,16 +102,37 @@ class Contact(ABC):
         return out
 
 
+def _point3(value: Any, name: str, owner: str) -> np.ndarray:
+    """A 3-vector of finite numbers (a point or a direction of a contact obstacle)."""
+    allowed = f"{owner}: {name} must be 3 finite numbers [x, y, z]"
+    if isinstance(value, (str, bytes)):
+        raise InvalidTaskError(f"{allowed}; got {value!r}")
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidTaskError(f"{allowed}; got {value!r}") from None
+    if arr.shape != (3,):
+        shape = f" (shape {arr.shape})" if arr.ndim else ""
+        raise InvalidTaskError(f"{allowed}; got {value!r}{shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidTaskError(f"{allowed}; got {value!r} (not finite)")
+    return arr
+
+
 class PlaneContact(Contact):
     """A half-space obstacle: the plane through ``point`` with outward ``normal``."""
 
     def __init__(self, frame: str, point: Sequence[float], normal: Sequence[float], **kw: float):
         super().__init__(frame, **kw)
-        n = np.asarray(normal, dtype=float)
-        if n.shape != (3,) or not np.linalg.norm(n) > 0:
-            raise InvalidTaskError("PlaneContact: normal must be a non-zero 3-vector")
-        self.point = np.asarray(point, dtype=float).reshape(3)
-        self.normal = n / np.linalg.norm(n)
+        pt = _point3(point, "point", "PlaneContact")
+        n = _point3(normal, "normal", "PlaneContact")
+        norm = float(np.linalg.norm(n))
+        if not (np.isfinite(norm) and norm > 0):
+            raise InvalidTaskError(
+                f"PlaneContact: normal must be a non-zero 3-vector; got {normal!r}"
+            )
+        self.point = pt
+        self.normal = n / norm
 
     def penetration(self, p: np.ndarray) -> tuple[float, np.ndarray]:
         return float(-(p - self.point) @ self.normal), self.normal
@@ -111,10 +143,8 @@ class SphereContact(Contact):
 
     def __init__(self, frame: str, center: Sequence[float], radius: float, **kw: float):
         super().__init__(frame, **kw)
-        if not (np.isfinite(radius) and radius > 0):
-            raise InvalidTaskError("SphereContact: radius must be > 0")
-        self.center = np.asarray(center, dtype=float).reshape(3)
-        self.radius = float(radius)
+        self.center = _point3(center, "center", "SphereContact")
+        self.radius = number_param(radius, "SphereContact: radius", low=0.0, low_open=True)
 
     def penetration(self, p: np.ndarray) -> tuple[float, np.ndarray]:
         d = p - self.center
@@ -163,18 +193,114 @@ class SimLog:
 
     @classmethod
     def load(cls, path: str | Path) -> SimLog:
-        """Read a log written by :meth:`save`."""
-        with np.load(Path(path), allow_pickle=False) as f:
-            log = cls(t=f["t"], q=f["q"], v=f["v"], tau=f["tau"])
-            for key in f.files:
-                if "/" in key:
-                    group, name = key.split("/", 1)
-                    getattr(log, group)[name] = f[key]
-            log.meta = dict(zip(f["meta_keys"].tolist(), f["meta_values"].tolist(), strict=True))
+        """Read a log written by :meth:`save`.
+
+        Raises:
+            WBQPError: ``path`` is not a path, the file cannot be read, or it is not a log
+                written by :meth:`save` (the message names the file and what is missing).
+        """
+        if not isinstance(path, (str, os.PathLike)):
+            raise WBQPError(
+                f"SimLog.load: path must be a file path (str or os.PathLike); got {path!r}"
+            )
+        p = Path(path)
+        try:
+            f = np.load(p, allow_pickle=False)
+        except OSError as exc:
+            raise WBQPError(
+                f"SimLog.load: cannot read the log file {p} ({exc.strerror or exc})"
+            ) from None
+        except (ValueError, EOFError, zipfile.BadZipFile):
+            raise WBQPError(
+                f"SimLog.load: {p} is not a log written by SimLog.save (not an .npz archive)"
+            ) from None
+        if not isinstance(f, np.lib.npyio.NpzFile):
+            raise WBQPError(
+                f"SimLog.load: {p} is not a log written by SimLog.save (a single .npy array, "
+                "not an .npz archive)"
+            )
+        with f:
+            missing = [k for k in ("t", "q", "v", "tau", "meta_keys", "meta_values") if k not in f]
+            if missing:
+                raise WBQPError(
+                    f"SimLog.load: {p} is not a log written by SimLog.save: it lacks the "
+                    f"arrays {', '.join(missing)} (it has: {', '.join(f.files) or 'none'})"
+                )
+            groups = ("positions", "rotations", "errors", "wrenches")
+            try:
+                log = cls(t=f["t"], q=f["q"], v=f["v"], tau=f["tau"])
+                for key in f.files:
+                    if "/" in key:
+                        group, name = key.split("/", 1)
+                        if group not in groups:
+                            raise WBQPError(
+                                f"SimLog.load: {p} is not a log written by SimLog.save: "
+                                f"unknown array group {group!r} (known: {', '.join(groups)})"
+                            )
+                        getattr(log, group)[name] = f[key]
+                meta_keys, meta_values = f["meta_keys"].tolist(), f["meta_values"].tolist()
+            except (ValueError, OSError, zipfile.BadZipFile) as exc:  # pickles, or damaged
+                raise WBQPError(
+                    f"SimLog.load: {p} is not a log written by SimLog.save ({exc})"
+                ) from None
+            if (
+                not isinstance(meta_keys, list)
+                or not isinstance(meta_values, list)
+                or len(meta_keys) != len(meta_values)
+            ):
+                raise WBQPError(
+                    f"SimLog.load: {p} is not a log written by SimLog.save: meta_keys and "
+                    "meta_values must be two lists of equal length"
+                )
+            log.meta = dict(zip(meta_keys, meta_values, strict=True))
         return log
 
 
 # ----------------------------------------------------------------------------- simulator
+def _contact_list(contacts: Any) -> list[Contact]:
+    """``contacts`` as a list of :class:`Contact` objects (any iterable of them)."""
+    allowed = "a list of Contact objects (PlaneContact, SphereContact), possibly empty"
+    if isinstance(contacts, Contact):
+        raise InvalidTaskError(
+            f"contacts must be {allowed}; got a single {type(contacts).__name__} "
+            "(one contact: contacts=[contact])"
+        )
+    if contacts is None or isinstance(contacts, (str, bytes, Mapping)):
+        raise InvalidTaskError(f"contacts must be {allowed}; got {contacts!r}")
+    try:
+        out = list(contacts)
+    except TypeError:
+        raise InvalidTaskError(
+            f"contacts must be {allowed}; got {type(contacts).__name__}"
+        ) from None
+    for i, c in enumerate(out):
+        if not isinstance(c, Contact):
+            raise InvalidTaskError(f"contacts[{i}] must be a Contact object; got {c!r}")
+    return out
+
+
+def _event_list(events: Any) -> list[tuple[float, Callable[[], None]]]:
+    """``events`` checked: ``(time, callback)`` pairs with a finite time and a callable."""
+    allowed = "a list of (time, callback) pairs (time in s, callback() with no argument)"
+    if events is None or isinstance(events, (str, bytes, Mapping)):
+        raise InvalidTaskError(f"events must be {allowed}; got {events!r}")
+    try:
+        items = list(events)
+    except TypeError:
+        raise InvalidTaskError(f"events must be {allowed}; got {type(events).__name__}") from None
+    out: list[tuple[float, Callable[[], None]]] = []
+    for i, e in enumerate(items):
+        if isinstance(e, (str, bytes)) or not isinstance(e, Sequence) or len(e) != 2:
+            raise InvalidTaskError(f"events[{i}] must be a (time, callback) pair; got {e!r}")
+        t_ev = number_param(e[0], f"events[{i}] time (s)")
+        if not callable(e[1]):
+            raise InvalidTaskError(
+                f"events[{i}] callback must be callable (a function with no argument); got {e[1]!r}"
+            )
+        out.append((t_ev, e[1]))
+    return out
+
+
 class _Progress:
     """A one-line progress bar on stderr (only for long runs on a terminal, or if forced)."""
 
@@ -205,6 +331,21 @@ class _Progress:
             sys.stderr.write("\n")
 
 
+def _torque(tau: Any, nv: int, t: float) -> np.ndarray:
+    """A controller's output as a float vector of ``nv`` torques."""
+    try:
+        arr = np.asarray(tau, dtype=float)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is None or arr.shape != (nv,):
+        raise InvalidStackError(
+            f"the controller's compute() returned {type(tau).__name__} "
+            f"{'' if arr is None else f'of shape {arr.shape} '}at t = {t:.4f} s; "
+            f"expected {nv} torques (shape ({nv},))"
+        )
+    return arr
+
+
 class Simulator:
     """Closed-loop forward dynamics of a robot driven by a torque controller.
 
@@ -216,6 +357,19 @@ class Simulator:
         contacts: compliant contacts with the environment.
         log_frames: frames whose pose is logged (default: every task frame of the
             controller's stack, and every contact frame).
+        substeps: integration steps per control period (the torque is held over them):
+            stiff compliant contacts (a foot on the ground) need a shorter step than the
+            controller's ``dt``.
+        disturbance: ``disturbance(t, q, v) -> {frame: wrench}``: external loads
+            (world-aligned ``[force; moment]`` at the frame's origin, N and N m) that act
+            on the robot and are not measured (a push); ``None``: none.
+
+    Raises:
+        ModelError: ``robot`` is not a :class:`wbqp.Robot`.
+        InvalidStackError: ``controller`` has no ``compute`` method, or was built for a
+            robot of another size.
+        InvalidTaskError: a bad ``dt``, ``integrator``, ``contacts`` or ``log_frames``.
+        UnknownFrameError: a contact or logged frame that the robot does not have.
     """
 
     def __init__(
@@ -227,28 +381,66 @@ class Simulator:
         integrator: Integrator = "semi-implicit",
         contacts: Iterable[Contact] = (),
         log_frames: Sequence[str] | None = None,
+        substeps: int = 1,
+        disturbance: Callable[[float, np.ndarray, np.ndarray], Any] | None = None,
     ) -> None:
-        if not (np.isfinite(dt) and dt > 0):
-            raise InvalidTaskError(f"dt must be a positive number of seconds; got {dt}")
-        if integrator not in ("semi-implicit", "rk4"):
+        if not isinstance(robot, Robot):
+            raise ModelError(f"Simulator: robot must be a wbqp.Robot; got {type(robot).__name__}")
+        if not callable(getattr(controller, "compute", None)):
+            raise InvalidStackError(
+                "Simulator: controller must have a compute(q, v, wrenches) method (a wbqp "
+                f"controller such as CascadeQP or ClosedForm); got {type(controller).__name__}"
+            )
+        ctrl_robot = getattr(controller, "robot", None)
+        if isinstance(ctrl_robot, Robot) and (ctrl_robot.nq, ctrl_robot.nv) != (robot.nq, robot.nv):
+            raise InvalidStackError(
+                f"Simulator: the controller was built for robot {ctrl_robot.name!r} "
+                f"(nq={ctrl_robot.nq}, nv={ctrl_robot.nv}), but the simulated robot "
+                f"{robot.name!r} has nq={robot.nq}, nv={robot.nv}"
+            )
+        dt = number_param(dt, "dt (s)", low=0.0, low_open=True)
+        if not isinstance(integrator, str) or integrator not in ("semi-implicit", "rk4"):
             raise InvalidTaskError(
                 f"integrator must be 'semi-implicit' or 'rk4'; got {integrator!r}"
             )
-        self.robot = robot
-        self.controller = controller
-        self._gains_checked = False
-        self.dt = float(dt)
-        self.integrator = integrator
-        self.contacts = list(contacts)
-        for c in self.contacts:
+        self.substeps = int(number_param(substeps, "substeps", low=1, integer=True))
+        if disturbance is not None and not callable(disturbance):
+            raise InvalidTaskError(
+                "disturbance must be a callable (t, q, v) -> {frame: wrench} or None; got "
+                f"{type(disturbance).__name__}"
+            )
+        self.disturbance = disturbance
+        self._t = 0.0
+        contact_list = _contact_list(contacts)
+        for c in contact_list:
             robot.frame_id(c.frame)
         stack = getattr(controller, "stack", None)
         if log_frames is None:
-            log_frames = [] if stack is None else [f for t in stack.tasks for f in t.frames]
-            log_frames += [c.frame for c in self.contacts]
-        self.log_frames = list(dict.fromkeys(log_frames))
-        for f in self.log_frames:
+            tasks = getattr(stack, "tasks", None) or []
+            frames = [f for t in tasks for f in getattr(t, "frames", ())]
+            frames += [c.frame for c in contact_list]
+        else:
+            if isinstance(log_frames, (str, bytes)):
+                raise InvalidTaskError(
+                    f"log_frames must be a list of frame names; got the string {log_frames!r} "
+                    f"(one frame: log_frames=[{log_frames!r}])"
+                )
+            try:
+                frames = list(log_frames)
+            except TypeError:
+                raise InvalidTaskError(
+                    f"log_frames must be a list of frame names (or None: the task and contact "
+                    f"frames); got {type(log_frames).__name__}"
+                ) from None
+        for f in frames:
             robot.frame_id(f)
+        self.robot = robot
+        self.controller = controller
+        self._gains_checked = False
+        self.dt = dt
+        self.integrator = integrator
+        self.contacts = contact_list
+        self.log_frames = list(dict.fromkeys(frames))
         self._state = ModelState(robot)
         self._data = robot.model.createData()
 
@@ -271,8 +463,12 @@ class Simulator:
     def _accel(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         model, data = self.robot.model, self._data
         tau_total = tau
-        if self.contacts:
+        if self.contacts or self.disturbance is not None:
             w = self.contact_wrenches(q, v)
+            if self.disturbance is not None:
+                w = dict(w)
+                for frame, f in self._disturbance(q, v).items():
+                    w[frame] = w[frame] + f if frame in w else f
             if w:
                 pin.computeJointJacobians(model, data, q)
                 tau_total = tau.copy()
@@ -283,9 +479,35 @@ class Simulator:
                     tau_total += J.T @ f
         return pin.aba(model, data, q, v, tau_total)
 
+    def _disturbance(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
+        out = self.disturbance(self._t, q, v) if self.disturbance is not None else None
+        if not out:
+            return {}
+        if not isinstance(out, dict):
+            raise InvalidStateError(
+                f"disturbance must return a dict frame -> wrench; got {type(out).__name__}"
+            )
+        loads = {}
+        for frame, f in out.items():
+            self.robot.frame_id(frame)
+            arr = vector_state(f, 6, f"disturbance at {frame!r}")
+            loads[frame] = arr
+        return loads
+
     def step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """One period with the torque held: returns the next ``(q, v)``."""
-        model, dt = self.robot.model, self.dt
+        """One control period with the torque held (``substeps`` integration steps):
+        returns the next ``(q, v)``."""
+        if self.substeps == 1:
+            return self._step(q, v, tau, self.dt)
+        h = self.dt / self.substeps
+        for _ in range(self.substeps):
+            q, v = self._step(q, v, tau, h)
+        return q, v
+
+    def _step(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        model = self.robot.model
         if self.integrator == "semi-implicit":
             v1 = v + dt * self._accel(q, v, tau)
             return pin.integrate(model, q, dt * v1), v1
@@ -325,11 +547,20 @@ class Simulator:
             realtime: pace the loop so simulated time does not run ahead of wall time.
 
         Raises:
-            InvalidStateError: the simulated state stopped being finite.
+            InvalidTaskError: a bad ``duration``, ``events`` or ``observer``.
+            InvalidStateError: a bad ``q0`` or ``v0``, or the simulated state stopped being
+                finite.
+            InvalidStackError: the controller returned a torque of the wrong size.
         """
         robot = self.robot
-        q = robot.q0.copy() if q0 is None else robot.check_state(q0, np.zeros(robot.nv))[0]
-        v = np.zeros(robot.nv) if v0 is None else robot.check_state(robot.q0, v0)[1]
+        duration = number_param(duration, "duration (s)", low=0.0)
+        q = robot.q0.copy() if q0 is None else vector_state(q0, robot.nq, "q0")
+        v = np.zeros(robot.nv) if v0 is None else vector_state(v0, robot.nv, "v0")
+        pending = sorted(_event_list(events), key=lambda e: e[0])
+        if observer is not None and not callable(observer):
+            raise InvalidTaskError(
+                f"observer must be None or callable as observer(t, q); got {observer!r}"
+            )
         stack = getattr(self.controller, "stack", None)
         if isinstance(stack, Stack) and not self._gains_checked:
             # warn (once per simulator) about gains that cannot be stable at this period
@@ -337,8 +568,6 @@ class Simulator:
 
             check_gains(robot, stack, self.dt, q)
             self._gains_checked = True
-        if not (np.isfinite(duration) and duration >= 0):
-            raise InvalidTaskError(f"duration must be >= 0 seconds; got {duration}")
         n = round(duration / self.dt) + 1
         if progress is None:
             progress = duration > 3.0 and sys.stderr.isatty()
@@ -352,7 +581,6 @@ class Simulator:
         tasks = list(getattr(getattr(self.controller, "stack", None), "tasks", []))
         errs = {t.name: np.zeros((n, t.dim)) for t in tasks if hasattr(t, "error") and t.frames}
         wr = {c.frame: np.zeros((n, 6)) for c in self.contacts}
-        pending = sorted(events, key=lambda e: e[0])
         uses_ff = bool(getattr(self.controller, "uses_force_feedback", False))
         wall0 = time.perf_counter()
         for i in range(n):
@@ -365,6 +593,8 @@ class Simulator:
                 pending.pop(0)[1]()
             w = self.contact_wrenches(q, v)
             tau = self.controller.compute(q, v, w if (uses_ff and w) else None)
+            if not (type(tau) is np.ndarray and tau.shape == (robot.nv,)):
+                tau = _torque(tau, robot.nv, t)
             Q[i], V[i], TAU[i] = q, v, tau
             if observer is not None:
                 observer(t, q)
@@ -390,6 +620,7 @@ class Simulator:
                     if task.name in errs:
                         errs[task.name][i] = task.error(state.frame(task.frames[0]).pose)
             if i + 1 < n:
+                self._t = float(t)
                 q, v = self.step(q, v, tau)
                 if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
                     raise InvalidStateError(f"the simulation diverged at t = {t:.4f} s")

@@ -9,7 +9,8 @@
      arms hang along -z. Every link's centre of mass is at its primitive's centre and its inertia is
      the primitive's (box, cylinder or solid sphere formula) for the link's mass.
      Fixed frames: left_sole, right_sole (centre of each foot's bottom face, z = sole normal, x forward),
-     left_hand, right_hand (palm centre). See README.md. -->
+     left_hand, right_hand (palm centre); the sole corners {left,right}_sole_{front,back}_{left,right}
+     (frames for the simulator's ground contacts). See README.md. -->
 <robot name="humanoid">
   <material name="grey"><color rgba="0.6 0.6 0.62 1"/></material>
   <material name="dark_grey"><color rgba="0.25 0.25 0.27 1"/></material>
@@ -183,6 +184,31 @@
       <material name="red"/>
     </visual>
   </link>
+  <!-- left sole corners (frames for the simulator's compliant ground contacts) -->
+  <joint name="left_sole_front_left_joint" type="fixed">
+    <parent link="left_sole"/>
+    <child link="left_sole_front_left"/>
+    <origin xyz="0.11 0.06 0" rpy="0 0 0"/>
+  </joint>
+  <link name="left_sole_front_left"/>
+  <joint name="left_sole_front_right_joint" type="fixed">
+    <parent link="left_sole"/>
+    <child link="left_sole_front_right"/>
+    <origin xyz="0.11 -0.06 0" rpy="0 0 0"/>
+  </joint>
+  <link name="left_sole_front_right"/>
+  <joint name="left_sole_back_right_joint" type="fixed">
+    <parent link="left_sole"/>
+    <child link="left_sole_back_right"/>
+    <origin xyz="-0.11 -0.06 0" rpy="0 0 0"/>
+  </joint>
+  <link name="left_sole_back_right"/>
+  <joint name="left_sole_back_left_joint" type="fixed">
+    <parent link="left_sole"/>
+    <child link="left_sole_back_left"/>
+    <origin xyz="-0.11 0.06 0" rpy="0 0 0"/>
+  </joint>
+  <link name="left_sole_back_left"/>
   <joint name="right_hip_yaw" type="revolute">
     <parent link="pelvis"/>
     <child link="right_hip_yaw_link"/>
@@ -331,6 +357,31 @@
       <material name="red"/>
     </visual>
   </link>
+  <!-- right sole corners (frames for the simulator's compliant ground contacts) -->
+  <joint name="right_sole_front_left_joint" type="fixed">
+    <parent link="right_sole"/>
+    <child link="right_sole_front_left"/>
+    <origin xyz="0.11 0.06 0" rpy="0 0 0"/>
+  </joint>
+  <link name="right_sole_front_left"/>
+  <joint name="right_sole_front_right_joint" type="fixed">
+    <parent link="right_sole"/>
+    <child link="right_sole_front_right"/>
+    <origin xyz="0.11 -0.06 0" rpy="0 0 0"/>
+  </joint>
+  <link name="right_sole_front_right"/>
+  <joint name="right_sole_back_right_joint" type="fixed">
+    <parent link="right_sole"/>
+    <child link="right_sole_back_right"/>
+    <origin xyz="-0.11 -0.06 0" rpy="0 0 0"/>
+  </joint>
+  <link name="right_sole_back_right"/>
+  <joint name="right_sole_back_left_joint" type="fixed">
+    <parent link="right_sole"/>
+    <child link="right_sole_back_left"/>
+    <origin xyz="-0.11 0.06 0" rpy="0 0 0"/>
+  </joint>
+  <link name="right_sole_back_left"/>
   <joint name="waist_yaw" type="revolute">
     <parent link="pelvis"/>
     <child link="waist_link"/>

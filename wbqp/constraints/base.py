@@ -29,6 +29,9 @@ class Inequalities:
     lb: np.ndarray
     ub: np.ndarray
     labels: list[str] = field(default_factory=list)
+    #: For torque rows (``C = M[dofs]``): the coordinates ``dofs``; a controller with contact
+    #: forces adds their share ``-J_c^T f`` of those torques.
+    torque_dofs: np.ndarray | None = None
 
 
 class Constraint(ABC):

@@ -20,7 +20,8 @@ class TorqueLimits(Constraint):
 
     Args:
         robot: the robot.
-        tau_max: upper limits (scalar or nv values); default: the model's effort limits.
+        tau_max: upper limits (scalar or one value per actuated coordinate: nv on a fixed
+            base, nv - 6 on a floating base); default: the model's effort limits.
         tau_min: lower limits; default ``-tau_max``.
 
     Raises:
@@ -30,10 +31,16 @@ class TorqueLimits(Constraint):
 
     def __init__(self, robot: Robot, tau_max: Any = None, tau_min: Any = None) -> None:
         super().__init__(robot)
-        nv = robot.nv
+        # the actuated coordinates (all of them on a fixed base; a floating base's six
+        # coordinates have no actuator, the equation of motion holds them instead)
+        self.dofs = robot.actuated
+        nv = len(self.dofs)
         if tau_max is None:
-            eff = robot.effort_limit
-            bad = [robot.dof_names[i] for i in np.flatnonzero(~((eff > 0) & (eff < _NO_LIMIT)))]
+            eff = robot.effort_limit[self.dofs]
+            bad = [
+                robot.dof_names[self.dofs[i]]
+                for i in np.flatnonzero(~((eff > 0) & (eff < _NO_LIMIT)))
+            ]
             if bad:
                 raise ModelError(
                     f"TorqueLimits: the model has no positive effort limit for {bad}; "
@@ -55,10 +62,24 @@ class TorqueLimits(Constraint):
                     "TorqueLimits: tau_min must be below tau_max for every joint"
                 )
             self.tau_min = tmin
-        self._labels = [f"TorqueLimits[{n}]" for n in robot.dof_names]
+        self._labels = [f"TorqueLimits[{robot.dof_names[i]}]" for i in self.dofs]
+        self._all = robot.n_base == 0
 
     def inequalities(self, state: ModelState, tau_ext: np.ndarray) -> Inequalities:
         offset = tau_ext - state.eta
+        if self._all:
+            return Inequalities(
+                C=state.M,
+                lb=self.tau_min + offset,
+                ub=self.tau_max + offset,
+                labels=self._labels,
+                torque_dofs=self.dofs,
+            )
+        d = self.dofs
         return Inequalities(
-            C=state.M, lb=self.tau_min + offset, ub=self.tau_max + offset, labels=self._labels
+            C=state.M[d],
+            lb=self.tau_min + offset[d],
+            ub=self.tau_max + offset[d],
+            labels=self._labels,
+            torque_dofs=d,
         )

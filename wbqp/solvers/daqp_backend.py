@@ -37,10 +37,18 @@ class DAQPSolver(QPSolver):
         if self._model is None or self._dims != (n, m):
             self._model = daqp.Model()
             self._model.settings = {"primal_tol": self.eps_abs, "iter_limit": self.max_iter}
-            self._model.setup(H, g, C, ub, lb, np.zeros(m, dtype=np.intc))
+            code = self._model.setup(H, g, C, ub, lb, np.zeros(m, dtype=np.intc))
             self._dims = (n, m)
         else:
-            self._model.update(H=H, f=g, A=C, bupper=ub, blower=lb)
+            code = self._model.update(H=H, f=g, A=C, bupper=ub, blower=lb)
+        flag0 = int(code[0] if isinstance(code, tuple) else code)
+        if flag0 < 0:
+            # setup/update refused the data (crossed bounds: infeasible; or a Hessian that is
+            # not positive definite): the model is not usable, set it up afresh next time
+            self._model, self._dims = None, (-1, -1)
+            status = INFEASIBLE if flag0 == -1 else FAILED
+            dt = time.perf_counter() - t0
+            return QPResult(np.full(n, np.nan), status, f"setup exitflag {flag0}", 0, dt, None)
         x, _fval, flag, info = self._model.solve()
         dt = time.perf_counter() - t0
         status = _STATUS.get(int(flag), FAILED)

@@ -10,7 +10,7 @@ import pinocchio as pin
 
 from .._params import frozen, matrix_param
 from ..errors import InvalidTaskError
-from ..model_state import ModelState
+from ..model_state import FrameQuantities, ModelState
 from ..robot import Robot
 from .base import Task, TaskRows, weight_matrix
 
@@ -236,8 +236,12 @@ class CartesianImpedance(Task):
         err[3:] = rot
         return err
 
+    def _quantities(self, state: ModelState) -> FrameQuantities:
+        """The kinematics the task acts on (a frame's; the centre of mass for that task)."""
+        return state.frame(self.frame)
+
     def rows(self, state: ModelState, wrenches: Mapping[str, np.ndarray]) -> TaskRows:
-        fq = state.frame(self.frame)
+        fq = self._quantities(state)
         if self._target is None:
             self._target = fq.pose.copy()
             self._version += 1

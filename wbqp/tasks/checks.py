@@ -54,7 +54,7 @@ def check_gains(
     out: list[str] = []
     for task in stack.tasks:
         if isinstance(task, CartesianImpedance):
-            J = state.frame(task.frame).J_world[task._sel]
+            J = task._quantities(state).J_world[task._sel]
             Oi = J @ state.M_inv @ J.T if task.passive else task._omega_inv
         elif isinstance(task, JointImpedance):
             Oi = state.M_inv if task._omega_inv is None else task._omega_inv

@@ -53,6 +53,9 @@ class JointImpedance(Task):
 
     With the default unit inertia this is the conventions page's posture task
     ``a = Kq (q_ref - q) - Bq v``; ``q_ref - q`` is ``pin.difference(model, q, q_ref)``.
+    On a floating-base robot the task covers the actuated coordinates only (``J = S``, the
+    rows ``robot.actuated`` of the identity; sizes below are then ``nv - 6``); the base is
+    left to the other tasks (for instance :class:`wbqp.BaseOrientation`).
 
     Args:
         K: joint stiffness (N m/rad), scalar, length-nv vector or nv x nv PSD matrix.
@@ -93,6 +96,7 @@ class JointImpedance(Task):
         self._robot: Robot | None = None
         self._target: np.ndarray | None = None
         self._nv = 0
+        self._sel: np.ndarray | None = None
 
     @property
     def dim(self) -> int:
@@ -158,7 +162,9 @@ class JointImpedance(Task):
         return None if self._target is None else self._target.copy()
 
     def bind(self, robot: Robot) -> None:
-        nv = robot.nv
+        # a floating base's coordinates are not joints: the task covers the actuated ones
+        nv = len(robot.actuated)
+        self._sel = None if robot.n_base == 0 else robot.actuated
         self._K = frozen(matrix_param(self._K_raw, nv, f"{self.name}: K"))
         self._B = frozen(matrix_param(self._B_raw, nv, f"{self.name}: B"))
         if self._inertia_raw is None:
@@ -176,7 +182,7 @@ class JointImpedance(Task):
         self._robot = robot
         self._nv = nv
         # constant rows, shared read-only by every tick
-        self._J = np.eye(nv)
+        self._J = np.eye(nv) if self._sel is None else np.eye(robot.nv)[self._sel]
         self._zero = np.zeros(nv)
         self._J.flags.writeable = False
         self._zero.flags.writeable = False
@@ -215,8 +221,16 @@ class JointImpedance(Task):
             self._target = state.q.copy()
             self._version += 1
         err = -pin.difference(state.model, state.q, self._target)  # q - q_ref
-        f_star = self.B @ state.v + self.K @ err
-        omega_inv = state.M_inv if self._omega_inv is None else self._omega_inv
+        sel = self._sel
+        if sel is None:
+            f_star = self.B @ state.v + self.K @ err
+            omega_inv = state.M_inv if self._omega_inv is None else self._omega_inv
+        else:  # the actuated coordinates of a floating-base robot
+            err = err[sel]
+            f_star = self.B @ state.v[sel] + self.K @ err
+            omega_inv = (
+                state.M_inv[np.ix_(sel, sel)] if self._omega_inv is None else self._omega_inv
+            )
         return TaskRows(
             J=self._J,
             drift=self._zero,

@@ -1,0 +1,128 @@
+"""A rectangular surface contact (a foot sole): a 6D wrench inside the contact wrench cone."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .._params import number_param
+from ..model_state import ModelState
+from .base import ContactRows, RigidContact
+
+
+def wrench_cone(half_length: float, half_width: float, mu: float) -> np.ndarray:
+    """The contact wrench cone of a rectangle with a friction pyramid at each corner.
+
+    ``U w <= 0`` (16 rows) for the wrench ``w = (fx, fy, fz, tau_x, tau_y, tau_z)`` in the
+    contact frame at the rectangle's centre (``z`` the normal, ``x`` along ``half_length``
+    ``X``, ``y`` along ``half_width`` ``Y``): exactly the wrenches that four corner forces,
+    each in ``|fx|, |fy| <= mu fz``, can make (Caron, Pham and Nakamura, "Stability of surface
+    contacts for humanoid robots: closed-form formulae of the contact wrench cone for
+    rectangular support areas", ICRA 2015).  Rows: sliding (4), centre of pressure inside the
+    rectangle (4), yaw torque (8).
+    """
+    X, Y = float(half_length), float(half_width)
+    m = mu
+    return np.array(
+        [
+            [-1, 0, -m, 0, 0, 0],
+            [+1, 0, -m, 0, 0, 0],
+            [0, -1, -m, 0, 0, 0],
+            [0, +1, -m, 0, 0, 0],
+            [0, 0, -Y, -1, 0, 0],
+            [0, 0, -Y, +1, 0, 0],
+            [0, 0, -X, 0, -1, 0],
+            [0, 0, -X, 0, +1, 0],
+            [-Y, -X, -(X + Y) * m, +m, +m, -1],
+            [-Y, +X, -(X + Y) * m, +m, -m, -1],
+            [+Y, -X, -(X + Y) * m, -m, +m, -1],
+            [+Y, +X, -(X + Y) * m, -m, -m, -1],
+            [+Y, +X, -(X + Y) * m, +m, +m, +1],
+            [+Y, -X, -(X + Y) * m, +m, -m, +1],
+            [-Y, +X, -(X + Y) * m, -m, +m, +1],
+            [-Y, -X, -(X + Y) * m, -m, -m, +1],
+        ],
+        dtype=float,
+    )
+
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_CONE_NAMES = [
+    "slide -x", "slide +x", "slide -y", "slide +y",
+    "CoP y-", "CoP y+", "CoP x-", "CoP x+",
+    *[f"yaw {i}" for i in range(8)],
+]  # fmt: skip
+
+
+class SurfaceContact(RigidContact):
+    """A rigid rectangular contact (a foot flat on the ground): the frame's 6D motion is held,
+    its wrench ``(force; moment)`` at the frame's origin stays in the contact wrench cone
+    (:func:`wrench_cone`) and its normal force (along the frame's z axis) within
+    ``[f_min, f_max]``.
+
+    Args:
+        frame: the contact frame: origin at the centre of the rectangle, z the outward
+            normal of the environment (up, for a foot on the ground), x along the length.
+        half_length, half_width: the rectangle's half extents along the frame's x and y (m).
+        mu: friction coefficient of the pyramid at each corner.
+        f_min, f_max, kd, name: see :class:`RigidContact`.
+    """
+
+    dim = 6
+
+    def __init__(
+        self,
+        frame: str,
+        half_length: float,
+        half_width: float,
+        mu: float = 0.7,
+        f_min: float = 0.0,
+        f_max: float | None = None,
+        kd: float = 0.0,
+        name: str | None = None,
+    ) -> None:
+        super().__init__(frame, mu, f_min, f_max, kd, name)
+        self.half_length = number_param(
+            half_length, f"{self.name}: half_length (m)", low=0.0, low_open=True
+        )
+        self.half_width = number_param(
+            half_width, f"{self.name}: half_width (m)", low=0.0, low_open=True
+        )
+        self._U = wrench_cone(self.half_length, self.half_width, self.mu)
+        self._labels = [f"{self.name}: {n}" for n in _CONE_NAMES] + [f"{self.name}: normal force"]
+        self._fid = -1
+
+    def bind(self, robot) -> None:  # type: ignore[no-untyped-def]
+        self._fid = robot.frame_id(self.frame)
+
+    def rows(self, state: ModelState) -> ContactRows:
+        fq = state.frame(self.frame)
+        R = fq.pose.rotation
+        # wrench in the contact frame = blockdiag(R^T, R^T) w_world
+        F = np.empty((17, 6))
+        F[:16, :3] = self._U[:, :3] @ R.T
+        F[:16, 3:] = self._U[:, 3:] @ R.T
+        F[16, :3] = R[:, 2]  # the normal force
+        F[16, 3:] = 0.0
+        lo = np.full(17, -np.inf)
+        hi = np.zeros(17)
+        lo[16], hi[16] = self.f_min, self.normal_upper()
+        return ContactRows(
+            J=fq.J_world,
+            drift=fq.drift_world,
+            velocity=fq.twist_world,
+            F=F,
+            lo=lo,
+            hi=hi,
+            labels=self._labels,
+        )
+
+    def normal_force(self, f: np.ndarray, state: ModelState) -> float:
+        return float(state.frame(self.frame).pose.rotation[:, 2] @ f[:3])
+
+    def corners(self, state: ModelState) -> np.ndarray:
+        """The rectangle's corners in the world (4 x 3), for the viewer and the simulator."""
+        pose = state.frame(self.frame).pose
+        X, Y = self.half_length, self.half_width
+        local = np.array([[X, Y, 0], [X, -Y, 0], [-X, -Y, 0], [-X, Y, 0]], dtype=float)
+        return local @ pose.rotation.T + pose.translation
