@@ -16,6 +16,7 @@ from .constraints import (
     JointVelocityLimits,
     TorqueLimits,
 )
+from .contacts import PointContact, RigidContact, SurfaceContact
 from .controllers import Controller
 from .errors import (
     InfeasibleError,
@@ -37,16 +38,20 @@ from .switch import Switch
 from .taskfile import StackFile, dump_stack, load_stack, loads_stack
 from .tasks import CartesianImpedance, JointImpedance, Task, TaskRows
 from .tasks.checks import check_gains
+from .tasks.wholebody import BaseOrientation, CenterOfMass, ContactForces
 
 __version__ = "0.1.0"
 
 __all__ = [
     "LAWS",
+    "BaseOrientation",
     "CartesianImpedance",
     "CascadeQP",
     "CascadeReport",
+    "CenterOfMass",
     "ClosedForm",
     "Constraint",
+    "ContactForces",
     "Controller",
     "Inequalities",
     "InfeasibleError",
@@ -60,10 +65,13 @@ __all__ = [
     "Level",
     "LevelReport",
     "ModelError",
+    "PointContact",
+    "RigidContact",
     "Robot",
     "SolverError",
     "Stack",
     "StackFile",
+    "SurfaceContact",
     "Switch",
     "Task",
     "TaskFileError",

@@ -279,3 +279,169 @@ __all__ = [
     "nearest_allowed_point",
     "regrasp",
 ]
+
+
+# ------------------------------------------------------------------------------ humanoid
+#: The humanoid scenario's gains (SI units).
+HUMANOID_GAINS: dict[str, Any] = {
+    "com": (3000.0, 800.0),  # N/m, N s/m (about 1.1 Hz for 62 kg)
+    "base": (300.0, 60.0),  # N m/rad, N m s/rad
+    "right_hand": ([1000.0] * 3 + [5.0] * 3, [80.0] * 3 + [0.2] * 3),
+    "left_hand": (100.0, 20.0),
+    "posture": (10.0, 2.0),
+}
+#: The left hand's reach (m, from its initial position) and the push on the right hand.
+HUMANOID_REACH = (0.06, -0.08, 0.12)
+HUMANOID_PUSH = (0.0, -20.0, 0.0)  # N, world frame, at the right hand, t in [1.0, 1.5) s
+#: The simulated ground under each sole corner (compliant; see ``wbqp.sim.PlaneContact``).
+GROUND = {"stiffness": 4e4, "damping": 800.0, "friction": 0.9, "slip_speed": 0.02}
+_CORNERS = ("front_left", "front_right", "back_right", "back_left")
+
+
+@dataclass
+class WholeBodyScenario:
+    """A ready-to-run whole-body setup: robot, contacts, stack, controller, ground, events."""
+
+    name: str
+    robot: Robot
+    stack: Stack
+    controller: Controller
+    contacts: list[Any]
+    tasks: dict[str, Any]
+    q0: np.ndarray
+    duration: float
+    dt: float = 1e-3
+    substeps: int = 10
+    ground: list[Contact] = field(default_factory=list)
+    events: list[tuple[float, Any]] = field(default_factory=list)
+    push: tuple[float, float, np.ndarray] | None = None  # (t0, t1, world force at right_hand)
+
+    def disturbance(self, t: float, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
+        """The push on the right hand (world-aligned wrench), while it lasts."""
+        if self.push is None:
+            return {}
+        t0, t1, force = self.push
+        if t0 <= t < t1:
+            return {"right_hand": np.concatenate([force, np.zeros(3)])}
+        return {}
+
+    def simulator(self) -> Simulator:
+        """A simulator of this scenario: the ground under the sole corners, the push."""
+        return Simulator(
+            self.robot,
+            self.controller,
+            dt=self.dt,
+            contacts=self.ground,
+            substeps=self.substeps,
+            disturbance=self.disturbance,
+            log_frames=["left_hand", "right_hand", "left_sole", "right_sole"],
+        )
+
+    def run(
+        self, duration: float | None = None, progress: bool | None = None, **kwargs: Any
+    ) -> SimLog:
+        """Simulate from ``q0`` at rest (``kwargs`` go to :meth:`wbqp.sim.Simulator.run`)."""
+        duration = number_param(
+            self.duration if duration is None else duration, "duration", low=0.0
+        )
+        events = list(self.events) + list(kwargs.pop("events", []))
+        log = self.simulator().run(duration, q0=self.q0, progress=progress, events=events, **kwargs)
+        log.meta.update({"scenario": self.name})
+        return log
+
+
+def humanoid(
+    *,
+    duration: float = 3.0,
+    dt: float = 1e-3,
+    solver: str = "daqp",
+    push: bool = True,
+    reach: bool = True,
+    robot: Robot | None = None,
+) -> WholeBodyScenario:
+    """The humanoid standing on both feet with four priority levels.
+
+    - contacts (the cascade's contact level): both soles rigid, their wrenches in the contact
+      wrench cone (mu = 0.7);
+    - level 1: the centre of mass (position impedance) and the pelvis orientation;
+    - level 2: the right hand holds its pose (impedance) against a 20 N push at
+      t = 1.0-1.5 s;
+    - level 3: the left hand reaches a point 16 cm away (its reference ramped over 0.3 s
+      from t = 0.5 s);
+    - level 4: a joint posture on the actuated joints.
+
+    Torque and joint position limits hold at every level.  The ground is compliant (a
+    spring-damper with regularised friction under each sole corner), simulated with
+    ``substeps`` integration steps per control tick; the robot starts at the ground's
+    equilibrium depth.
+
+    Raises:
+        InvalidTaskError: a bad ``duration`` or ``dt``.
+        ModelError: ``robot`` is not a floating-base robot with the humanoid's frames.
+    """
+    from .constraints import JointPositionLimits
+    from .contacts import SurfaceContact
+    from .tasks.wholebody import BaseOrientation, CenterOfMass
+
+    duration = number_param(duration, "duration (s)", low=0.0)
+    dt = number_param(dt, "dt (s)", low=0.0, low_open=True)
+    robot = robots.load("humanoid") if robot is None else _check_robot(robot)
+    if not robot.floating_base:
+        raise ModelError("the humanoid scenario needs a floating-base robot")
+    meta = robots.path("humanoid") / "robot.toml"
+    import tomllib
+
+    sole = tomllib.loads(meta.read_text()).get("contacts", {})
+    contacts = [
+        SurfaceContact(
+            f"{side}_sole",
+            float(sole.get(f"{side}_sole", {}).get("half_length", 0.11)),
+            float(sole.get(f"{side}_sole", {}).get("half_width", 0.06)),
+            mu=0.7,
+        )
+        for side in ("left", "right")
+    ]
+    g = HUMANOID_GAINS
+    com = CenterOfMass(K=g["com"][0], B=g["com"][1])
+    base = BaseOrientation(K=g["base"][0], B=g["base"][1])
+    right = CartesianImpedance("right_hand", K=g["right_hand"][0], B=g["right_hand"][1])
+    left = CartesianImpedance(
+        "left_hand", K=g["left_hand"][0], B=g["left_hand"][1], axes="position"
+    )
+    posture = JointImpedance(K=g["posture"][0], B=g["posture"][1])
+    stack = Stack([com, base], right, left, posture)
+    limits = [TorqueLimits(robot), JointPositionLimits(robot, dt=dt, max_deceleration=30.0)]
+    controller = CascadeQP(robot, stack, limits, solver=solver, contacts=contacts)
+    weight = controller._weight  # N
+    q0 = robot.q0.copy()
+    q0[2] -= weight / (2 * len(_CORNERS)) / GROUND["stiffness"]  # the ground's equilibrium
+    ground: list[Contact] = [
+        PlaneContact(f"{side}_sole_{corner}", [0, 0, 0], [0, 0, 1], **GROUND)
+        for side in ("left", "right")
+        for corner in _CORNERS
+    ]
+    state = ModelState(robot)
+    state.update(robot.q0, np.zeros(robot.nv))
+    left0 = state.frame("left_hand").pose.translation.copy()
+    goal = left0 + np.array(HUMANOID_REACH)
+    events = [(0.5, lambda: left.set_target(goal, ramp_ticks=300))] if reach else []
+    return WholeBodyScenario(
+        name="humanoid",
+        robot=robot,
+        stack=stack,
+        controller=controller,
+        contacts=contacts,
+        tasks={
+            "com": com,
+            "base": base,
+            "right_hand": right,
+            "left_hand": left,
+            "posture": posture,
+        },
+        q0=q0,
+        duration=duration,
+        dt=dt,
+        ground=ground,
+        events=events,
+        push=(1.0, 1.5, np.array(HUMANOID_PUSH)) if push else None,
+    )
