@@ -38,7 +38,6 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent))
 
-from models import chained_arms  # noqa: E402
 
 import wbqp  # noqa: E402
 from wbqp._timing import time_calls  # noqa: E402
@@ -266,6 +265,45 @@ def bench_robot(
     return rows
 
 
+def bench_humanoid(ticks: int, warmup: int, solvers: list[str]) -> list[Row]:
+    """The humanoid standing on both feet (``wbqp.scenarios.humanoid``): contacts, then 3 or
+    4 levels, torque and joint position limits; timed along the scenario's own recorded
+    trajectory (the reach and the push included)."""
+    sc = wbqp.scenarios.humanoid(duration=(ticks + warmup) * 1e-3)
+    log = sc.run()
+    Q, V = log.q, log.v
+    N = len(Q)
+    rows: list[Row] = []
+
+    def fresh(levels: int, solver: str, **kw: object) -> wbqp.CascadeQP:
+        s = wbqp.scenarios.humanoid(duration=0.0, solver=solver, reach=False)
+        left = s.tasks["left_hand"]
+        left.set_target(sc.tasks["left_hand"].target)  # the reach's end
+        stack = wbqp.Stack(*[lvl.tasks for lvl in s.stack.levels[:levels]])
+        c = s.controller
+        return wbqp.CascadeQP(
+            s.robot, stack, c.constraints, solver=solver, contacts=s.contacts, **kw
+        )  # type: ignore[arg-type]
+
+    probe = fresh(4, "daqp")
+    bind = 0
+    for i in range(N):
+        probe.compute(Q[i], V[i])
+        bind += bool(probe.last.active)
+    ACTIVITY["humanoid, contacts + 4 levels + limits"] = (bind, bind, N)
+    for solver in solvers:
+        for levels in (3, 4):
+            c = fresh(levels, solver)
+            ts = time_calls(lambda i, c=c: c.compute(Q[i % N], V[i % N]), ticks, warmup)
+            label = f"CascadeQP contacts + {levels} levels + limits [{solver}]"
+            rows.append(summarise("humanoid", label, "wbqp-limits", ts))
+    m = 2 * sc.robot.nv + 34  # torque and position rows, two contact wrench cones
+    floor = Floor(sc.robot, m)
+    ts = time_calls(lambda i: floor.compute(Q[i % N], V[i % N]), ticks, warmup)
+    rows.append(summarise("humanoid", "floor (computeAllTerms + 1 dense QP)", "floor", ts))
+    return rows
+
+
 def placo_rows(ticks: int, warmup: int) -> tuple[list[Row], str]:
     try:
         from peer_placo import PlacoPeer
@@ -335,13 +373,7 @@ def main(argv: list[str] | None = None) -> int:
     rows += peer
     rows += bench_tight(ticks, args.warmup, solvers)
     if not args.quick:
-        big = chained_arms()
-        s = wbqp.model_state.ModelState(big)
-        s.update(big.q0, np.zeros(big.nv))
-        target2 = s.frame("por2").pose.translation + np.array([0.05, 0.03, -0.02])
-        rows += bench_robot(
-            "chained_arms", big, target2, ticks, args.warmup, solvers, with_peers=True
-        )
+        rows += bench_humanoid(ticks, args.warmup, solvers)
     write(args.out, rows, peer_note, ticks)
     print(f"wrote {args.out}")
     return 0

@@ -23,6 +23,11 @@ PAGES = {
     wbqp.CascadeQP: "controllers.md",
     wbqp.ClosedForm: "controllers.md",
     wbqp.Switch: "controllers.md",
+    wbqp.SurfaceContact: "contacts.md",
+    wbqp.PointContact: "contacts.md",
+    wbqp.CenterOfMass: "contacts.md",
+    wbqp.BaseOrientation: "contacts.md",
+    wbqp.ContactForces: "contacts.md",
 }
 
 

@@ -1181,3 +1181,60 @@ def tick_active_set(fb, lay, ib, q, v, rtol, max_iter) -> int:  # type: ignore[n
         return 1
     ib[I_NS] = 0
     return -3
+
+
+@njit(cache=True)
+def lexicographic_ls_basis(  # type: ignore[no-untyped-def]
+    B, c, breaks, rtol, x, rank, freedom, deps, dlam
+) -> int:
+    """:func:`lexicographic_ls` on a null-space basis instead of a projector: each level
+    works on ``A = B_k Z`` (LAPACK's SVD), steps ``x += Z V_r S^-1 U_r^T (c_k - B_k x)`` and
+    keeps ``Z <- Z V_null``.  Same rank rule and damping; cheaper when the variables are many
+    and each level takes a few (the whole-body cascade: ``qdd`` and contact forces).
+
+    Returns the dimension left free after the last level.
+    """
+    n = B.shape[1]
+    nlev = breaks.shape[0] - 1
+    for i in range(n):
+        x[i] = 0.0
+    Z = np.eye(n)
+    free = n
+    for k in range(nlev):
+        r0 = breaks[k]
+        m = breaks[k + 1] - r0
+        freedom[k] = free
+        rank[k] = 0
+        if free == 0 or m == 0:
+            continue
+        Bk = B[r0 : r0 + m]
+        A = Bk @ Z
+        U, s, Vt = np.linalg.svd(A)
+        ref = np.sqrt(np.sum(Bk * Bk))
+        smax = s[0] if s.shape[0] else 0.0
+        tol = rtol * max(smax, ref, 1e-300)
+        dscale = max(smax, ref)
+        rk = 0
+        for j in range(s.shape[0]):
+            if s[j] > tol:
+                rk += 1
+        rank[k] = rk
+        if rk == 0:
+            continue
+        res = c[r0 : r0 + m] - Bk @ x
+        w = np.zeros(rk)
+        for j in range(rk):
+            acc = 0.0
+            for i in range(m):
+                acc += U[i, j] * res[i]
+            sj = s[j]
+            step = 1.0 / sj
+            if deps > 0.0 and sj < deps * dscale:
+                q = sj / (deps * dscale)
+                step = sj / (sj * sj + (dlam * dscale) ** 2 * (1.0 - q * q))
+            w[j] = acc * step
+        y = np.ascontiguousarray(Vt[:rk].T) @ w
+        x += Z @ y
+        Z = Z @ np.ascontiguousarray(Vt[rk:].T)
+        free -= rk
+    return free

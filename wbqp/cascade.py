@@ -43,7 +43,7 @@ import numpy as np
 from scipy.linalg.lapack import dpotrf
 from scipy.optimize import nnls
 
-from ._kernels import F_CXA, F_LB, F_UB, lexicographic_ls
+from ._kernels import F_CXA, F_LB, F_UB, lexicographic_ls, lexicographic_ls_basis
 from ._kernels import I_ITER as K_ITER
 from ._linalg import RANK_RTOL, check_damping, cutoff, damped_gain, fro, sqrtm_spd
 from ._params import number_param
@@ -370,6 +370,7 @@ class CascadeQP(Controller):
         self._nothing = np.zeros(0)
         self._no_ps = np.zeros((1, 1, 1))
         self._last: CascadeReport | None = None
+        self._sigma_pending: tuple[np.ndarray, np.ndarray, list[LevelReport]] | None = None
         self._last_fused = False
         self._fused = (
             FusedTick(robot, stack, constraints, self.state)
@@ -405,6 +406,10 @@ class CascadeQP(Controller):
     @property
     def last(self) -> CascadeReport | None:
         """The report of the last tick (built on first access after a tick)."""
+        pending = self._sigma_pending
+        if pending is not None:
+            self._sigma_pending = None
+            _sigma_ratios(pending[0], pending[1], self.rank_rtol, pending[2])
         if self._last is None and self._last_fused:
             f = self._fused
             if f is None:  # (set together with _last_fused; never None here)
@@ -573,6 +578,7 @@ class CascadeQP(Controller):
 
     def _compute(self, q: Any, v: Any, wrenches: Wrenches | None) -> np.ndarray:
         self._rows = None
+        self._sigma_pending = None
         limit = self.time_limit_s
         self._deadline = None if limit is None else time.perf_counter() + limit
         self._last, self._last_fused, self._last_active = None, False, False
@@ -625,7 +631,8 @@ class CascadeQP(Controller):
                 active = self._active(C @ qdd, lb, ub, labels)
         tau = self._torque(qdd, tau_ext)
         max_violation = float(viol.max()) if viol.size else -np.inf
-        _sigma_ratios(B, breaks, self.rank_rtol, reports)
+        # (each level's sigma_ratio: computed when `last` is read, from this tick's rows)
+        self._sigma_pending = (B, breaks, reports)
         self._last = CascadeReport(reports, qdd, tau.copy(), active, max_violation)
         if max_violation > _VIOLATION_TOL:
             # The levels ended just outside a row (their backends' tolerances, amplified by a
@@ -708,6 +715,7 @@ class CascadeQP(Controller):
         self._contact_level = bool(contacts) or robot.floating_base
         self._contact_dim = robot.n_base + self._nf
         self._Jc = np.zeros((self._nf, nv))
+        self._ineq_buf: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._contact_rows: list[Any] = [None] * len(contacts)
         self._normal = np.zeros(len(contacts))
         self._weight = float(
@@ -775,29 +783,34 @@ class CascadeQP(Controller):
         """The constraints' rows widened to ``x`` (torque rows gain ``-J_c^T f``), then each
         active contact's force rows (friction, normal force)."""
         nv, nx = self.robot.nv, self._nx
-        Cs, lbs, ubs, labels = [], [], [], []
-        for con in self.constraints:
-            p = con.inequalities(self.state, tau_ext)
-            C = np.zeros((p.C.shape[0], nx))
-            C[:, :nv] = p.C
+        parts = [con.inequalities(self.state, tau_ext) for con in self.constraints]
+        active = [(i, r) for i, r in enumerate(self._contact_rows) if r is not None]
+        m = sum(p.C.shape[0] for p in parts) + sum(r.F.shape[0] for _, r in active)
+        buf = self._ineq_buf
+        if buf is None or buf[0].shape[0] != m:  # (sizes change only when a contact does)
+            buf = self._ineq_buf = (np.zeros((m, nx)), np.empty(m), np.empty(m))
+        C, lb, ub = buf
+        labels: list[str] = []
+        r0 = 0
+        for p in parts:
+            r1 = r0 + p.C.shape[0]
+            C[r0:r1, :nv] = p.C
             if p.torque_dofs is not None and self._nf:
-                C[:, nv:] = -self._Jc[:, p.torque_dofs].T
-            Cs.append(C)
-            lbs.append(p.lb)
-            ubs.append(p.ub)
+                C[r0:r1, nv:] = -self._Jc[:, p.torque_dofs].T
+            else:
+                C[r0:r1, nv:] = 0.0
+            lb[r0:r1], ub[r0:r1] = p.lb, p.ub
             labels.extend(p.labels)
-        for i, rows in enumerate(self._contact_rows):
-            if rows is None:
-                continue
-            C = np.zeros((rows.F.shape[0], nx))
-            C[:, self._slices[i]] = rows.F
-            Cs.append(C)
-            lbs.append(rows.lo)
-            ubs.append(rows.hi)
+            r0 = r1
+        for i, rows in active:
+            r1 = r0 + rows.F.shape[0]
+            C[r0:r1] = 0.0
+            C[r0:r1, self._slices[i]] = rows.F
+            lb[r0:r1], ub[r0:r1] = rows.lo, rows.hi
             labels.extend(rows.labels)
-        if not Cs:
-            return np.zeros((0, nx)), np.zeros(0), np.zeros(0), []
-        return np.vstack(Cs), np.concatenate(lbs), np.concatenate(ubs), labels
+            r0 = r1
+        # (copies: the caller filters and clips these rows)
+        return C.copy(), lb.copy(), ub.copy(), labels
 
     def _torque(self, x: np.ndarray, tau_ext: np.ndarray) -> np.ndarray:
         """``tau_a = M qdd + eta - tau_ext - J_c^T f`` (zero on a floating base's rows, which
@@ -849,6 +862,21 @@ class CascadeQP(Controller):
     ) -> tuple[np.ndarray, list[LevelReport]]:
         """The cascade without inequalities, in the compiled kernel (exact; SVD rank rule)."""
         ws = self._ws
+        if self._contact_level:  # many variables (qdd and forces): the null-space basis form
+            free = lexicographic_ls_basis(
+                B,
+                c,
+                breaks,
+                self.rank_rtol,
+                ws["x"],
+                ws["rank"],
+                ws["freedom"],
+                *(self.damping or (0.0, 0.0)),
+            )
+            qdd = ws["x"].copy()
+            res = B @ qdd - c
+            norms = [fro(res[breaks[k] : breaks[k + 1]]) for k in range(len(self._names))]
+            return qdd, self._kernel_reports(ws["rank"], ws["freedom"], [*norms, fro(qdd)], free)
         free = lexicographic_ls(
             B,
             c,

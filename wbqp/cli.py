@@ -90,9 +90,61 @@ def _table(logs: dict, nearest: np.ndarray) -> str:
     return "\n".join(lines)
 
 
+def cmd_demo_humanoid(args: argparse.Namespace) -> int:
+    """``wbqp demo humanoid``: the whole-body scenario (standing, a push, a reach)."""
+    from .scenarios import humanoid
+    from .viewer import Viewer
+
+    sc = humanoid(duration=args.duration, solver=args.solver)
+    html = args.html if args.html != Path("out/regrasp.html") else Path("out/humanoid.html")
+    hands = ["left_hand", "right_hand"]
+    if args.headless:
+        log = sc.run(progress=True)
+        with Viewer(sc.robot) as viewer:
+            viewer.draw_ground()
+            viewer.draw_targets(sc.stack.tasks)
+            viewer.draw_trails(log, hands)
+            out = viewer.export_html(log, html)
+        print(f"wrote {out}")
+        print(_humanoid_summary(sc, log))
+        return 0
+    _live(
+        sc.robot,
+        sc.stack.tasks,
+        lambda push: sc.run(progress=True, observer=push, realtime=True),
+        ground=True,
+    )
+    return 0
+
+
+def _humanoid_summary(sc, log) -> str:  # type: ignore[no-untyped-def]
+    """Balance and hand errors of a humanoid run, as a few lines of text."""
+    from .model_state import ModelState
+
+    state = ModelState(sc.robot)
+    com_xy = []
+    for q in log.q:
+        state.update(q, np.zeros(sc.robot.nv))
+        com_xy.append(state.com().pose.translation[:2].copy())
+    com_xy = np.array(com_xy)
+    left = sc.tasks["left_hand"]
+    state.update(log.q[-1], log.v[-1])
+    reach = float(
+        np.linalg.norm(state.frame("left_hand").pose.translation - left.target.translation)
+    )
+    lines = [
+        f"centre of mass: moved at most {1e3 * np.abs(com_xy - com_xy[0]).max():.1f} mm "
+        "horizontally",
+        f"left hand: {1e3 * reach:.1f} mm from its reach target at the end",
+    ]
+    return "\n".join(lines)
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from .viewer import Viewer
 
+    if args.scenario == "humanoid":
+        return cmd_demo_humanoid(args)
     sc = regrasp(
         args.law, W2=_W2[args.W2], duration=args.duration, contact=args.contact, solver=args.solver
     )
@@ -140,12 +192,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def _live(robot, tasks, simulate) -> None:  # type: ignore[no-untyped-def]
+def _live(robot, tasks, simulate, ground: bool = False) -> None:  # type: ignore[no-untyped-def]
     """Play a simulation in meshcat in real time, then keep serving until Ctrl-C."""
     from .viewer import LivePlayer, Viewer
 
     viewer = Viewer(robot)
     print(f"meshcat viewer: {viewer.url}  (Ctrl-C to stop)", flush=True)
+    if ground:
+        viewer.draw_ground()
     viewer.draw_targets(tasks)
     player = LivePlayer(viewer)
     try:
@@ -306,10 +360,12 @@ def build_parser() -> argparse.ArgumentParser:
     demo = sub.add_parser(
         "demo",
         help="run a scenario in meshcat",
-        description="Run the paper's regrasp scenario live in meshcat (prints the URL, plays in "
-        "real time, keeps serving until Ctrl-C), or headless: write an HTML replay and a plot.",
+        description="Run the paper's regrasp scenario, or the humanoid standing on both feet "
+        "(a push on one hand, a reach with the other), live in meshcat (prints the URL, plays "
+        "in real time, keeps serving until Ctrl-C), or headless: write an HTML replay (and, "
+        "for regrasp, a plot).",
     )
-    demo.add_argument("scenario", choices=["regrasp"], help="the scenario to run")
+    demo.add_argument("scenario", choices=["regrasp", "humanoid"], help="the scenario to run")
     demo.add_argument(
         "--law", choices=CONTROLLERS, default="cascade", help="the controller (default: cascade)"
     )

@@ -61,6 +61,8 @@ class Robot:
         if urdf_path is not None and not isinstance(urdf_path, (str, Path)):
             raise ModelError(f"urdf_path must be a path (str or Path) or None; got {urdf_path!r}")
         self.urdf_path = Path(urdf_path) if urdf_path is not None else None
+        #: folders where the URDF's ``package://`` meshes are found (the viewer's search path)
+        self.package_dirs: list[str] = []
         self.frames: list[str] = [f.name for f in model.frames]
         self._frame_ids: dict[str, int] = {}
         for i, frame in enumerate(model.frames):

@@ -54,8 +54,9 @@ class Viewer:
 
         self.robot = robot
         urdf = str(robot.urdf_path)
-        visual = pin.buildGeomFromUrdf(robot.model, urdf, pin.GeometryType.VISUAL)
-        collision = pin.buildGeomFromUrdf(robot.model, urdf, pin.GeometryType.COLLISION)
+        kw = {"package_dirs": list(robot.package_dirs)} if robot.package_dirs else {}
+        visual = pin.buildGeomFromUrdf(robot.model, urdf, pin.GeometryType.VISUAL, **kw)
+        collision = pin.buildGeomFromUrdf(robot.model, urdf, pin.GeometryType.COLLISION, **kw)
         self.meshcat = meshcat.Visualizer(zmq_url=zmq_url)
         self._viz = MeshcatVisualizer(robot.model, collision, visual)
         self._viz.initViewer(viewer=self.meshcat)
@@ -117,6 +118,15 @@ class Viewer:
         q = np.asarray(q, dtype=float)
         for node, T in zip(self._nodes, self._transforms(q), strict=True):
             self.meshcat[node].set_transform(T)
+
+    def draw_ground(self, size: float = 3.0) -> None:
+        """A grey slab whose top face is the plane ``z = 0`` (the simulated ground)."""
+        _, g, _ = _meshcat()
+        node = self.meshcat["ground"]
+        node.set_object(
+            g.Box([size, size, 0.02]), g.MeshLambertMaterial(color=0x9A9A9A, opacity=0.9)
+        )
+        node.set_transform(pin.SE3(np.eye(3), np.array([0.0, 0.0, -0.01])).homogeneous)
 
     def draw_targets(self, tasks: Iterable[Task], *, scale: float = 0.05) -> None:
         """A triad at each pose or orientation target, a sphere at each position target."""

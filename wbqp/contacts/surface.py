@@ -91,6 +91,10 @@ class SurfaceContact(RigidContact):
         self._U = wrench_cone(self.half_length, self.half_width, self.mu)
         self._labels = [f"{self.name}: {n}" for n in _CONE_NAMES] + [f"{self.name}: normal force"]
         self._fid = -1
+        # the force rows' buffers, refilled every tick (only the frame's rotation changes them)
+        self._F = np.zeros((17, 6))
+        self._lo = np.full(17, -np.inf)
+        self._hi = np.zeros(17)
 
     def bind(self, robot) -> None:  # type: ignore[no-untyped-def]
         self._fid = robot.frame_id(self.frame)
@@ -99,13 +103,11 @@ class SurfaceContact(RigidContact):
         fq = state.frame(self.frame)
         R = fq.pose.rotation
         # wrench in the contact frame = blockdiag(R^T, R^T) w_world
-        F = np.empty((17, 6))
-        F[:16, :3] = self._U[:, :3] @ R.T
-        F[:16, 3:] = self._U[:, 3:] @ R.T
+        F = self._F
+        np.matmul(self._U[:, :3], R.T, out=F[:16, :3])
+        np.matmul(self._U[:, 3:], R.T, out=F[:16, 3:])
         F[16, :3] = R[:, 2]  # the normal force
-        F[16, 3:] = 0.0
-        lo = np.full(17, -np.inf)
-        hi = np.zeros(17)
+        lo, hi = self._lo, self._hi
         lo[16], hi[16] = self.f_min, self.normal_upper()
         return ContactRows(
             J=fq.J_world,
