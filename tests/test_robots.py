@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 from conftest import random_robot
 from hypothesis import given
 from hypothesis import strategies as st
@@ -96,3 +97,36 @@ def test_robot_wrapper_on_a_pinocchio_model():
     c = wbqp.CascadeQP(wheel, wbqp.Stack(post))
     c.compute([1.0, 0.0], [0.0])
     np.testing.assert_allclose(c.last.qdd, [2.0 * 0.3], rtol=1e-9)
+
+
+def test_talos_loads_from_example_robot_data_or_says_how_to_get_it():
+    """With the optional example-robot-data package, ``load("talos")`` builds PAL's Talos on a
+    floating base in its half-sitting configuration, and the whole-body cascade holds it on
+    both feet (the normal forces carry its weight); without it, a ModelError names the extra.
+    (CI runs without the extra: there the second branch is what is checked.)"""
+    import importlib.util
+
+    if importlib.util.find_spec("example_robot_data") is None:
+        with pytest.raises(wbqp.ModelError, match="example-robot-data"):
+            wbqp.robots.load("talos")
+        assert "talos" not in wbqp.robots.available()
+        return
+    talos = wbqp.robots.load("talos")
+    assert talos.floating_base and talos.nq == talos.nv + 1
+    assert "talos" in wbqp.robots.available()
+    feet = [wbqp.SurfaceContact(f"{s}_sole_link", 0.1, 0.05) for s in ("left", "right")]
+    stack = wbqp.Stack(wbqp.CenterOfMass(K=100, B=20), wbqp.JointImpedance(K=10, B=2))
+    c = wbqp.CascadeQP(talos, stack, contacts=feet)
+    c.compute(talos.q0, np.zeros(talos.nv))
+    mass = sum(i.mass for i in talos.model.inertias)
+    fz = sum(f[2] for f in c.last.forces.values())
+    assert fz == pytest.approx(mass * 9.81, rel=1e-6)
+
+
+def test_without_example_robot_data_talos_is_a_clear_error(monkeypatch):
+    monkeypatch.setattr(wbqp.robots, "_example_robots_dir", lambda: None)
+    with pytest.raises(wbqp.ModelError, match=r"wbqp\[examples\]"):
+        wbqp.robots.load("talos")
+    with pytest.raises(wbqp.ModelError, match="example-robot-data"):
+        wbqp.robots.load("no_such_robot")
+    assert wbqp.robots.available() == sorted(wbqp.robots._dirs())

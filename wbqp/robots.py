@@ -85,7 +85,7 @@ def _load_example(name: str, folder: Path) -> Robot:
             f"example-robot-data {name!r}: no {reference!r} configuration: {exc}"
         ) from None
     robot.q0 = q0
-    robot.package_dirs = [str(folder.parent), str(folder)]
+    robot.package_dirs = [str(folder.parent.parent), str(folder.parent), str(folder)]
     return robot
 
 
