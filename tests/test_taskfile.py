@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +16,7 @@ from hypothesis import strategies as st
 
 import wbqp
 from wbqp import taskfile
+from wbqp.sim import PlaneContact, SphereContact
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,7 +42,8 @@ def test_every_shipped_file_loads_and_runs(name):
     assert np.all(np.isfinite(log.tau))
     for c in sf.constraints:
         if isinstance(c, wbqp.TorqueLimits):  # the cascade holds the file's torque limits
-            assert np.all(np.abs(log.tau) <= c.tau_max * (1 + 1e-6) + 1e-9)
+            tau = log.tau[:, c.dofs]  # (a floating base's coordinates have no actuator)
+            assert np.all(np.abs(tau) <= c.tau_max * (1 + 1e-6) + 1e-9)
 
 
 def test_tight_limits_file_is_the_scenarios_tight_limits():
@@ -259,3 +263,523 @@ def test_a_stack_without_a_urdf_cannot_be_written(arm):
     robot = wbqp.Robot(arm.model, name="in-memory")
     with pytest.raises(wbqp.TaskFileError, match="URDF"):
         wbqp.dump_stack(robot, wbqp.Stack(wbqp.JointImpedance(K=1.0)))
+
+
+# ------------------------------------------------------------------------------ whole body
+def test_humanoid_file_gives_the_scenarios_trajectory():
+    sf = wbqp.load_stack(ROOT / "tasks" / "humanoid.toml")
+    assert sf.robot.floating_base and sf.solver == "daqp" and sf.substeps == 10
+    assert [c.name for c in sf.contacts] == ["left_sole", "right_sole"]
+    assert len(sf.ground) == 8 and len(sf.pushes) == 1 and sf.events[0].ramp_ticks == 300
+    a = sf.run("cascade", duration=1.5, progress=False)
+    b = wbqp.scenarios.humanoid(duration=1.5).run(progress=False)
+    assert a.q.shape == b.q.shape
+    assert np.abs(a.q - b.q).max() < 1e-9
+    assert np.abs(a.tau - b.tau).max() < 1e-6
+
+
+def test_the_humanoid_file_dumps_and_reads_back_the_same(tmp_path):
+    sf = wbqp.load_stack("humanoid")
+    text = sf.dump(tmp_path / "humanoid.toml")
+    back = wbqp.load_stack(tmp_path / "humanoid.toml")
+    assert np.array_equal(back.q0, sf.q0)  # the base offset, written out as q
+    assert (back.substeps, back.solver, back.dt) == (sf.substeps, sf.solver, sf.dt)
+    for x, y in zip(back.ground, sf.ground, strict=True):
+        assert x.frame == y.frame and np.array_equal(x.point, y.point)
+        assert np.allclose(x.normal, y.normal, atol=1e-15)
+        assert (x.stiffness, x.damping, x.friction, x.slip_speed) == (
+            y.stiffness,
+            y.damping,
+            y.friction,
+            y.slip_speed,
+        )
+    assert [(p.frame, list(p.force), p.t_start, p.t_end) for p in back.pushes] == [
+        ("right_hand", [0.0, -20.0, 0.0], 1.0, 1.5)
+    ]
+    assert [(e.t, e.task, e.ramp_ticks) for e in back.events] == [(0.5, "left_hand:position", 300)]
+    assert np.array_equal(back.events[0].target, sf.events[0].target)
+    assert_same_document(tomllib.loads(back.dump()), tomllib.loads(text))
+    a = sf.run(duration=0.2, progress=False)
+    b = back.run(duration=0.2, progress=False)
+    assert np.abs(a.q - b.q).max() < 1e-12
+
+
+def wholebody_python_stack(rng: np.random.Generator, robot: wbqp.Robot):
+    """A whole-body setup with every new file piece: both contact types, the three
+    whole-body tasks, ground planes, pushes and a ramped event."""
+    left = wbqp.SurfaceContact("left_sole", 0.11, 0.06, mu=rng.uniform(0.5, 1), kd=2.0)
+    right = wbqp.PointContact(
+        "right_sole", mu=0.8, normal=[0.0, 0.1, 1.0], f_min=1.0, f_max=900.0, name="right point"
+    )
+    com = wbqp.CenterOfMass(
+        K=rng.uniform(50, 150, 3), B=30.0, W=random_spd(rng, 3, 5.0), target=[0.0, 0.0, 0.85]
+    )
+    base = wbqp.BaseOrientation(K=50.0, B=10.0, target=pin.exp3(0.05 * rng.standard_normal(3)))
+    hand = wbqp.CartesianImpedance(
+        "right_hand",
+        K=[300.0] * 3 + [5.0] * 3,
+        B=[40.0] * 3 + [0.5] * 3,
+        target=pin.SE3(pin.exp3(rng.standard_normal(3)), np.array([0.2, -0.2, 0.9])),
+    )
+    forces = wbqp.ContactForces(
+        [left, right], W=rng.uniform(0.5, 2.0, 9), target=rng.uniform(-5, 5, 9), name="share"
+    )
+    posture = wbqp.JointImpedance(K=5.0, B=1.0, target=robot.q0)
+    stack = wbqp.Stack([com, base], hand, [forces, posture])
+    constraints = [
+        wbqp.TorqueLimits(robot),
+        wbqp.JointPositionLimits(robot, dt=1e-3, max_deceleration=30.0),
+    ]
+    corners = [f"left_sole_{c}" for c in ("front_left", "front_right", "back_right", "back_left")]
+    ground = [
+        PlaneContact(f, [0, 0, 0], [0, 0, 1], stiffness=4e4, damping=800.0, friction=0.9)
+        for f in corners
+    ] + [PlaneContact("right_sole", [0, 0, 0.01], [0, 0.1, 1], stiffness=1e4, slip_speed=0.05)]
+    pushes = [
+        taskfile.Push("right_hand", [0.0, -20.0, 0.0], 1.0, 1.5),
+        taskfile.Push("pelvis", [5.0, 0.0, 1.0], 0.2),
+    ]
+    events = [
+        taskfile.TargetEvent(0.5, "right_hand:pose", hand.target, ramp_ticks=100),
+        taskfile.TargetEvent(0.7, "com", [0.01, 0.0, 0.84]),
+    ]
+    return stack, constraints, [left, right], ground, pushes, events
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_whole_body_stack_round_trips_through_a_file(humanoid, tmp_path, seed):
+    rng = np.random.default_rng(seed)
+    robot = humanoid
+    stack, constraints, contacts, ground, pushes, events = wholebody_python_stack(rng, robot)
+    q0 = robot.q0.copy()
+    q0[2] -= 0.002
+    settings = {"dt": 1e-3, "duration": 2.0, "solver": "daqp", "substeps": 10}
+    path = tmp_path / "wb.toml"
+    kw = dict(settings=settings, q0=q0, events=events, ground=ground, pushes=pushes)
+    text = wbqp.dump_stack(robot, stack, constraints, path=path, contacts=contacts, **kw)
+    sf = wbqp.load_stack(path)
+    assert (sf.substeps, sf.solver) == (10, "daqp") and np.array_equal(sf.q0, q0)
+    assert [type(c).__name__ for c in sf.contacts] == ["SurfaceContact", "PointContact"]
+    a_left, a_right = contacts
+    b_left, b_right = sf.contacts
+    assert (b_left.half_length, b_left.half_width, b_left.mu, b_left.kd) == (
+        a_left.half_length,
+        a_left.half_width,
+        a_left.mu,
+        a_left.kd,
+    )
+    assert b_right.name == "right point" and (b_right.f_min, b_right.f_max) == (1.0, 900.0)
+    assert np.allclose(b_right.normal, a_right.normal, atol=1e-15)
+    assert [g.frame for g in sf.ground] == [g.frame for g in ground]
+    assert [g.stiffness for g in sf.ground] == [g.stiffness for g in ground]
+    assert [(p.frame, p.t_start, p.t_end) for p in sf.pushes] == [
+        ("right_hand", 1.0, 1.5),
+        ("pelvis", 0.2, np.inf),
+    ]
+    assert [(e.task, e.ramp_ticks) for e in sf.events] == [("right_hand:pose", 100), ("com", 0)]
+    share = sf.task("share")
+    assert isinstance(share, wbqp.ContactForces) and share.contacts == sf.contacts
+    # written again, the same document
+    again = wbqp.dump_stack(
+        sf.robot, sf.stack, sf.constraints, path=path, contacts=sf.contacts, **kw
+    )
+    assert_same_document(tomllib.loads(again), tomllib.loads(text))
+    # the same controller: equal torques at random states
+    a = wbqp.CascadeQP(robot, stack, constraints, solver="daqp", contacts=contacts)
+    b = sf.controller("cascade")
+    compared = 0
+    for _ in range(3):
+        q = pin.integrate(robot.model, q0, 0.03 * rng.standard_normal(robot.nv))
+        v = 0.1 * rng.standard_normal(robot.nv)
+        try:
+            ta = a.compute(q, v)
+        except wbqp.WBQPError as exc:  # the same error from the file's copy
+            with pytest.raises(type(exc)):
+                b.compute(q, v)
+            continue
+        assert np.abs(ta - b.compute(q, v)).max() <= 1e-6 * (1 + np.abs(ta).max())
+        compared += 1
+    assert compared
+
+
+@pytest.fixture(scope="module")
+def humanoid():
+    return wbqp.robots.load("humanoid")
+
+
+def test_dump_refuses_a_contact_forces_task_without_its_contacts(humanoid):
+    left = wbqp.SurfaceContact("left_sole", 0.11, 0.06)
+    stack = wbqp.Stack(wbqp.CenterOfMass(K=1.0, B=1.0), wbqp.ContactForces([left]))
+    with pytest.raises(wbqp.TaskFileError, match="not in contacts"):
+        wbqp.dump_stack(humanoid, stack)
+    with pytest.raises(wbqp.TaskFileError, match="no task-file form"):
+        wbqp.dump_stack(humanoid, stack, ground=[SphereContact("left_sole", [0, 0, 0], 0.1)])
+    with pytest.raises(wbqp.TaskFileError, match="t_end"):
+        wbqp.dump_stack(
+            humanoid, stack, contacts=[left], pushes=[taskfile.Push("pelvis", [1, 0, 0], 2, 1)]
+        )
+    text = wbqp.dump_stack(humanoid, stack, contacts=[left])
+    assert wbqp.loads_stack(text).task("contact forces").contacts[0].frame == "left_sole"
+
+
+def test_a_urdf_robot_may_say_floating_base(tmp_path):
+    shutil.copy(wbqp.robots.path("humanoid") / "humanoid.urdf", tmp_path / "body.urdf")
+    fixed = GOOD_WHOLE_TASKS.format(robot='urdf = "body.urdf"')
+    sf = wbqp.load_stack(write(tmp_path, fixed, "fixed.toml"))
+    assert not sf.robot.floating_base and sf.robot.nv == 24  # the URDF alone: a fixed base
+    floating = GOOD_WHOLE_TASKS.format(robot='urdf = "body.urdf"\nfloating_base = true')
+    sf = wbqp.load_stack(write(tmp_path, floating, "floating.toml"))
+    assert sf.robot.floating_base and sf.robot.nv == 30
+    text = sf.dump(tmp_path / "again.toml")
+    assert 'urdf = "body.urdf"\nfloating_base = true' in text
+    assert wbqp.load_stack(tmp_path / "again.toml").robot.floating_base
+    # the shipped model's own URDF: by name when the base matches, else by its path
+    urdf = wbqp.robots.path("humanoid") / "humanoid.urdf"
+    as_shipped = wbqp.Robot.from_urdf(urdf, name="humanoid", floating_base=True)
+    stack = wbqp.Stack(wbqp.JointImpedance(K=1.0))
+    assert 'name = "humanoid"' in wbqp.dump_stack(as_shipped, stack)
+    fixed_base = wbqp.Robot.from_urdf(urdf, name="humanoid")
+    text = wbqp.dump_stack(fixed_base, stack, path=tmp_path / "fixed_again.toml")
+    assert "urdf = " in text and "floating_base" not in text
+    assert not wbqp.load_stack(tmp_path / "fixed_again.toml").robot.floating_base
+
+
+# The task levels of WHOLE, for a robot of any base (the soles' frames, the centre of mass).
+GOOD_WHOLE_TASKS = """
+[robot]
+{robot}
+
+[[contacts]]
+type = "surface"
+frame = "left_sole"
+half_length = 0.11
+half_width = 0.06
+
+[[levels]]
+[[levels.tasks]]
+type = "com"
+K = 100.0
+B = 20.0
+
+[[levels]]
+[[levels.tasks]]
+type = "contact_forces"
+contacts = ["left_sole"]
+"""
+
+WHOLE = """
+[robot]
+name = "humanoid"
+
+[settings]
+substeps = 10
+
+[initial]
+base_offset = [0.0, 0.0, -0.002]
+
+[[contacts]]
+type = "surface"
+frame = "left_sole"
+half_length = 0.11
+half_width = 0.06
+
+[[contacts]]
+type = "point"
+frame = "right_sole"
+name = "right"
+
+[[levels]]
+[[levels.tasks]]
+type = "com"
+K = 100.0
+B = 20.0
+[[levels.tasks]]
+type = "base_orientation"
+K = 50.0
+B = 10.0
+
+[[levels]]
+[[levels.tasks]]
+type = "contact_forces"
+contacts = ["left_sole", "right"]
+
+[[events]]
+t = 0.5
+task = "com"
+target = [0.0, 0.0, 0.8]
+ramp_ticks = 100
+
+[[sim.ground]]
+frames = ["left_sole_front_left", "left_sole_back_left"]
+stiffness = 4e4
+
+[[sim.push]]
+frame = "right_hand"
+force = [0.0, -20.0, 0.0]
+t_start = 1.0
+t_end = 1.5
+"""
+
+
+def line_of(text: str, needle: str) -> int:
+    """The 1-based line where ``needle`` (which may span lines) first starts in ``text``."""
+    return text[: text.index(needle)].count("\n") + 1
+
+
+def test_the_whole_body_file_loads(tmp_path):
+    sf = wbqp.load_stack(write(tmp_path, WHOLE))
+    assert [c.name for c in sf.contacts] == ["left_sole", "right"]
+    assert [type(t).__name__ for t in sf.stack.tasks] == [
+        "CenterOfMass",
+        "BaseOrientation",
+        "ContactForces",
+    ]
+    assert sf.stack.tasks[1].frame == "pelvis"  # the root body of the floating base
+    assert sf.q0[2] == sf.robot.q0[2] - 0.002 and sf.substeps == 10
+    assert [g.frame for g in sf.ground] == ["left_sole_front_left", "left_sole_back_left"]
+    assert sf.ground[0].stiffness == 4e4 and sf.ground[0].damping == 20.0  # the defaults
+    assert sf.pushes == [taskfile.Push("right_hand", sf.pushes[0].force, 1.0, 1.5)]
+    assert list(sf.pushes[0].force) == [0.0, -20.0, 0.0]
+    ctrl = sf.controller()
+    assert isinstance(ctrl, wbqp.CascadeQP) and ctrl.contacts == sf.contacts
+    with pytest.raises(wbqp.TaskFileError, match="take no contacts"):
+        sf.controller("platt")
+
+
+def test_pushes_act_in_their_interval_and_add_up():
+    pushes = taskfile._Pushes(
+        [taskfile.Push("a", [1.0, 0, 0], 0.0, 1.0), taskfile.Push("a", [0, 2.0, 0], 0.5)]
+    )
+    assert np.array_equal(pushes(0.2, None, None)["a"], [1, 0, 0, 0, 0, 0])
+    assert np.array_equal(pushes(0.5, None, None)["a"], [1, 2, 0, 0, 0, 0])
+    assert np.array_equal(pushes(1.0, None, None)["a"], [0, 2, 0, 0, 0, 0])  # t_end excluded
+    assert pushes(0.1, None, None)["a"] is not pushes(0.1, None, None)["a"]
+
+
+# (replace this, with that) in WHOLE -> the key of the error, the line's text, words of the message
+WHOLE_ERRORS = {
+    "unknown contact type": (
+        ('type = "point"', 'type = "line"'),
+        "contacts[2].type",
+        'type = "line"',
+        ["'line'", "surface, point"],
+    ),
+    "contact on an unknown frame": (
+        ('frame = "left_sole"\nhalf_length', 'frame = "left_paw"\nhalf_length'),
+        "contacts[1].frame",
+        'frame = "left_paw"',
+        ["left_paw", "right_sole"],
+    ),
+    "contact_forces naming an unknown contact": (
+        ('["left_sole", "right"]', '["left_sole", "right_sole"]'),
+        "levels[2].tasks[1].contacts",
+        'contacts = ["left_sole", "right_sole"]',
+        ["'right_sole'", "'left_sole', 'right'"],
+    ),
+    "contact_forces naming no contact": (
+        ('["left_sole", "right"]', "[]"),
+        "levels[2].tasks[1].contacts",
+        "contacts = []",
+        ["non-empty list"],
+    ),
+    "contact_forces naming a contact twice": (
+        ('["left_sole", "right"]', '["right", "right"]'),
+        "levels[2].tasks[1].contacts",
+        'contacts = ["right", "right"]',
+        ["twice"],
+    ),
+    "contact_forces with a weight of the wrong size": (
+        ('["left_sole", "right"]', '["left_sole", "right"]\nW = [1.0, 2.0]'),
+        "levels[2].tasks[1]",
+        '[[levels.tasks]]\ntype = "contact_forces"',
+        ["W"],
+    ),
+    "negative mu": (
+        ("half_width = 0.06\n", "half_width = 0.06\nmu = -0.5\n"),
+        "contacts[1].mu",
+        "mu = -0.5",
+        ["positive"],
+    ),
+    "zero half width": (
+        ("half_width = 0.06\n", "half_width = 0.0\n"),
+        "contacts[1].half_width",
+        "half_width = 0.0",
+        ["positive"],
+    ),
+    "surface contact without its size": (
+        ("half_width = 0.06\n", ""),
+        "contacts[1].half_width",
+        "[[contacts]]",
+        ["missing", "half_length, half_width"],
+    ),
+    "f_max below f_min": (
+        ('name = "right"\n', 'name = "right"\nf_min = 10.0\nf_max = 5.0\n'),
+        "contacts[2].f_max",
+        "f_max = 5.0",
+        ["f_max > f_min"],
+    ),
+    "a zero point-contact normal": (
+        ('name = "right"\n', 'name = "right"\nnormal = [0, 0, 0]\n'),
+        "contacts[2].normal",
+        "normal = [0, 0, 0]",
+        ["non-zero"],
+    ),
+    "an unknown contact key": (
+        ('name = "right"\n', 'name = "right"\nhalf_length = 0.1\n'),
+        "contacts[2].half_length",
+        "half_length = 0.1\n",
+        ["allowed here", "normal"],
+    ),
+    "two contacts of one name": (
+        ('name = "right"\n', 'name = "left_sole"\n'),
+        "contacts[2].name",
+        'name = "left_sole"',
+        ["two contacts", "'left_sole'"],
+    ),
+    "floating_base not a bool": (
+        ('name = "humanoid"\n', 'name = "humanoid"\nfloating_base = "yes"\n'),
+        "robot.floating_base",
+        "floating_base",
+        ["true", "'yes'"],
+    ),
+    "floating_base against the shipped model": (
+        ('name = "humanoid"\n', 'name = "humanoid"\nfloating_base = false\n'),
+        "robot.floating_base",
+        "floating_base",
+        ["floating_base = true", "leave the key out"],
+    ),
+    "substeps not a whole number": (
+        ("substeps = 10", "substeps = 2.5"),
+        "settings.substeps",
+        "substeps = 2.5",
+        ["integer >= 1"],
+    ),
+    "zero substeps": (
+        ("substeps = 10", "substeps = 0"),
+        "settings.substeps",
+        "substeps = 0",
+        ["integer >= 1"],
+    ),
+    "a base offset of two numbers": (
+        ("base_offset = [0.0, 0.0, -0.002]", "base_offset = [0.0, -0.002]"),
+        "initial.base_offset",
+        "base_offset",
+        ["3 finite numbers"],
+    ),
+    "a non-unit base quaternion": (
+        ("base_offset = [0.0, 0.0, -0.002]", "q = [" + ", ".join(["0.4"] * 31) + "]"),
+        "initial.q",
+        "q = [",
+        ["quaternion", "unit norm"],
+    ),
+    "a push with t_end < t_start": (
+        ("t_end = 1.5", "t_end = 0.5"),
+        "sim.push[1].t_end",
+        "t_end = 0.5",
+        ["t_end > t_start"],
+    ),
+    "a push on an unknown frame": (
+        ('frame = "right_hand"', 'frame = "right_paw"'),
+        "sim.push[1].frame",
+        'frame = "right_paw"',
+        ["right_paw", "right_hand"],
+    ),
+    "a push without a force": (
+        ("force = [0.0, -20.0, 0.0]\n", ""),
+        "sim.push[1].force",
+        "[[sim.push]]",
+        ["missing"],
+    ),
+    "a push of two numbers": (
+        ("force = [0.0, -20.0, 0.0]", "force = [0.0, -20.0]"),
+        "sim.push[1].force",
+        "force = [0.0, -20.0]",
+        ["3 finite numbers"],
+    ),
+    "ground under an unknown frame": (
+        ('"left_sole_back_left"]', '"left_heel"]'),
+        "sim.ground[1].frames",
+        'frames = ["left_sole_front_left", "left_heel"]',
+        ["left_heel", "left_sole_back_left"],
+    ),
+    "ground with frame and frames": (
+        ("stiffness = 4e4", 'stiffness = 4e4\nframe = "left_sole"'),
+        "sim.ground[1]",
+        "[[sim.ground]]",
+        ["exactly one of frame"],
+    ),
+    "a negative ground stiffness": (
+        ("stiffness = 4e4", "stiffness = -4e4"),
+        "sim.ground[1].stiffness",
+        "stiffness = -4e4",
+        ["non-negative"],
+    ),
+    "a zero slip speed": (
+        ("stiffness = 4e4", "stiffness = 4e4\nslip_speed = 0.0"),
+        "sim.ground[1].slip_speed",
+        "slip_speed = 0.0",
+        ["positive"],
+    ),
+    "an unknown ground key": (
+        ("stiffness = 4e4", "stiffness = 4e4\nradius = 0.1"),
+        "sim.ground[1].radius",
+        "radius = 0.1",
+        ["allowed here", "slip_speed"],
+    ),
+    "a negative ramp": (
+        ("ramp_ticks = 100", "ramp_ticks = -1"),
+        "events[1].ramp_ticks",
+        "ramp_ticks = -1",
+        ["integer >= 0"],
+    ),
+    "an event on contact forces": (
+        ('task = "com"', 'task = "contact forces"'),
+        "events[1].task",
+        'task = "contact forces"',
+        ["contact_forces"],
+    ),
+    "an unknown task type": (
+        ('type = "com"', 'type = "centroid"'),
+        "levels[1].tasks[1].type",
+        'type = "centroid"',
+        ["com, base_orientation, contact_forces"],
+    ),
+    "a base orientation on an unknown frame": (
+        ("K = 50.0\n", 'K = 50.0\nframe = "nowhere"\n'),
+        "levels[1].tasks[2].frame",
+        'frame = "nowhere"',
+        ["nowhere", "pelvis"],
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(WHOLE_ERRORS))
+def test_whole_body_keys_bad_values(tmp_path, case):
+    (old, new), key, line, words = WHOLE_ERRORS[case]
+    assert old in WHOLE
+    text = WHOLE.replace(old, new, 1)
+    err = load_error(tmp_path, text)
+    assert err.key == key, str(err)
+    assert err.line == line_of(text, line), str(err)
+    assert f"line {err.line}" in str(err) and key in str(err)
+    for w in words:
+        assert w in str(err), str(err)
+
+
+def test_fixed_base_robots_refuse_the_floating_base_keys(tmp_path):
+    err = load_error(tmp_path, GOOD + "\n[initial]\nbase_offset = [0.0, 0.0, 0.1]\n")
+    assert err.key == "initial.base_offset" and "fixed base" in str(err)
+    bad = GOOD.replace('type = "joint"', 'type = "base_orientation"')
+    err = load_error(tmp_path, bad)
+    assert err.key == "levels[2].tasks[1]" and "fixed base" in str(err) and err.line == 13
+
+
+def test_the_whole_body_example_of_the_reference_page_loads():
+    page = (ROOT / "docs" / "reference" / "task_files.md").read_text()
+    blocks = [b for b in re.findall(r"```toml\n(.*?)```", page, flags=re.S) if "[[contacts]]" in b]
+    assert len(blocks) == 1
+    sf = wbqp.loads_stack(blocks[0])
+    assert sf.contacts and sf.robot.floating_base and sf.pushes and sf.ground
+    # the page's example is the shipped file without its comments
+    shipped = (ROOT / "tasks" / "humanoid.toml").read_text()
+    assert tomllib.loads(blocks[0]) == tomllib.loads(shipped)

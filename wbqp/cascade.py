@@ -730,7 +730,7 @@ class CascadeQP(Controller):
             found, offset = [], 0
             for task in level.tasks:
                 if isinstance(task, ContactForces):
-                    cols = []
+                    cols: list[int] = []
                     for contact in task.contacts:
                         if id(contact) not in by_id:
                             raise InvalidStackError(
@@ -739,7 +739,7 @@ class CascadeQP(Controller):
                             )
                         sl = by_id[id(contact)]
                         cols.extend(range(sl.start, sl.stop))
-                    found.append((offset, np.array(cols, dtype=int)))
+                    found.append((offset, np.asarray(cols, dtype=np.int64)))
                 offset += task.dim
             self._force_tasks.append(found)
         if contacts:

@@ -122,11 +122,11 @@ def _humanoid_summary(sc, log) -> str:  # type: ignore[no-untyped-def]
     from .model_state import ModelState
 
     state = ModelState(sc.robot)
-    com_xy = []
+    points = []
     for q in log.q:
         state.update(q, np.zeros(sc.robot.nv))
-        com_xy.append(state.com().pose.translation[:2].copy())
-    com_xy = np.array(com_xy)
+        points.append(state.com().pose.translation[:2].copy())
+    com_xy = np.array(points)
     left = sc.tasks["left_hand"]
     state.update(log.q[-1], log.v[-1])
     reach = float(
@@ -223,9 +223,9 @@ def _summary(sf, logs: dict) -> str:  # type: ignore[no-untyped-def]
     from .constraints import TorqueLimits
 
     tasks = [t for t in sf.stack.tasks if t.frames]
-    limit = next((c.tau_max for c in sf.constraints if isinstance(c, TorqueLimits)), None)
-    if limit is None:
-        limit = sf.robot.effort_limit
+    torque = next((c for c in sf.constraints if isinstance(c, TorqueLimits)), None)
+    dofs = sf.robot.actuated  # (a floating base's six coordinates have no torque)
+    limit = sf.robot.effort_limit[dofs] if torque is None else torque.tau_max
     cols: list[tuple[str, str]] = []  # (task name, "pos" | "rot")
     for t in tasks:
         axes = getattr(t, "axes", "pose")
@@ -252,9 +252,9 @@ def _summary(sf, logs: dict) -> str:  # type: ignore[no-untyped-def]
             else:
                 rot = e[3:] if getattr(task, "axes", "pose") == "pose" else e
                 row += f" {float(np.linalg.norm(rot)):24.2e}"
-        ratio = np.abs(log.tau).max(axis=0) / limit
+        ratio = np.abs(log.tau[:, dofs]).max(axis=0) / limit
         j = int(np.argmax(ratio))
-        row += f" {float(ratio[j]):22.3f} {sf.robot.dof_names[j]:>16}"
+        row += f" {float(ratio[j]):22.3f} {sf.robot.dof_names[dofs[j]]:>16}"
         lines.append(row)
     return "\n".join(lines)
 
@@ -308,7 +308,6 @@ def cmd_compare_file(args: argparse.Namespace) -> int:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from ._timing import time_calls
-    from .cascade import CascadeQP
     from .closed_form import ClosedForm
     from .solvers import native_solvers
     from .taskfile import load_stack
@@ -327,7 +326,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     for solver in native_solvers():
         f = sf.fresh()
-        timed(f"CascadeQP [{solver}]", CascadeQP(f.robot, f.stack, f.constraints, solver=solver))
+        timed(f"CascadeQP [{solver}]", f.controller(solver=solver))
     f = sf.fresh()
     try:
         timed("ClosedForm platt", ClosedForm(f.robot, f.stack, "platt"))

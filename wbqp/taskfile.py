@@ -8,21 +8,31 @@ scenario)::
 
     [robot]
     name = "bifurcated"            # a shipped model, or: urdf = "my_arm.urdf" (relative path)
+                                   # floating_base = true: a free-flyer root (URDF robots;
+                                   # the shipped ones know theirs)
 
     [settings]
     dt = 0.001                     # control and integration period (s)
     duration = 10.0                # simulated time (s)
     solver = "proxqp"              # the cascade's QP backend
     integrator = "semi-implicit"   # or "rk4"
+    substeps = 1                   # integration steps per control period
 
     [initial]                      # optional; default: the robot's q0, at rest
     q = [0.0, 0.4, ...]
     v = [0.0, ...]
+    base_offset = [0, 0, -0.002]   # floating base: added to q's base position (m)
+
+    [[contacts]]                   # rigid contacts of the cascade (force variables)
+    type = "surface"               # or "point" (normal = [0, 0, 1])
+    frame = "left_sole"            # name (default: the frame), mu, f_min, f_max, kd
+    half_length = 0.11
+    half_width = 0.06
 
     [[levels]]                     # level 1 (highest priority)
     name = "hold POR 1"
     [[levels.tasks]]
-    type = "cartesian"             # or "joint"
+    type = "cartesian"             # or "joint", "com", "base_orientation", "contact_forces"
     frame = "por1"
     axes = "pose"                  # "pose", "position" or "orientation"
     K = [45, 45, 45, 10, 10, 10]   # scalar, vector (diagonal) or matrix (list of rows)
@@ -46,6 +56,17 @@ scenario)::
     t = 0.5
     task = "por2:position"         # a task's name
     target = [0.9, 1.05, 0.0]
+    ramp_ticks = 0                 # > 0: the target moves there over that many ticks
+
+    [[sim.ground]]                 # the simulated world: compliant planes under frames
+    frames = ["left_sole_front_left", ...]   # or frame = "..."
+    point = [0, 0, 0]
+    normal = [0, 0, 1]
+    stiffness = 4e4                # N/m; damping (N s/m), friction, slip_speed (m/s)
+    [[sim.push]]                   # an unmeasured force (world, N) on a frame
+    frame = "right_hand"
+    force = [0, -20, 0]
+    t_start = 1.0                  # s; t_end (absent: to the end)
 
 :func:`load_stack` returns a :class:`StackFile`; :func:`dump_stack` writes one back.  A file
 that cannot be loaded raises :class:`wbqp.TaskFileError` naming the file, the key, the line
@@ -79,13 +100,15 @@ from .constraints import (
     JointVelocityLimits,
     TorqueLimits,
 )
+from .contacts import PointContact, RigidContact, SurfaceContact
 from .controllers import Controller
 from .errors import InvalidStackError, ModelError, TaskFileError, WBQPError
 from .robot import Robot
-from .sim import SimLog, Simulator
+from .sim import Contact, PlaneContact, SimLog, Simulator
 from .solvers import available_solvers
 from .stack import Level, Stack
 from .tasks import CartesianImpedance, JointImpedance, Task
+from .tasks.wholebody import BaseOrientation, CenterOfMass, ContactForces
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -94,19 +117,65 @@ else:  # pragma: no cover - exercised on Python 3.10 only
 
 #: Controllers a stack file can run: the cascade and every closed-form law.
 CONTROLLERS: tuple[str, ...] = ("cascade", *LAWS)
-TASK_TYPES = ("cartesian", "joint")
+TASK_TYPES = ("cartesian", "joint", "com", "base_orientation", "contact_forces")
 CONSTRAINT_TYPES = ("torque", "joint_position", "joint_velocity", "joint_acceleration")
+CONTACT_TYPES = ("surface", "point")
 INTEGRATORS = ("semi-implicit", "rk4")
-_TOP_KEYS = ("name", "robot", "settings", "initial", "levels", "constraints", "events")
+_TOP_KEYS = (
+    "name",
+    "robot",
+    "settings",
+    "initial",
+    "contacts",
+    "levels",
+    "constraints",
+    "events",
+    "sim",
+)
 
 
 @dataclass
 class TargetEvent:
-    """At time ``t`` (s), set the target of the task named ``task``."""
+    """At time ``t`` (s), set the target of the task named ``task`` (moved there over
+    ``ramp_ticks`` control ticks when > 0)."""
 
     t: float
     task: str
     target: Any
+    ramp_ticks: int = 0
+
+
+@dataclass
+class Push:
+    """An unmeasured external force on ``frame``: ``force`` (N, world-aligned, at the frame's
+    origin) while ``t_start <= t < t_end`` (s)."""
+
+    frame: str
+    force: Any
+    t_start: float = 0.0
+    t_end: float = math.inf
+
+
+class _Pushes:
+    """The simulator's ``disturbance`` callable for a list of pushes (summed per frame)."""
+
+    def __init__(self, pushes: Sequence[Push]) -> None:
+        self._items = [
+            (
+                p.frame,
+                np.concatenate([np.asarray(p.force, dtype=float), np.zeros(3)]),
+                p.t_start,
+                p.t_end,
+            )
+            for p in pushes
+        ]
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
+        out: dict[str, np.ndarray] = {}
+        for frame, wrench, t0, t1 in self._items:
+            if t0 <= t < t1:
+                out[frame] = out[frame] + wrench if frame in out else wrench.copy()
+        return out
 
 
 @dataclass
@@ -125,6 +194,10 @@ class StackFile:
         integrator: ``"semi-implicit"`` or ``"rk4"``.
         q0, v0: the initial state.
         events: timed target changes.
+        contacts: the cascade's rigid contacts (``[[contacts]]``).
+        substeps: integration steps per control period.
+        ground: the simulated compliant contacts (``[[sim.ground]]``, one per frame).
+        pushes: the simulated unmeasured pushes (``[[sim.push]]``).
         document: the parsed file (to rebuild fresh task objects: :meth:`fresh`).
     """
 
@@ -140,22 +213,39 @@ class StackFile:
     q0: np.ndarray
     v0: np.ndarray
     events: list[TargetEvent] = field(default_factory=list)
+    contacts: list[RigidContact] = field(default_factory=list)
+    substeps: int = 1
+    ground: list[Contact] = field(default_factory=list)
+    pushes: list[Push] = field(default_factory=list)
     document: dict[str, Any] = field(default_factory=dict)
 
     def fresh(self) -> StackFile:
-        """The same file built again: new task objects (targets not latched yet)."""
+        """The same file built again: new task and contact objects (targets not latched)."""
         return _build(self.document, self.path, "")
 
-    def controller(self, law: str = "cascade") -> Controller:
-        """A controller for this stack: ``"cascade"`` (with the constraints) or a closed-form
-        law (the closed forms take no constraints; they need two Cartesian levels and an
-        optional posture level)."""
+    def controller(self, law: str = "cascade", *, solver: str | None = None) -> Controller:
+        """A controller for this stack: ``"cascade"`` (with the constraints and the contacts;
+        ``solver`` overrides the file's) or a closed-form law (the closed forms take no
+        constraints and no contacts; they need two Cartesian levels and an optional posture
+        level)."""
         if law not in CONTROLLERS:
             raise TaskFileError(
                 f"unknown law {law!r}; choose one of {', '.join(CONTROLLERS)}", path=self.path
             )
         if law == "cascade":
-            return CascadeQP(self.robot, self.stack, self.constraints, solver=self.solver)
+            return CascadeQP(
+                self.robot,
+                self.stack,
+                self.constraints,
+                solver=self.solver if solver is None else solver,
+                contacts=list(self.contacts),
+            )
+        if self.contacts:
+            raise TaskFileError(
+                f"law {law!r}: the closed-form laws take no contacts, and this file has "
+                f"{len(self.contacts)} ([[contacts]]); use law 'cascade'",
+                path=self.path,
+            )
         return ClosedForm(self.robot, self.stack, law)  # type: ignore[arg-type]
 
     def task(self, name: str) -> Task:
@@ -188,13 +278,16 @@ class StackFile:
         sf = self.fresh()
         ctrl = sf.controller(law)
         frames = log_frames if log_frames is not None else sf.frames()
-        events = [(e.t, _setter(sf.task(e.task), e.target)) for e in sf.events]
+        events = [(e.t, _setter(sf.task(e.task), e.target, e.ramp_ticks)) for e in sf.events]
         log = Simulator(
             sf.robot,
             ctrl,
             dt=sf.dt,
             integrator=sf.integrator,  # type: ignore[arg-type]
+            contacts=sf.ground,
             log_frames=frames,
+            substeps=sf.substeps,
+            disturbance=_Pushes(sf.pushes) if sf.pushes else None,
         ).run(
             sf.duration if duration is None else duration,
             q0=sf.q0,
@@ -208,18 +301,47 @@ class StackFile:
         return log
 
     def frames(self) -> list[str]:
-        """The frames the tasks act on (logged by :meth:`run`)."""
+        """The frames the tasks and the contacts act on (logged by :meth:`run`)."""
         out: list[str] = []
         for t in self.stack.tasks:
             for f in t.frames:
                 if f not in out:
                     out.append(f)
+        for c in self.contacts:
+            if c.frame not in out:
+                out.append(c.frame)
         return out
 
+    def dump(self, path: str | Path | None = None) -> str:
+        """This file's TOML text, written by :func:`dump_stack` (and to ``path`` when given):
+        everything it holds, with the initial state written out explicitly."""
+        q0 = None if np.array_equal(self.q0, self.robot.q0) else self.q0
+        v0 = None if not np.any(self.v0) else self.v0
+        return dump_stack(
+            self.robot,
+            self.stack,
+            self.constraints,
+            path=path,
+            name=self.name,
+            settings={
+                "dt": self.dt,
+                "duration": self.duration,
+                "solver": self.solver,
+                "integrator": self.integrator,
+                "substeps": self.substeps,
+            },
+            q0=q0,
+            v0=v0,
+            events=self.events,
+            contacts=self.contacts,
+            ground=self.ground,
+            pushes=self.pushes,
+        )
 
-def _setter(task: Task, target: Any) -> Callable[[], None]:
+
+def _setter(task: Task, target: Any, ramp_ticks: int = 0) -> Callable[[], None]:
     def apply() -> None:
-        task.set_target(target)  # type: ignore[attr-defined]
+        task.set_target(target, ramp_ticks=ramp_ticks)  # type: ignore[attr-defined]
 
     return apply
 
@@ -317,6 +439,11 @@ class _Ctx:
 
     def fail(self, key: str, message: str) -> TaskFileError:
         line = _locate(self.text, key) if self.text else None
+        parent = key
+        while line is None and self.text and "." in parent:
+            # a missing key: the line of the table it belongs in
+            parent = parent.rsplit(".", 1)[0]
+            line = _locate(self.text, parent)
         where = str(self.path) if self.path is not None else "<text>"
         at = f", line {line}" if line else ""
         return TaskFileError(
@@ -411,9 +538,7 @@ def _build(doc: dict[str, Any], path: Path | None, text: str) -> StackFile:
     if not isinstance(name, str):
         raise ctx.fail("name", "expected a string")
     robot = _robot(ctx, doc.get("robot"), path)
-    settings = _table(
-        ctx, doc.get("settings", {}), "settings", ("dt", "duration", "solver", "integrator")
-    )
+    settings = _table(ctx, doc.get("settings", {}), "settings", _SETTINGS)
     dt = _number(ctx, settings.get("dt", 1e-3), "settings.dt", positive=True, zero=False)
     duration = _number(ctx, settings.get("duration", 10.0), "settings.duration", positive=True)
     solver = settings.get("solver", "proxqp")
@@ -427,7 +552,8 @@ def _build(doc: dict[str, Any], path: Path | None, text: str) -> StackFile:
     integrator = settings.get("integrator", "semi-implicit")
     if integrator not in INTEGRATORS:
         raise ctx.fail("settings.integrator", f"expected one of {', '.join(INTEGRATORS)}")
-    initial = _table(ctx, doc.get("initial", {}), "initial", ("q", "v"))
+    substeps = _integer(ctx, settings.get("substeps", 1), "settings.substeps", low=1)
+    initial = _table(ctx, doc.get("initial", {}), "initial", ("q", "v", "base_offset"))
     q0 = robot.q0.copy()
     v0 = np.zeros(robot.nv)
     for key, size, dst in (("q", robot.nq, q0), ("v", robot.nv, v0)):
@@ -436,6 +562,18 @@ def _build(doc: dict[str, Any], path: Path | None, text: str) -> StackFile:
             if np.shape(arr) != (size,) or not np.all(np.isfinite(arr)):
                 raise ctx.fail(f"initial.{key}", f"expected {size} finite numbers")
             dst[:] = arr
+    if "q" in initial:
+        _check_quaternion(ctx, robot, q0, "initial.q")
+    if "base_offset" in initial:
+        if not robot.floating_base:
+            raise ctx.fail(
+                "initial.base_offset",
+                "the robot has a fixed base; base_offset moves a floating base (give "
+                "initial.q instead)",
+            )
+        q0[:3] += _vec3(ctx, initial["base_offset"], "initial.base_offset")
+    contacts = _contacts(ctx, doc.get("contacts", []), robot)
+    by_name = {c.name: c for c in contacts}
     levels_doc = doc.get("levels")
     if not isinstance(levels_doc, list) or not levels_doc:
         raise ctx.fail("levels", "expected at least one [[levels]] table (the priority levels)")
@@ -446,7 +584,9 @@ def _build(doc: dict[str, Any], path: Path | None, text: str) -> StackFile:
         tasks_doc = lvl.get("tasks")
         if not isinstance(tasks_doc, list) or not tasks_doc:
             raise ctx.fail(key, "a level with no task: add a [[levels.tasks]] table under it")
-        tasks = [_task(ctx, t, f"{key}.tasks[{j}]", robot) for j, t in enumerate(tasks_doc, 1)]
+        tasks = [
+            _task(ctx, t, f"{key}.tasks[{j}]", robot, by_name) for j, t in enumerate(tasks_doc, 1)
+        ]
         lname = lvl.get("name")
         if lname is not None and not isinstance(lname, str):
             raise ctx.fail(f"{key}.name", "expected a string")
@@ -463,7 +603,7 @@ def _build(doc: dict[str, Any], path: Path | None, text: str) -> StackFile:
     events: list[TargetEvent] = []
     for i, e in enumerate(_list(ctx, doc.get("events", []), "events"), 1):
         key = f"events[{i}]"
-        e = _table(ctx, e, key, ("t", "task", "target"))
+        e = _table(ctx, e, key, ("t", "task", "target", "ramp_ticks"))
         for req in ("t", "task", "target"):
             if req not in e:
                 raise ctx.fail(f"{key}.{req}", "missing (an event needs t, task and target)")
@@ -473,9 +613,18 @@ def _build(doc: dict[str, Any], path: Path | None, text: str) -> StackFile:
             raise ctx.fail(
                 f"{key}.task", f"no task named {e['task']!r}; tasks: {', '.join(map(repr, names))}"
             )
+        if isinstance(task, ContactForces):
+            raise ctx.fail(
+                f"{key}.task",
+                f"{task.name!r} is a contact_forces task: its target is set in the task "
+                "table, events change the targets of cartesian, joint, com and "
+                "base_orientation tasks",
+            )
         target = _target(ctx, e["target"], f"{key}.target", task)
         _wrap(ctx, f"{key}.target", partial(_check_target, task, target))
-        events.append(TargetEvent(t_ev, task.name, target))
+        ramp = _integer(ctx, e.get("ramp_ticks", 0), f"{key}.ramp_ticks", low=0)
+        events.append(TargetEvent(t_ev, task.name, target, ramp))
+    ground, pushes = _sim(ctx, doc.get("sim", {}), robot)
     return StackFile(
         name=name,
         path=path,
@@ -489,6 +638,10 @@ def _build(doc: dict[str, Any], path: Path | None, text: str) -> StackFile:
         q0=q0,
         v0=v0,
         events=sorted(events, key=lambda ev: ev.t),
+        contacts=contacts,
+        substeps=substeps,
+        ground=ground,
+        pushes=pushes,
         document=doc,
     )
 
@@ -509,18 +662,66 @@ def _wrap(ctx: _Ctx, key: str, make: Callable[[], Any]) -> Any:
         raise ctx.fail(key, str(exc)) from None
 
 
+def _integer(ctx: _Ctx, value: Any, key: str, *, low: int) -> int:
+    """A TOML integer >= ``low``."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ctx.fail(key, f"expected an integer >= {low}; got {value!r}")
+    return int(value)
+
+
+def _vec3(ctx: _Ctx, value: Any, key: str, *, nonzero: bool = False) -> np.ndarray:
+    """Three finite numbers (a point, a direction, a force)."""
+    arr = _array(ctx, value, key)
+    if np.shape(arr) != (3,) or not np.all(np.isfinite(arr)):
+        raise ctx.fail(key, f"expected 3 finite numbers [x, y, z]; got {value!r}")
+    if nonzero and not np.any(arr):
+        raise ctx.fail(key, "expected a non-zero direction [x, y, z]; got [0, 0, 0]")
+    return np.asarray(arr, dtype=float)
+
+
+def _frame(ctx: _Ctx, value: Any, key: str, robot: Robot) -> str:
+    """A frame name of the robot (the message lists the frames it has)."""
+    if not isinstance(value, str):
+        raise ctx.fail(key, f"expected a frame name (a string); got {value!r}")
+    _wrap(ctx, key, partial(robot.frame_id, value))
+    return value
+
+
+def _check_quaternion(ctx: _Ctx, robot: Robot, q: np.ndarray, key: str) -> None:
+    if robot.floating_base:
+        norm = float(np.linalg.norm(q[3:7]))
+        if abs(norm - 1.0) > 1e-6:
+            raise ctx.fail(
+                key,
+                "entries 4-7 are the floating base's quaternion (qx, qy, qz, qw) and must have "
+                f"unit norm; got norm {norm:.6g}",
+            )
+
+
 def _robot(ctx: _Ctx, value: Any, path: Path | None) -> Robot:
     if value is None:
         raise ctx.fail("robot", "missing: add a [robot] table with name = ... or urdf = ...")
-    r = _table(ctx, value, "robot", ("name", "urdf", "q0"))
+    r = _table(ctx, value, "robot", ("name", "urdf", "floating_base", "q0"))
     if ("name" in r) == ("urdf" in r):
         raise ctx.fail(
             "robot",
             f"give exactly one of name (a shipped model: {', '.join(shipped_robots.available())}) "
             "or urdf (a path relative to the file)",
         )
+    floating = r.get("floating_base")
+    if floating is not None and not isinstance(floating, bool):
+        raise ctx.fail(
+            "robot.floating_base",
+            f"expected true (a free-flyer root joint) or false (a fixed base); got {floating!r}",
+        )
     if "name" in r:
         robot = _wrap(ctx, "robot.name", lambda: shipped_robots.load(str(r["name"])))
+        if floating is not None and floating != robot.floating_base:
+            raise ctx.fail(
+                "robot.floating_base",
+                f"the shipped robot {robot.name!r} has floating_base = "
+                f"{str(robot.floating_base).lower()} (its robot.toml); leave the key out",
+            )
     else:
         if not isinstance(r["urdf"], str):
             raise ctx.fail("robot.urdf", "expected a path (a string)")
@@ -528,52 +729,208 @@ def _robot(ctx: _Ctx, value: Any, path: Path | None) -> Robot:
         urdf = (base / r["urdf"]).resolve()
         if not urdf.is_file():
             raise ctx.fail("robot.urdf", f"no such file: {urdf}")
-        robot = _wrap(ctx, "robot.urdf", lambda: Robot.from_urdf(urdf))
+        robot = _wrap(
+            ctx, "robot.urdf", lambda: Robot.from_urdf(urdf, floating_base=bool(floating))
+        )
     if "q0" in r:
         q0 = _array(ctx, r["q0"], "robot.q0")
         if np.shape(q0) != (robot.nq,):
             raise ctx.fail("robot.q0", f"expected {robot.nq} numbers")
-        robot.q0 = _wrap(ctx, "robot.q0", lambda: robot.check_state(q0, np.zeros(robot.nv))[0])
+        q0 = _wrap(ctx, "robot.q0", lambda: robot.check_state(q0, np.zeros(robot.nv))[0])
+        _check_quaternion(ctx, robot, q0, "robot.q0")
+        robot.q0 = q0
     return robot
+
+
+_CONTACT_KEYS = {
+    "surface": ("type", "name", "frame", "half_length", "half_width", "mu", "f_min", "f_max", "kd"),
+    "point": ("type", "name", "frame", "normal", "mu", "f_min", "f_max", "kd"),
+}
+
+
+def _contacts(ctx: _Ctx, value: Any, robot: Robot) -> list[RigidContact]:
+    """The ``[[contacts]]`` tables: rigid contacts of the cascade, with distinct names."""
+    out: list[RigidContact] = []
+    for i, c in enumerate(_list(ctx, value, "contacts"), 1):
+        key = f"contacts[{i}]"
+        if not isinstance(c, dict):
+            raise ctx.fail(key, "expected a table ([[contacts]])")
+        kind = c.get("type")
+        if kind not in CONTACT_TYPES:
+            raise ctx.fail(
+                f"{key}.type",
+                f"unknown contact type {kind!r}; known: {', '.join(CONTACT_TYPES)}",
+            )
+        _table(ctx, c, key, _CONTACT_KEYS[kind])
+        required = ("frame", "half_length", "half_width") if kind == "surface" else ("frame",)
+        for req in required:
+            if req not in c:
+                raise ctx.fail(
+                    f"{key}.{req}", f"missing (a {kind} contact needs {', '.join(required)})"
+                )
+        frame = _frame(ctx, c["frame"], f"{key}.frame", robot)
+        kw: dict[str, Any] = {}
+        if "name" in c:
+            if not isinstance(c["name"], str) or not c["name"]:
+                raise ctx.fail(f"{key}.name", f"expected a non-empty string; got {c['name']!r}")
+            kw["name"] = c["name"]
+        if "mu" in c:
+            kw["mu"] = _number(ctx, c["mu"], f"{key}.mu", positive=True, zero=False)
+        if "f_min" in c:
+            kw["f_min"] = _number(ctx, c["f_min"], f"{key}.f_min", positive=True)
+        if "f_max" in c:
+            kw["f_max"] = _number(ctx, c["f_max"], f"{key}.f_max", positive=True, zero=False)
+            if kw["f_max"] <= kw.get("f_min", 0.0):
+                raise ctx.fail(
+                    f"{key}.f_max", f"expected f_max > f_min ({kw.get('f_min', 0.0):g} N)"
+                )
+        if "kd" in c:
+            kw["kd"] = _number(ctx, c["kd"], f"{key}.kd", positive=True)
+        contact: RigidContact
+        if kind == "surface":
+            hl = _number(ctx, c["half_length"], f"{key}.half_length", positive=True, zero=False)
+            hw = _number(ctx, c["half_width"], f"{key}.half_width", positive=True, zero=False)
+            contact = _wrap(ctx, key, partial(SurfaceContact, frame, hl, hw, **kw))
+        else:
+            if "normal" in c:
+                kw["normal"] = _vec3(ctx, c["normal"], f"{key}.normal", nonzero=True)
+            contact = _wrap(ctx, key, partial(PointContact, frame, **kw))
+        if any(o.name == contact.name for o in out):
+            where = f"{key}.name" if "name" in c else f"{key}.frame"
+            raise ctx.fail(
+                where,
+                f"two contacts are named {contact.name!r} (a contact's name defaults to its "
+                "frame): give them distinct names",
+            )
+        out.append(contact)
+    return out
+
+
+_GROUND_KEYS = (
+    "frame",
+    "frames",
+    "point",
+    "normal",
+    "stiffness",
+    "damping",
+    "friction",
+    "slip_speed",
+)
+
+
+def _sim(ctx: _Ctx, value: Any, robot: Robot) -> tuple[list[Contact], list[Push]]:
+    """The ``[sim]`` table: ``[[sim.ground]]`` (compliant planes) and ``[[sim.push]]``."""
+    sim = _table(ctx, value, "sim", ("ground", "push"))
+    ground: list[Contact] = []
+    for i, g in enumerate(_list(ctx, sim.get("ground", []), "sim.ground"), 1):
+        key = f"sim.ground[{i}]"
+        g = _table(ctx, g, key, _GROUND_KEYS)
+        if ("frame" in g) == ("frames" in g):
+            raise ctx.fail(
+                key, "give exactly one of frame (a frame name) or frames (a list of frame names)"
+            )
+        if "frame" in g:
+            fkey, frames = f"{key}.frame", [g["frame"]]
+        else:
+            fkey, frames = f"{key}.frames", g["frames"]
+            if not isinstance(frames, list) or not frames:
+                raise ctx.fail(fkey, f"expected a non-empty list of frame names; got {frames!r}")
+        frames = [_frame(ctx, f, fkey, robot) for f in frames]
+        point = _vec3(ctx, g.get("point", [0.0, 0.0, 0.0]), f"{key}.point")
+        normal = _vec3(ctx, g.get("normal", [0.0, 0.0, 1.0]), f"{key}.normal", nonzero=True)
+        kw = {
+            k: _number(ctx, g[k], f"{key}.{k}", positive=True, zero=k != "slip_speed")
+            for k in ("stiffness", "damping", "friction", "slip_speed")
+            if k in g
+        }
+        ground += [
+            _wrap(ctx, key, partial(PlaneContact, f, point.tolist(), normal.tolist(), **kw))
+            for f in frames
+        ]
+    pushes: list[Push] = []
+    for i, p in enumerate(_list(ctx, sim.get("push", []), "sim.push"), 1):
+        key = f"sim.push[{i}]"
+        p = _table(ctx, p, key, ("frame", "force", "t_start", "t_end"))
+        for req in ("frame", "force"):
+            if req not in p:
+                raise ctx.fail(f"{key}.{req}", "missing (a push needs frame and force)")
+        frame = _frame(ctx, p["frame"], f"{key}.frame", robot)
+        force = _vec3(ctx, p["force"], f"{key}.force")
+        t0 = _number(ctx, p.get("t_start", 0.0), f"{key}.t_start", positive=True)
+        t1 = math.inf
+        if "t_end" in p:
+            t1 = _number(ctx, p["t_end"], f"{key}.t_end", positive=True)
+            if t1 <= t0:
+                raise ctx.fail(
+                    f"{key}.t_end",
+                    f"expected t_end > t_start ({t0:g} s); got {t1:g} s (the push acts while "
+                    "t_start <= t < t_end)",
+                )
+        pushes.append(Push(frame, force, t0, t1))
+    return ground, pushes
 
 
 _CART_KEYS = ("type", "name", "frame", "axes", "K", "B", "inertia", "W", "target")
 _JOINT_KEYS = ("type", "name", "K", "B", "inertia", "W", "target")
+_COM_KEYS = ("type", "name", "K", "B", "inertia", "W", "target")
+_BASE_KEYS = ("type", "name", "frame", "K", "B", "inertia", "W", "target")
+_FORCE_KEYS = ("type", "name", "contacts", "W", "target")
 
 
-def _task(ctx: _Ctx, value: Any, key: str, robot: Robot) -> Task:
+def _impedance_args(ctx: _Ctx, t: dict[str, Any], key: str, kind: str) -> dict[str, Any]:
+    """K and B (required), inertia, W and name of a Cartesian-type task table."""
+    needs = "frame, K and B" if kind == "cartesian" else "K and B"
+    for req in ("K", "B"):
+        if req not in t:
+            raise ctx.fail(f"{key}.{req}", f"missing (a {kind} task needs {needs})")
+    kwargs: dict[str, Any] = {k: _array(ctx, t[k], f"{key}.{k}") for k in ("K", "B")}
+    for k in ("inertia", "W"):
+        if k in t:
+            kwargs[k] = t[k] if isinstance(t[k], str) else _array(ctx, t[k], f"{key}.{k}")
+    if "name" in t:
+        kwargs["name"] = str(t["name"])
+    return kwargs
+
+
+def _task(
+    ctx: _Ctx, value: Any, key: str, robot: Robot, contacts: Mapping[str, RigidContact]
+) -> Task:
     if not isinstance(value, dict):
         raise ctx.fail(key, "expected a table ([[levels.tasks]])")
     kind = value.get("type")
     if kind not in TASK_TYPES:
         raise ctx.fail(f"{key}.type", f"unknown task type {kind!r}; known: {', '.join(TASK_TYPES)}")
-    if kind == "cartesian":
-        t = _table(ctx, value, key, _CART_KEYS)
-        for req in ("frame", "K", "B"):
-            if req not in t:
-                raise ctx.fail(f"{key}.{req}", "missing (a cartesian task needs frame, K and B)")
-        frame = t["frame"]
-        if not isinstance(frame, str):
-            raise ctx.fail(f"{key}.frame", "expected a frame name (a string)")
-        _wrap(ctx, f"{key}.frame", lambda: robot.frame_id(frame))
-        axes = t.get("axes", "pose")
-        kwargs: dict[str, Any] = {"axes": axes}
-        for k in ("K", "B"):
-            kwargs[k] = _array(ctx, t[k], f"{key}.{k}")
-        for k in ("inertia", "W"):
-            if k in t:
-                kwargs[k] = t[k] if isinstance(t[k], str) else _array(ctx, t[k], f"{key}.{k}")
-        if "name" in t:
-            kwargs["name"] = str(t["name"])
-        task: Task = _wrap(
-            ctx,
-            key,
-            lambda: CartesianImpedance(frame, kwargs.pop("K"), kwargs.pop("B"), **kwargs),
-        )
+    if kind in ("cartesian", "com", "base_orientation"):
+        allowed = {"cartesian": _CART_KEYS, "com": _COM_KEYS, "base_orientation": _BASE_KEYS}
+        t = _table(ctx, value, key, allowed[kind])
+        if kind == "cartesian" and "frame" not in t:
+            raise ctx.fail(f"{key}.frame", "missing (a cartesian task needs frame, K and B)")
+        kwargs = _impedance_args(ctx, t, key, kind)
+        frame = _frame(ctx, t["frame"], f"{key}.frame", robot) if "frame" in t else None
+        task: CartesianImpedance
+        if kind == "cartesian":
+            kwargs["axes"] = t.get("axes", "pose")
+            task = _wrap(
+                ctx,
+                key,
+                lambda: CartesianImpedance(str(frame), kwargs.pop("K"), kwargs.pop("B"), **kwargs),
+            )
+        elif kind == "com":
+            task = _wrap(ctx, key, lambda: CenterOfMass(kwargs.pop("K"), kwargs.pop("B"), **kwargs))
+        else:
+            task = _wrap(
+                ctx,
+                key,
+                lambda: BaseOrientation(kwargs.pop("K"), kwargs.pop("B"), frame=frame, **kwargs),
+            )
+            _wrap(ctx, key, lambda: task.bind(robot))  # the root body, or a fixed base: refused
         if "target" in t:
             target = _target(ctx, t["target"], f"{key}.target", task)
-            _wrap(ctx, f"{key}.target", lambda: task.set_target(target))  # type: ignore[attr-defined]
+            _wrap(ctx, f"{key}.target", lambda: task.set_target(target))
         return task
+    if kind == "contact_forces":
+        t = _table(ctx, value, key, _FORCE_KEYS)
+        return _contact_forces(ctx, t, key, contacts)
     t = _table(ctx, value, key, _JOINT_KEYS)
     jkw: dict[str, Any] = {}
     for k in ("K", "B"):
@@ -595,6 +952,38 @@ def _task(ctx: _Ctx, value: Any, key: str, robot: Robot) -> Task:
         target = _target(ctx, t["target"], f"{key}.target", jt)
         _wrap(ctx, f"{key}.target", lambda: jt.set_target(target))
     return jt
+
+
+def _contact_forces(
+    ctx: _Ctx, t: dict[str, Any], key: str, contacts: Mapping[str, RigidContact]
+) -> ContactForces:
+    """A ``contact_forces`` task: the forces of the named ``[[contacts]]``."""
+    known = ", ".join(map(repr, contacts)) or "none (add [[contacts]] tables)"
+    if "contacts" not in t:
+        raise ctx.fail(
+            f"{key}.contacts", f"missing (the names of the contacts it regularises; known: {known})"
+        )
+    names = t["contacts"]
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+        raise ctx.fail(
+            f"{key}.contacts", f"expected a non-empty list of contact names; got {names!r}"
+        )
+    for n in names:
+        if n not in contacts:
+            raise ctx.fail(f"{key}.contacts", f"no contact named {n!r}; contacts: {known}")
+    dup = next((n for n in names if names.count(n) > 1), None)
+    if dup is not None:
+        raise ctx.fail(f"{key}.contacts", f"contact {dup!r} is named twice")
+    kw: dict[str, Any] = {}
+    if "W" in t:
+        kw["W"] = _array(ctx, t["W"], f"{key}.W")
+    if "target" in t:
+        kw["target"] = _array(ctx, t["target"], f"{key}.target")
+    if "name" in t:
+        if not isinstance(t["name"], str) or not t["name"]:
+            raise ctx.fail(f"{key}.name", f"expected a non-empty string; got {t['name']!r}")
+        kw["name"] = t["name"]
+    return _wrap(ctx, key, lambda: ContactForces([contacts[n] for n in names], **kw))
 
 
 def _target(ctx: _Ctx, value: Any, key: str, task: Task) -> Any:
@@ -676,23 +1065,30 @@ def dump_stack(
     q0: Any = None,
     v0: Any = None,
     events: Sequence[TargetEvent] = (),
+    contacts: Sequence[RigidContact] = (),
+    ground: Sequence[Contact] = (),
+    pushes: Sequence[Push] = (),
 ) -> str:
     """The TOML text of a stack (and write it to ``path`` when given).
 
     The robot is written as a shipped name when it is one, else as its URDF path relative to
-    ``path``.  Gains and weights are written as vectors when diagonal, else as matrices;
-    targets that are set are written out (a task whose target is not set yet latches it).
-    The text is read back with the loader's rules before anything is written: a file that
-    would not load is never written.
+    ``path`` (with ``floating_base = true`` for a floating base).  Gains and weights are
+    written as vectors when diagonal, else as matrices; targets that are set are written out
+    (a task whose target is not set yet latches it).  ``contacts`` are the cascade's rigid
+    contacts (every contact a :class:`wbqp.ContactForces` task names must be one of them),
+    ``ground`` the simulated compliant planes (:class:`wbqp.sim.PlaneContact`), ``pushes``
+    the simulated unmeasured forces (:class:`Push`).  The text is read back with the
+    loader's rules before anything is written: a file that would not load is never written.
 
     Raises:
         ModelError: ``robot`` is not a :class:`wbqp.Robot`.
         InvalidStackError: ``stack`` is not a :class:`wbqp.Stack`.
         InvalidStateError: ``q0`` or ``v0`` is not a finite vector of the robot's size.
-        TaskFileError: the robot has no URDF file, a task or constraint has no file form, a
-            constraint was built for another robot, ``settings``, ``name``, ``path`` or
-            ``events`` are not valid, the document would not load back, or ``path`` cannot
-            be written.
+        TaskFileError: the robot has no URDF file, a task, constraint, contact or ground
+            contact has no file form, a constraint was built for another robot, a
+            contact_forces task names a contact not in ``contacts``, ``settings``, ``name``,
+            ``path``, ``events`` or ``pushes`` are not valid, the document would not load
+            back, or ``path`` cannot be written.
     """
     if not isinstance(robot, Robot):
         raise ModelError(f"dump_stack: robot must be a wbqp.Robot; got {type(robot).__name__}")
@@ -716,18 +1112,29 @@ def dump_stack(
     q0 = None if q0 is None else vector_state(q0, robot.nq, "q0")
     v0 = None if v0 is None else vector_state(v0, robot.nv, "v0")
     evs = _dump_events(events, stack)
+    rigid = _dump_contacts(contacts)
+    planes = _dump_ground(ground)
+    pushed = _dump_pushes(pushes)
+    contact_names = {id(c): c.name for c in rigid}
+    for t in stack.tasks:
+        if isinstance(t, ContactForces):
+            for c in t.contacts:
+                if id(c) not in contact_names:
+                    raise TaskFileError(
+                        f"dump_stack: task {t.name!r} regularises contact {c.name!r}, which is "
+                        "not in contacts (pass contacts=[...] with the controller's contacts)"
+                    )
     stack.bind(robot)  # joint tasks are sized by the robot
     out = _Writer()
     out.kv("name", name or (Path(path).stem if path is not None else "stack"))
     out.header("robot")
     base = Path(path).resolve().parent if path is not None else Path.cwd()
-    shipped = robot.name in shipped_robots.available() and (
-        robot.urdf_path.resolve().parent == shipped_robots.path(robot.name).resolve()
-    )
-    if shipped:
+    if _shipped(robot):
         out.kv("name", robot.name)
     else:
         out.kv("urdf", _relpath(robot.urdf_path.resolve(), base))
+        if robot.floating_base:
+            out.kv("floating_base", True)
     out.kv("q0", robot.q0)
     out.header("settings")
     for k in _SETTINGS:
@@ -738,20 +1145,42 @@ def dump_stack(
             out.kv("q", q0)
         if v0 is not None:
             out.kv("v", v0)
+    for c in rigid:
+        out.header("contacts", array=True)
+        _dump_contact(out, c)
     for lvl in stack:
         out.header("levels", array=True)
         out.kv("name", lvl.name)
         for t in lvl.tasks:
             out.header("levels.tasks", array=True)
-            _dump_task(out, t)
+            _dump_task(out, t, contact_names)
     for i, c in enumerate(cons):
         out.header("constraints", array=True)
         _dump_constraint(out, c, f"constraints[{i}]")
-    for t_ev, task, target in evs:
+    for t_ev, task, target, ramp in evs:
         out.header("events", array=True)
         out.kv("t", t_ev)
         out.kv("task", task)
         out.kv("target", target)
+        if ramp:
+            out.kv("ramp_ticks", ramp)
+    for frames, plane in _ground_groups(planes):
+        out.header("sim.ground", array=True)
+        if len(frames) == 1:
+            out.kv("frame", frames[0])
+        else:
+            out.kv("frames", frames)
+        out.kv("point", plane.point)
+        out.kv("normal", plane.normal)
+        for k in ("stiffness", "damping", "friction", "slip_speed"):
+            out.kv(k, getattr(plane, k))
+    for p in pushed:
+        out.header("sim.push", array=True)
+        out.kv("frame", p.frame)
+        out.kv("force", p.force)
+        out.kv("t_start", p.t_start)
+        if math.isfinite(p.t_end):
+            out.kv("t_end", p.t_end)
     text = out.text()
     _check_loads(text, Path(path) if path is not None else None)
     if path is not None:
@@ -764,7 +1193,7 @@ def dump_stack(
     return text
 
 
-_SETTINGS = ("dt", "duration", "solver", "integrator")
+_SETTINGS = ("dt", "duration", "solver", "integrator", "substeps")
 _CONSTRAINT_FORMS = (
     TorqueLimits,
     JointPositionLimits,
@@ -777,6 +1206,7 @@ def _dump_settings(settings: Any) -> dict[str, Any]:
     """``dump_stack``'s settings, checked with the loader's rules (defaults filled in)."""
     s: dict[str, Any] = {"dt": 1e-3, "duration": 10.0, "solver": "proxqp"}
     s["integrator"] = "semi-implicit"
+    s["substeps"] = 1
     if settings is None:
         return s
     if not isinstance(settings, Mapping):
@@ -807,7 +1237,133 @@ def _dump_settings(settings: Any) -> dict[str, Any]:
             f"dump_stack: settings['integrator'] must be one of {', '.join(INTEGRATORS)}; "
             f"got {s['integrator']!r}"
         )
+    s["substeps"] = int(
+        number_param(
+            s["substeps"],
+            "dump_stack: settings['substeps']",
+            low=1,
+            integer=True,
+            error=TaskFileError,
+        )
+    )
     return s
+
+
+def _dump_ground(ground: Any) -> list[PlaneContact]:
+    """``dump_stack``'s ground: PlaneContact objects (the file's compliant planes)."""
+    allowed = "a list of wbqp.sim.PlaneContact objects"
+    if ground is None or isinstance(ground, (str, bytes, Mapping, Contact)):
+        raise TaskFileError(f"dump_stack: ground must be {allowed}; got {ground!r:.80}")
+    try:
+        out = list(ground)
+    except TypeError:
+        raise TaskFileError(
+            f"dump_stack: ground must be {allowed}; got {type(ground).__name__}"
+        ) from None
+    for i, c in enumerate(out):
+        if type(c) is not PlaneContact:
+            raise TaskFileError(
+                f"dump_stack: ground[{i}] is {type(c).__name__} {c!r:.60}, which has no "
+                "task-file form; allowed: PlaneContact"
+            )
+    return out
+
+
+def _dump_contacts(contacts: Any) -> list[RigidContact]:
+    """``dump_stack``'s rigid contacts: SurfaceContact and PointContact objects."""
+    forms = "SurfaceContact, PointContact"
+    if contacts is None or isinstance(contacts, (str, bytes, Mapping, RigidContact)):
+        raise TaskFileError(
+            f"dump_stack: contacts must be a list of contacts ({forms}); got {contacts!r:.80}"
+        )
+    try:
+        out = list(contacts)
+    except TypeError:
+        raise TaskFileError(
+            f"dump_stack: contacts must be a list of contacts ({forms}); "
+            f"got {type(contacts).__name__}"
+        ) from None
+    for i, c in enumerate(out):
+        if type(c) not in (SurfaceContact, PointContact):
+            raise TaskFileError(
+                f"dump_stack: contacts[{i}] is {type(c).__name__} {c!r:.60}, which has no "
+                f"task-file form; allowed: {forms}"
+            )
+    return out
+
+
+def _dump_pushes(pushes: Any) -> list[Push]:
+    """``dump_stack``'s pushes, checked (frame names are checked when the text is read back)."""
+    allowed = "a list of Push(frame, force, t_start, t_end)"
+    if pushes is None or isinstance(pushes, (str, bytes, Mapping, Push)):
+        raise TaskFileError(f"dump_stack: pushes must be {allowed}; got {pushes!r:.80}")
+    try:
+        items = list(pushes)
+    except TypeError:
+        raise TaskFileError(
+            f"dump_stack: pushes must be {allowed}; got {type(pushes).__name__}"
+        ) from None
+    out: list[Push] = []
+    for i, p in enumerate(items):
+        if not isinstance(p, Push):
+            raise TaskFileError(f"dump_stack: pushes[{i}] must be a Push; got {p!r:.80}")
+        if not isinstance(p.frame, str):
+            raise TaskFileError(
+                f"dump_stack: pushes[{i}].frame must be a frame name; got {p.frame!r}"
+            )
+        where = f"dump_stack: pushes[{i}]"
+        try:
+            force = vector_state(p.force, 3, f"{where}.force (N)")
+        except WBQPError as exc:
+            raise TaskFileError(str(exc)) from None
+        t0 = number_param(p.t_start, f"{where}.t_start (s)", low=0.0, error=TaskFileError)
+        t1 = (
+            math.inf
+            if p.t_end == math.inf
+            else number_param(
+                p.t_end, f"{where}.t_end (s)", low=t0, low_open=True, error=TaskFileError
+            )
+        )
+        out.append(Push(p.frame, force, t0, t1))
+    return out
+
+
+def _ground_groups(planes: list[PlaneContact]) -> list[tuple[list[str], PlaneContact]]:
+    """Consecutive planes that differ only in their frame, as one table each."""
+    groups: list[tuple[list[str], PlaneContact]] = []
+    for c in planes:
+        if groups:
+            last = groups[-1][1]
+            same = (
+                np.array_equal(c.point, last.point)
+                and np.array_equal(c.normal, last.normal)
+                and all(
+                    getattr(c, k) == getattr(last, k)
+                    for k in ("stiffness", "damping", "friction", "slip_speed")
+                )
+            )
+            if same:
+                groups[-1][0].append(c.frame)
+                continue
+        groups.append(([c.frame], c))
+    return groups
+
+
+def _dump_contact(out: _Writer, c: RigidContact) -> None:
+    out.kv("type", "surface" if isinstance(c, SurfaceContact) else "point")
+    out.kv("frame", c.frame)
+    if c.name != c.frame:
+        out.kv("name", c.name)
+    if isinstance(c, SurfaceContact):
+        out.kv("half_length", c.half_length)
+        out.kv("half_width", c.half_width)
+    elif isinstance(c, PointContact):
+        out.kv("normal", c.normal)
+    out.kv("mu", c.mu)
+    out.kv("f_min", c.f_min)
+    if c.f_max is not None:
+        out.kv("f_max", c.f_max)
+    out.kv("kd", c.kd)
 
 
 def _dump_constraints(constraints: Any, robot: Robot) -> list[Constraint]:
@@ -842,9 +1398,9 @@ def _dump_constraints(constraints: Any, robot: Robot) -> list[Constraint]:
     return cons
 
 
-def _dump_events(events: Any, stack: Stack) -> list[tuple[float, str, Any]]:
-    """``dump_stack``'s events as ``(t, task name, target)``; the targets themselves are
-    checked when the text is read back."""
+def _dump_events(events: Any, stack: Stack) -> list[tuple[float, str, Any, int]]:
+    """``dump_stack``'s events as ``(t, task name, target, ramp_ticks)``; the targets
+    themselves are checked when the text is read back."""
     if events is None or isinstance(events, (str, bytes, Mapping, TargetEvent)):
         raise TaskFileError(
             f"dump_stack: events must be a list of TargetEvent(t, task, target); got {events!r}"
@@ -857,7 +1413,7 @@ def _dump_events(events: Any, stack: Stack) -> list[tuple[float, str, Any]]:
             f"got {type(events).__name__}"
         ) from None
     names = [t.name for t in stack.tasks]
-    out: list[tuple[float, str, Any]] = []
+    out: list[tuple[float, str, Any, int]] = []
     for i, e in enumerate(items):
         if not isinstance(e, TargetEvent):
             raise TaskFileError(
@@ -880,7 +1436,16 @@ def _dump_events(events: Any, stack: Stack) -> list[tuple[float, str, Any]]:
                     f"dump_stack: events[{i}].target must be a vector, a matrix or a pin.SE3; "
                     f"got {e.target!r:.80}"
                 )
-        out.append((t_ev, e.task, target))
+        ramp = int(
+            number_param(
+                e.ramp_ticks,
+                f"dump_stack: events[{i}].ramp_ticks",
+                low=0,
+                integer=True,
+                error=TaskFileError,
+            )
+        )
+        out.append((t_ev, e.task, target, ramp))
     return out
 
 
@@ -898,6 +1463,22 @@ def _check_loads(text: str, path: Path | None) -> None:
             key=exc.key,
             line=exc.line,
         ) from None
+
+
+def _shipped(robot: Robot) -> bool:
+    """Whether ``robot`` is the model ``wbqp.robots.load(robot.name)`` gives (the same URDF
+    and the same base): then the file names it instead of pointing at its URDF."""
+    if robot.urdf_path is None or robot.name not in shipped_robots.available():
+        return False
+    try:
+        ref = shipped_robots.load(robot.name)
+    except WBQPError:
+        return False
+    return (
+        ref.urdf_path is not None
+        and ref.urdf_path.resolve() == robot.urdf_path.resolve()
+        and ref.floating_base == robot.floating_base
+    )
 
 
 def _relpath(p: Path, base: Path) -> str:
@@ -918,7 +1499,44 @@ def _mat(M: np.ndarray) -> Any:
     return M
 
 
-def _dump_task(out: _Writer, t: Task) -> None:
+def _dump_impedance(out: _Writer, t: CartesianImpedance) -> None:
+    """K, B, inertia and W of a Cartesian-type task."""
+    out.kv("K", _mat(t.K))
+    out.kv("B", _mat(t.B))
+    out.kv("inertia", "passive" if t.passive else _mat(np.asarray(t.inertia)))
+    W = t.W
+    if isinstance(W, str):
+        out.kv("W", W)
+    elif not np.array_equal(W, np.eye(t.dim)):
+        out.kv("W", _mat(W))
+
+
+def _dump_task(out: _Writer, t: Task, contact_names: Mapping[int, str]) -> None:
+    if type(t) is CenterOfMass:
+        out.kv("type", "com")
+        out.kv("name", t.name)
+        _dump_impedance(out, t)
+        if t.target is not None:
+            out.kv("target", t.target.translation)
+        return
+    if type(t) is BaseOrientation:
+        out.kv("type", "base_orientation")
+        out.kv("name", t.name)
+        if not t._auto_frame:
+            out.kv("frame", t.frame)
+        _dump_impedance(out, t)
+        if t.target is not None:
+            out.kv("target", t.target.rotation)
+        return
+    if type(t) is ContactForces:
+        out.kv("type", "contact_forces")
+        out.kv("name", t.name)
+        out.kv("contacts", [contact_names[id(c)] for c in t.contacts])
+        if not np.array_equal(t.W, np.eye(t.dim)):
+            out.kv("W", _mat(t.W))
+        if np.any(t.target):
+            out.kv("target", t.target)
+        return
     if type(t) is CartesianImpedance:
         out.kv("type", "cartesian")
         out.kv("name", t.name)
@@ -1028,8 +1646,12 @@ class _Writer:
             return self._string(v)
         if isinstance(v, bool):
             return "true" if v else "false"
-        if isinstance(v, (int, float, np.floating, np.integer)):
+        if isinstance(v, (int, np.integer)):
+            return str(int(v))
+        if isinstance(v, (float, np.floating)):
             return repr(float(v))
+        if isinstance(v, (list, tuple)) and v and all(isinstance(x, str) for x in v):
+            return "[" + ", ".join(self._string(x) for x in v) + "]"
         if isinstance(v, Mapping):
             return "{ " + ", ".join(f"{k} = {self._value(x)}" for k, x in v.items()) + " }"
         if isinstance(v, pin.SE3):
@@ -1049,6 +1671,7 @@ class _Writer:
 
 __all__ = [
     "CONTROLLERS",
+    "Push",
     "StackFile",
     "TargetEvent",
     "available",
