@@ -315,19 +315,7 @@ class CascadeQP(Controller):
         self._solvers: list[QPSolver] = [
             make_solver(solver, **self._solver_settings) for _ in range(len(stack) + 1)
         ]
-        if isinstance(constraints, Constraint) or not isinstance(constraints, (list, tuple)):
-            raise InvalidTaskError(
-                "constraints must be a list or tuple of wbqp constraint objects (may be empty); "
-                f"got {type(constraints).__name__}"
-            )
-        constraints = list(constraints)
-        for c in constraints:
-            if not isinstance(c, Constraint):
-                raise InvalidTaskError(
-                    f"constraints must be wbqp constraint objects; got {type(c).__name__}"
-                )
-            if isinstance(robot, Robot):
-                c.bind(robot)
+        constraints = _bound_list(constraints, Constraint, "constraints", "constraint", robot)
         contacts = _contact_list(contacts, robot)
         super().__init__(robot, stack)
         self.contacts = contacts
@@ -1251,23 +1239,28 @@ def _nearest_feasible(
     return res, unit * res.x
 
 
+def _bound_list(items: Any, kind: type, what: str, noun: str, robot: Any) -> list[Any]:
+    """``items`` checked: a list or tuple of ``kind`` objects, each bound to the robot."""
+    if isinstance(items, kind) or not isinstance(items, (list, tuple)):
+        raise InvalidTaskError(
+            f"{what} must be a list or tuple of wbqp {noun} objects (may be empty); "
+            f"got {type(items).__name__}"
+        )
+    out = list(items)
+    for item in out:
+        if not isinstance(item, kind):
+            raise InvalidTaskError(f"{what} must be wbqp {noun} objects; got {type(item).__name__}")
+        if isinstance(robot, Robot):
+            item.bind(robot)
+    return out
+
+
 def _contact_list(contacts: Any, robot: Any) -> list[RigidContact]:
     """``contacts`` checked: a list or tuple of distinct rigid contacts with distinct names,
     on frames of the robot."""
-    if isinstance(contacts, RigidContact) or not isinstance(contacts, (list, tuple)):
-        raise InvalidTaskError(
-            "contacts must be a list or tuple of wbqp contacts (SurfaceContact, PointContact); "
-            f"got {type(contacts).__name__}"
-        )
-    out = list(contacts)
-    for c in out:
-        if not isinstance(c, RigidContact):
-            raise InvalidTaskError(
-                f"contacts must be wbqp contacts (SurfaceContact, PointContact); got "
-                f"{type(c).__name__}"
-            )
-        if isinstance(robot, Robot):
-            c.bind(robot)
+    out = _bound_list(
+        contacts, RigidContact, "contacts", "contact (SurfaceContact, PointContact)", robot
+    )
     names = [c.name for c in out]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup or len({id(c) for c in out}) != len(out):
