@@ -389,12 +389,35 @@ def log3(R: np.ndarray, out: np.ndarray) -> None:
 
 @njit(cache=True)
 def _upper_acc(D: float, v: float, dt: float, A: float) -> float:
-    """The viability bound of ``JointPositionLimits`` (see ``_upper_acc_bound`` there)."""
+    """Largest acceleration over ``dt`` that keeps the joint stoppable before its limit.
+
+    ``D`` is the distance to the limit, ``A`` the deceleration the joint can count on.
+    The step is predicted as a semi-implicit Euler step (``v1 = v + dt a``,
+    ``q1 = q + dt v1``: the integrator of ``wbqp.sim`` and of most simulators), for which
+    the bound is exact: the joint never passes its limit.  Under exact continuous-time
+    integration of a held acceleration the joint can pass it by up to about
+    ``0.6 A dt^2`` (6e-6 rad at dt = 1 ms, A = 10 rad/s^2); a ``margin`` of ``A dt^2``
+    covers that.  We require ``q1 <= q_max``, i.e. ``v1 <= D / dt``, and that the joint can
+    still brake at ``A`` from the next state: ``v1^2 <= 2 A (q_max - q1)``, i.e.
+    ``v1 <= -A dt + sqrt(A^2 dt^2 + 2 A D)``.  A joint already past its limit (``D < 0``) is
+    brought back: ``v1 <= -min(sqrt(2 A |D|), |D| / dt)``, the speed from which braking at
+    ``A`` covers the overshoot.  The required deceleration never exceeds ``A`` (the bound is
+    at least ``-A``), so a joint that cannot stop in time is asked to brake at ``A``.
+    """
     if D >= 0.0:
         v1 = min(D / dt, -A * dt + np.sqrt((A * dt) ** 2 + 2.0 * A * D))
-    else:  # past the limit: come back from it (see _upper_acc_bound there)
+    else:  # past the limit: come back from it
         v1 = -min(np.sqrt(-2.0 * A * D), -D / dt)
     return max((v1 - v) / dt, -A)
+
+
+@njit(cache=True)
+def position_limit_bounds(q, v, q_min, q_max, A, dt, lb, ub) -> None:  # type: ignore[no-untyped-def]
+    """``JointPositionLimits``' rows on the numpy path: ``lb, ub`` on ``qdd`` of each joint
+    (:func:`_upper_acc` for both sides)."""
+    for i in range(q.shape[0]):
+        ub[i] = _upper_acc(q_max[i] - q[i], v[i], dt, A[i])
+        lb[i] = -_upper_acc(q[i] - q_min[i], -v[i], dt, A[i])
 
 
 @njit(cache=True)

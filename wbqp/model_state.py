@@ -95,9 +95,10 @@ class ModelState:
             model, data = self.model, self.data
             nv = self.robot.nv
             J = np.zeros((6, nv))
-            J[:3] = pin.jacobianCenterOfMass(model, data, self.q, False).reshape(3, nv)
-            # (after jacobianCenterOfMass: centerOfMass with a = 0 refills data.acom[0])
-            pin.centerOfMass(model, data, self.q, self.v, self._zero_a, False)
+            # from the tick's kinematics (update ran forwardKinematics at (q, v, 0) and
+            # computeJointJacobians): no second pass over the tree
+            J[:3] = pin.jacobianCenterOfMass(model, data, False).reshape(3, nv)
+            pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
             twist = np.zeros(6)
             twist[:3] = data.vcom[0]
             drift = np.zeros(6)

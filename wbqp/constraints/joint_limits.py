@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from .._kernels import position_limit_bounds
 from .._params import number_param
 from ..errors import InvalidTaskError, ModelError, WBQPWarning
 from ..model_state import ModelState
@@ -114,37 +115,13 @@ class JointVelocityLimits(Constraint):
             )
 
 
-def _upper_acc_bound(D: np.ndarray, v: np.ndarray, dt: float, A: np.ndarray) -> np.ndarray:
-    """Largest acceleration over ``dt`` that keeps the joint stoppable before its limit.
-
-    ``D`` is the distance to the limit, ``A`` the deceleration the joint can count on.
-    The step is predicted as a semi-implicit Euler step (``v1 = v + dt a``,
-    ``q1 = q + dt v1``: the integrator of ``wbqp.sim`` and of most simulators), for which
-    the bound is exact: the joint never passes its limit.  Under exact continuous-time
-    integration of a held acceleration the joint can pass it by up to about
-    ``0.6 A dt^2`` (6e-6 rad at dt = 1 ms, A = 10 rad/s^2); a ``margin`` of ``A dt^2``
-    covers that.  We require ``q1 <= q_max``, i.e. ``v1 <= D / dt``, and that the joint can
-    still brake at ``A`` from the next state: ``v1^2 <= 2 A (q_max - q1)``, i.e.
-    ``v1 <= -A dt + sqrt(A^2 dt^2 + 2 A D)``.  A joint already past its limit (``D < 0``) is
-    brought back: ``v1 <= -min(sqrt(2 A |D|), |D| / dt)``, the speed from which braking at
-    ``A`` covers the overshoot.  The required deceleration never exceeds ``A`` (the bound is
-    at least ``-A``), so a joint that cannot stop in time is asked to brake at ``A``.
-    """
-    Dp = np.clip(D, 0.0, None)
-    inside = np.minimum(Dp / dt, -A * dt + np.sqrt((A * dt) ** 2 + 2.0 * A * Dp))
-    over = np.clip(-D, 0.0, None)
-    back = -np.minimum(np.sqrt(2.0 * A * over), over / dt)
-    v1_max = np.where(D >= 0.0, inside, back)
-    return np.maximum((v1_max - v) / dt, -A)
-
-
 class JointPositionLimits(Constraint):
     """Position limits made viable: each joint can still stop before its limit.
 
     For a joint with limits ``[q_min, q_max]`` and a braking deceleration ``A``, the
     acceleration over the next period must keep the predicted position inside the
     limits and the predicted velocity low enough to stop at ``A`` before the limit
-    (see :func:`_upper_acc_bound`); likewise for the lower limit.  This makes the bound
+    (see ``wbqp._kernels._upper_acc``); likewise for the lower limit.  This makes the bound
     depend on ``dt``.  A state already beyond the braking curve is asked to brake at
     ``A``.  Joints without finite limits (continuous joints) get no rows.
 
@@ -179,7 +156,6 @@ class JointPositionLimits(Constraint):
             raise InvalidTaskError(f"JointPositionLimits: empty range after the margin for {bad}")
         self._iv, self._iq, self.q_min, self.q_max = iv, iq, lo, hi
         self._A = A[iv]
-        self._A2 = np.concatenate([self._A, self._A])
         self._C = np.zeros((iv.size, robot.nv))
         self._C[np.arange(iv.size), iv] = 1.0
         self._labels = [f"JointPositionLimits[{robot.dof_names[i]}]" for i in iv]
@@ -190,15 +166,11 @@ class JointPositionLimits(Constraint):
         v = state.v[self._iv]
         if not self._warned and (np.any(q > self.q_max) or np.any(q < self.q_min)):
             self.warn_outside(state.q)
-        # both sides in one vectorised call: the lower bound is the upper one of (-q, -v)
-        both = _upper_acc_bound(
-            np.concatenate([self.q_max - q, q - self.q_min]),
-            np.concatenate([v, -v]),
-            self.dt,
-            self._A2,
-        )
+        # (one compiled formula for both paths: wbqp._kernels._upper_acc)
         k = q.shape[0]
-        return Inequalities(C=self._C, lb=-both[k:], ub=both[:k], labels=self._labels)
+        lb, ub = np.empty(k), np.empty(k)
+        position_limit_bounds(q, v, self.q_min, self.q_max, self._A, self.dt, lb, ub)
+        return Inequalities(C=self._C, lb=lb, ub=ub, labels=self._labels)
 
     def warn_outside(self, q: np.ndarray) -> None:
         """Warn (once per object) that joints are outside their position limits."""
