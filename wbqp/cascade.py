@@ -630,6 +630,9 @@ class CascadeQP(Controller):
             if moved is not None:
                 qdd_r, dist = moved
                 viol = _violation(C @ qdd_r, lb, ub)
+                for k, rep in enumerate(reports[: len(self._names)]):
+                    r0, r1 = breaks[k], breaks[k + 1]
+                    rep.residual = fro(B[r0:r1] @ qdd_r - c[r0:r1])
                 tau = self._torque(qdd_r, tau_ext)
                 report = CascadeReport(
                     reports,
@@ -1115,7 +1118,10 @@ class CascadeQP(Controller):
             InfeasibleError: an exact active-set solve finds no point inside the rows at all
                 (marginal infeasibility: the least violation is tiny but not zero).
         """
-        res, d = _nearest_feasible(C, lb, ub, qdd)
+        # (with contacts the move keeps the contact level's rows: the equation of motion's
+        # base rows and the contact accelerations)
+        hold = self._B[: self._breaks[1]] if self._contact_level else None
+        res, d = _nearest_feasible(C, lb, ub, qdd, hold)
         if res.status == INFEASIBLE and least_violation(C, lb, ub)[0] > 0.0:
             self._raise_infeasible(C, lb, ub, labels, None, "")
         if d is None:
@@ -1209,11 +1215,12 @@ class CascadeQP(Controller):
 
 
 def _nearest_feasible(
-    C: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.ndarray
+    C: np.ndarray, lb: np.ndarray, ub: np.ndarray, x: np.ndarray, E: np.ndarray | None = None
 ) -> tuple[Any, np.ndarray | None]:
     """``d`` minimising ``||d||`` with ``lb <= C (x + d) <= ub`` (rows normalised, aimed a
-    little inside the rows that have room), solved by DAQP (an exact active-set method, so an
-    ``"infeasible"`` status is a proof) or ProxQP when DAQP is not installed.
+    little inside the rows that have room) and, with ``E``, ``E d = 0`` (rows the move must
+    not change: the contact level's physics), solved by DAQP (an exact active-set method, so
+    an ``"infeasible"`` status is a proof) or ProxQP when DAQP is not installed.
 
     Returns the backend's result and ``d`` (``None`` unless solved and finite).
     """
@@ -1232,6 +1239,12 @@ def _nearest_feasible(
     lo = np.where(np.isfinite(lo), lo + inset, -np.inf)
     hi = np.where(np.isfinite(hi), hi - inset, np.inf)
     n = C.shape[1]
+    if E is not None and E.shape[0]:
+        en = np.linalg.norm(E, axis=1)
+        keep = en > 0.0
+        Cn = np.vstack([Cn, E[keep] / en[keep, None]])
+        zero = np.zeros(int(keep.sum()))
+        lo, hi = np.concatenate([lo, zero]), np.concatenate([hi, zero])
     solver = make_solver("daqp", eps_abs=1e-12) if "daqp" in available_solvers() else ProxQPSolver()
     res = solver.solve(np.eye(n), np.zeros(n), Cn, lo, hi)
     if not (res.ok and np.all(np.isfinite(res.x))):
