@@ -290,7 +290,7 @@ def bench_humanoid(ticks: int, warmup: int, solvers: list[str]) -> list[Row]:
     for i in range(N):
         probe.compute(Q[i], V[i])
         bind += bool(probe.last.active)
-    ACTIVITY["humanoid, contacts + 4 levels + limits"] = (bind, bind, N)
+    ACTIVITY["humanoid, contacts + 4 levels + limits"] = (bind, 0, N)  # (no active-set path)
     for solver in solvers:
         for levels in (3, 4):
             c = fresh(levels, solver)

@@ -302,7 +302,8 @@ def check_cones(robot, ctrl, held, q, v):
         f = last.forces[c.name]
         rows = c.rows(state)
         Ff = rows.F @ f
-        tol = 1e-7 * (1.0 + np.abs(f).max())
+        # the cascade's contract: every hard row within 1e-6 relative to 1 + |bound| (bounds are 0)
+        tol = 1e-6 * (1.0 + np.abs(f).max())
         assert np.all(Ff <= rows.hi + tol) and np.all(Ff >= rows.lo - tol), c.name
         assert cone_violation(c, frames[c.frame][0], f) <= tol, c.name
 

@@ -73,6 +73,10 @@ _VIOLATION_TOL = 1e-6
 #: How far (relative to ``1 + ||qdd||``) the end of the cascade may be moved onto the hard
 #: rows when the levels' backends left it just outside them.
 _RESTORE_RTOL = 1e-4
+#: ``_exact_level``: active-set corrections per call, calls per level (its proximal steps
+#: converge to the same optimum without it; these bound the work of a hard tick).
+_EXACT_CORRECTIONS = 12
+_EXACT_TRIES = 3
 _NO_BOUND = 1e300
 #: Rows whose relative slack at the unconstrained solution is below this enter the QPs.
 _SCREEN = 1e-3
@@ -1033,6 +1037,7 @@ class CascadeQP(Controller):
             if certified:
                 y, backend = cand, "certified at the levels above's solution"
         w_prev = None
+        exact_tries = 0
         for _ in range(self.prox_iterations if y is None else 0):
             if self._deadline is not None and time.perf_counter() > self._deadline:
                 # the tick's time budget is spent: keep what is certified so far
@@ -1074,7 +1079,8 @@ class CascadeQP(Controller):
                 status = f"unsolved ({why}): kept the levels above's solution"
                 break
             y = cand
-            if rank < n_free:
+            if rank < n_free and exact_tries < _EXACT_TRIES:
+                exact_tries += 1
                 exact, certified = _exact_level(y, y0, Cy, lo, hi, rank, held)
                 if certified:  # the unbiased level optimum: no more proximal steps
                     y, backend = exact, backend + "; exact on its active set"
@@ -1399,8 +1405,9 @@ def _exact_level(
     up_all = np.abs(hi - Cy) <= np.abs(Cy - lo)
     g = np.concatenate([y0[:rank], np.zeros(n - rank)])
     # A few active-set corrections from this guess: drop the row whose multiplier has the
-    # wrong sign, or add the most violated row, until the KKT conditions hold.
-    for _ in range(2 * C.shape[0] + 2):
+    # wrong sign, or add the most violated row, until the KKT conditions hold (a bounded
+    # number: each is a dense least-squares solve, and a tick has a time budget).
+    for _ in range(min(2 * C.shape[0] + 2, _EXACT_CORRECTIONS)):
         idx = np.flatnonzero(act)
         m = idx.size
         up = up_all[idx]
