@@ -1265,12 +1265,13 @@ def _bound_list(items: Any, kind: type, what: str, noun: str, robot: Any) -> lis
             f"{what} must be a list or tuple of wbqp {noun} objects (may be empty); "
             f"got {type(items).__name__}"
         )
-    out = list(items)
+    out: list[Any] = list(items)
     for item in out:
         if not isinstance(item, kind):
             raise InvalidTaskError(f"{what} must be wbqp {noun} objects; got {type(item).__name__}")
         if isinstance(robot, Robot):
-            item.bind(robot)
+            bind: Any = item.bind
+            bind(robot)
     return out
 
 
