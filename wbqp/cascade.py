@@ -37,7 +37,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from scipy.linalg.lapack import dpotrf
@@ -1270,8 +1270,7 @@ def _bound_list(items: Any, kind: type, what: str, noun: str, robot: Any) -> lis
         if not isinstance(item, kind):
             raise InvalidTaskError(f"{what} must be wbqp {noun} objects; got {type(item).__name__}")
         if isinstance(robot, Robot):
-            bind: Any = item.bind
-            bind(robot)
+            cast(Any, item).bind(robot)  # (Constraint.bind or RigidContact.bind)
     return out
 
 
