@@ -99,6 +99,16 @@ def test_demo_headless_writes_replay_and_plot(tmp_path):
     assert "single_priority" in out.stdout  # the comparison table
 
 
+def test_humanoid_demo_headless_writes_a_replay_and_a_balance_summary(tmp_path):
+    html = tmp_path / "h.html"
+    out = wbqp("demo", "humanoid", "--headless", "--duration", "0.6", "--html", html)
+    assert out.returncode == 0, out.stderr
+    assert html.stat().st_size > 100_000
+    assert "centre of mass: moved at most" in out.stdout
+    moved_mm = float(out.stdout.split("moved at most")[1].split("mm")[0])
+    assert moved_mm < 5.0  # standing (the push starts at 1.0 s): the CoM barely moves
+
+
 def test_compare_writes_a_plot_and_a_table(tmp_path):
     png = tmp_path / "c.png"
     out = wbqp("compare", "--laws", "platt,single_priority", "--duration", "0.2", "--plot", png)
@@ -135,13 +145,14 @@ def test_demo_scripts_run(tmp_path, script, args):
     assert out.stdout.strip()
 
 
-def test_live_demo_prints_the_url_and_stops_on_ctrl_c():
+@pytest.mark.parametrize("scenario", ["regrasp", "humanoid"])
+def test_live_demo_prints_the_url_and_stops_on_ctrl_c(scenario):
     """The main job: serves the viewer on 127.0.0.1, plays, keeps serving until SIGINT."""
     import signal
     import time
 
     proc = subprocess.Popen(
-        [sys.executable, "-m", "wbqp.cli", "demo", "regrasp", "--duration", "0.3"],
+        [sys.executable, "-m", "wbqp.cli", "demo", scenario, "--duration", "0.3"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

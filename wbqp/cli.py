@@ -206,7 +206,7 @@ def _live(robot, tasks, simulate, ground: bool = False) -> None:  # type: ignore
         log = simulate(player.push)
         player.close()  # the meshcat socket is not thread-safe: stop the player before using it
         viewer.show(log.q[-1])
-        trails = [f for t in tasks for f in t.frames]
+        trails = [f for t in tasks for f in t.frames if f in log.positions]
         viewer.draw_trails(log, list(dict.fromkeys(trails)))
         print("done; still serving the viewer (Ctrl-C to stop)", flush=True)
         while True:
