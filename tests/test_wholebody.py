@@ -712,3 +712,116 @@ def test_wrench_at_a_contact_frame_is_refused():
         assert isinstance(info.value, wbqp.WBQPError)
     # nothing moved on: the next tick is the same as before
     np.testing.assert_allclose(ctrl.compute(q, v), good, atol=1e-9)
+
+
+# ------------------------------------------------------------ fixes from the review
+def test_contacts_that_cannot_be_held_are_an_infeasible_error_not_a_compromise():
+    """A 500 N push at the hand with every joint's acceleration capped at 0.5 rad/s^2: no motion
+    keeps both soles still and the base dynamics (checked independently by an LP) - the
+    cascade must say so instead of returning a torque that breaks the equation of motion."""
+    robot = humanoid()
+    ctrl, _, _ = standing_controller(
+        robot,
+        constraints=[wbqp.TorqueLimits(robot), wbqp.JointAccelerationLimits(robot, 0.5)],
+    )
+    q, v = robot.q0.copy(), np.zeros(robot.nv)
+    push = {"right_hand": np.array([500.0, 0, 0, 0, 0, 0])}
+    # the LP: the contact level's rows as equalities, the hard rows as inequalities
+    ctrl.compute(q, v)  # (a feasible tick fills the rows' shapes)
+    with pytest.raises(wbqp.InfeasibleError):
+        ctrl.compute(q, v, push)
+    B, c, breaks, tau_ext = ctrl._rows
+    C, lb, ub, _ = ctrl._inequalities(tau_ext)
+    r1 = int(breaks[1])
+    n = B.shape[1]
+    finite_ub, finite_lb = ub < 1e200, lb > -1e200
+    res = linprog(
+        np.zeros(n),
+        A_ub=np.vstack([C[finite_ub], -C[finite_lb]]),
+        b_ub=np.concatenate([ub[finite_ub], -lb[finite_lb]]),
+        A_eq=B[:r1],
+        b_eq=c[:r1],
+        bounds=[(None, None)] * n,
+    )
+    assert res.status == 2  # infeasible: the error was right
+
+
+@pytest.mark.parametrize("damping", [(1e-3, 1e-3), (0.1, 0.05)])
+def test_damping_never_touches_the_contact_level(damping):
+    robot = humanoid()
+    rng = np.random.default_rng(3)
+    tasks = standing_tasks(robot)
+    contacts = soles()
+    stack = wbqp.Stack(
+        [tasks["com"], tasks["base"]], tasks["right_hand"], tasks["left_hand"], tasks["posture"]
+    )
+    ctrl = wbqp.CascadeQP(robot, stack, solver="daqp", contacts=contacts, damping=damping)
+    q, v = near_q0(robot, rng, 0.01, 0.1)
+    tau = ctrl.compute(q, v)
+    assert ctrl.last.levels[0].near_singular is False  # (its rows are scaled to m/s^2)
+    check_motion(robot, ctrl, contacts, q, v, tau)
+
+
+def test_relax_keeps_the_contacts_friction_rows():
+    """With ``on_infeasible="relax"`` joint rows may give way, a contact's friction or
+    unilateral rows may not (they are physics)."""
+    robot = humanoid()
+    tasks = standing_tasks(robot)
+    contacts = soles()
+    stack = wbqp.Stack([tasks["com"], tasks["base"]], tasks["posture"])
+    limits = [wbqp.TorqueLimits(robot), wbqp.JointAccelerationLimits(robot, 1e-3)]
+    ctrl = wbqp.CascadeQP(
+        robot, stack, limits, solver="daqp", contacts=contacts, on_infeasible="relax"
+    )
+    q, v = robot.q0.copy(), np.zeros(robot.nv)
+    v[8] = 1.0  # a hip joint moving: it cannot be stopped at 1e-3 rad/s^2 with v = 0 elsewhere
+    try:
+        tau = ctrl.compute(q, v)
+    except wbqp.InfeasibleError:
+        return  # relaxing the joint rows was not enough: an error, never a broken contact
+    relaxed = ctrl.last.relaxed
+    assert not any(k.startswith(("left_sole", "right_sole")) for k in relaxed)
+    check_motion(robot, ctrl, contacts, q, v, tau)
+    check_cones(robot, ctrl, contacts, q, v)
+
+
+def test_contact_ramps_start_where_they_are_and_move_once_per_tick_in_a_switch():
+    robot = humanoid()
+    q, v = robot.q0.copy(), np.zeros(robot.nv)
+    ctrl, contacts, _ = standing_controller(robot)
+    right = contacts[1]
+    ctrl.compute(q, v)
+    f0 = ctrl.last.forces["right_sole"][2]
+    right.activate(5)  # already in contact: nothing happens
+    ctrl.compute(q, v)
+    assert ctrl.last.forces["right_sole"][2] == pytest.approx(f0, rel=1e-9)
+    # a release before any tick of a fresh controller starts from the weight's share
+    fresh, fresh_contacts, _ = standing_controller(robot)
+    fresh_contacts[1].deactivate(10)
+    fresh.compute(q, v)
+    first = fresh.last.forces["right_sole"][2]
+    assert first == pytest.approx(0.9 * weight(robot) / 2, rel=1e-6)
+    # f_min > 0: the ramp may pass below it (no infeasible tick)
+    low = wbqp.SurfaceContact("right_sole", 0.11, 0.06, f_min=20.0)
+    c2 = wbqp.CascadeQP(robot, ctrl.stack, solver="daqp", contacts=[contacts[0], low])
+    c2.compute(q, v)
+    low.deactivate(20)
+    for _ in range(20):
+        c2.compute(q, v)
+    assert not low.active
+    # shared by two controllers in a Switch: the ramp advances once per tick
+    a, ca, _ = standing_controller(robot)
+    stack_b = wbqp.Stack(*[lvl.tasks for lvl in a.stack.levels])
+    b = wbqp.CascadeQP(robot, stack_b, solver="daqp", contacts=ca)
+    sw = wbqp.Switch(a)
+    sw.compute(q, v)
+    f_start = sw.last.forces["right_sole"][2]
+    sw.switch_to(b, 10)
+    ca[1].deactivate(10)
+    for _ in range(5):
+        sw.compute(q, v)
+    # half way after 5 of 10 ticks (advanced twice per tick, it would be done)
+    assert ca[1].active and ca[1].normal_upper() == pytest.approx(0.5 * f_start, rel=1e-6)
+    for _ in range(5):
+        sw.compute(q, v)
+    assert not ca[1].active

@@ -1208,14 +1208,15 @@ def tick_active_set(fb, lay, ib, q, v, rtol, max_iter) -> int:  # type: ignore[n
 
 @njit(cache=True)
 def lexicographic_ls_basis(  # type: ignore[no-untyped-def]
-    B, c, breaks, rtol, x, rank, freedom, deps, dlam
+    B, c, breaks, rtol, x, rank, freedom, deps, dlam, first_damped
 ) -> int:
     """:func:`lexicographic_ls` on a null-space basis instead of a projector: each level
     works on ``A = B_k Z`` (LAPACK's SVD), steps ``x += Z V_r S^-1 U_r^T (c_k - B_k x)`` and
     keeps ``Z <- Z V_null``.  Same rank rule and damping; cheaper when the variables are many
     and each level takes a few (the whole-body cascade: ``qdd`` and contact forces).
 
-    Returns the dimension left free after the last level.
+    Levels before ``first_damped`` are never damped.  Returns the dimension left free after
+    the last level.
     """
     n = B.shape[1]
     nlev = breaks.shape[0] - 1
@@ -1252,7 +1253,7 @@ def lexicographic_ls_basis(  # type: ignore[no-untyped-def]
                 acc += U[i, j] * res[i]
             sj = s[j]
             step = 1.0 / sj
-            if deps > 0.0 and sj < deps * dscale:
+            if deps > 0.0 and k >= first_damped and sj < deps * dscale:
                 q = sj / (deps * dscale)
                 step = sj / (sj * sj + (dlam * dscale) ** 2 * (1.0 - q * q))
             w[j] = acc * step

@@ -76,6 +76,8 @@ _RESTORE_RTOL = 1e-4
 #: ``_exact_level``: active-set corrections per call, calls per level (its proximal steps
 #: converge to the same optimum without it; these bound the work of a hard tick).
 _EXACT_CORRECTIONS = 12
+#: The contact level's rows must hold to this (relative to 1 + its largest right-hand side).
+_CONTACT_TOL = 1e-6
 _EXACT_TRIES = 3
 _NO_BOUND = 1e300
 #: Rows whose relative slack at the unconstrained solution is below this enter the QPs.
@@ -506,7 +508,9 @@ class CascadeQP(Controller):
         """
         B, c, breaks, tau_ext = self._rows  # type: ignore[misc]
         C, lb, ub, labels = self._inequalities(tau_ext)
-        torque = np.array([lab.startswith("TorqueLimits[") for lab in labels], dtype=bool)
+        # hard: the torque rows and the contacts' force rows (friction, unilateral: physics)
+        physical = ("TorqueLimits[", *(f"{c.name}: " for c in self.contacts))
+        torque = np.array([lab.startswith(physical) for lab in labels], dtype=bool)
         violation, slack = least_violation(C, lb, ub, hard=torque)
         if not np.isfinite(violation):
             violation, slack = least_violation(C, lb, ub)
@@ -525,6 +529,11 @@ class CascadeQP(Controller):
         tau = self._torque(qdd, tau_ext)
         if not np.all(np.isfinite(tau)):
             raise exc
+        if self._contact_level:
+            try:
+                self._check_contact_level(qdd, B, c, labels)
+            except InfeasibleError:
+                raise exc from None
         report = CascadeReport(
             reports,
             qdd,
@@ -658,7 +667,34 @@ class CascadeQP(Controller):
             )
         if not np.all(np.isfinite(tau)):
             raise SolverError("non-finite torque", solver=self.solver_name, status="non-finite")
+        if self._contact_level:
+            self._check_contact_level(self._last.qdd, B, c, labels)
         return tau
+
+    def _check_contact_level(
+        self, x: np.ndarray, B: np.ndarray, c: np.ndarray, labels: list[str]
+    ) -> None:
+        """The contact level is physics (the floating base's equation of motion, the held
+        contacts): a least-squares compromise there is no torque the robot can use.
+
+        Raises:
+            InfeasibleError: the level's rows are not met (the hard constraints leave no
+                motion that keeps the contacts and the base dynamics).
+        """
+        r1 = int(self._breaks[1])
+        res = B[:r1] @ x - c[:r1]
+        scale = 1.0 + float(np.abs(c[:r1]).max(initial=0.0))
+        worst = float(np.abs(res).max(initial=0.0))
+        if worst > _CONTACT_TOL * scale:
+            active = self._last.active if self._last is not None else []
+            raise InfeasibleError(
+                "the contacts cannot be held under the hard constraints: the contact level "
+                f"(base dynamics, contact accelerations) is off by {worst:.3g} (in m/s^2) "
+                f"with the rows {', '.join(active[:6]) or 'none'} active; no torque returned",
+                level=1,
+                conflicts=list(active),
+                violation=worst,
+            )
 
     def _weighted_rows(self, level_rows: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every level's weighted rows ``L^T J`` and ``L^T a`` (``W = L L^T``), stacked; with
@@ -713,10 +749,9 @@ class CascadeQP(Controller):
         self._ineq_buf: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._contact_rows: list[Any] = [None] * len(contacts)
         self._normal = np.zeros(len(contacts))
-        self._weight = float(
-            sum(inertia.mass for inertia in robot.model.inertias)
-            * np.linalg.norm(robot.model.gravity.linear)
-        )
+        mass = float(sum(inertia.mass for inertia in robot.model.inertias))
+        self._weight = mass * float(np.linalg.norm(robot.model.gravity.linear))
+        self._inv_mass = 1.0 / mass if mass > 0 else 1.0
         names = [level.name for level in self.stack]
         self._names = (["contacts"] if self._contact_level else []) + names
         by_id = {id(c): s for c, s in zip(contacts, self._slices, strict=True)}
@@ -746,8 +781,12 @@ class CascadeQP(Controller):
         ``J_c qdd = -dJ_c v - kd J_c v`` (an inactive contact's rows are zero)."""
         state, nv, nb = self.state, self.robot.nv, self.robot.n_base
         Jc = self._Jc
+        token = self._ramp_token  # (a Switch shares it: a shared contact's ramp moves once)
+        share = self._weight / max(1, sum(c.active for c in self.contacts))
         for i, contact in enumerate(self.contacts):
-            contact.advance(self._normal[i], self._weight)
+            if token is None or contact._ramp_token is not token:
+                contact._ramp_token = token
+                contact.advance(self._normal[i], self._weight, share)
             sl = slice(self._slices[i].start - nv, self._slices[i].stop - nv)
             if contact.active:
                 rows = contact.rows(state)
@@ -757,15 +796,20 @@ class CascadeQP(Controller):
                 Jc[sl] = 0.0
                 self._contact_rows[i] = None
         if nb:
-            B[:nb, :nv] = state.M[:nb]
-            B[:nb, nv:] = -Jc[:, :nb].T
-            c[:nb] = self.tau_ext[:nb] - state.eta[:nb]
+            # (divided by the robot's mass: m/s^2 like the contact rows, a better-conditioned
+            # level; the level is solved exactly, so the scale does not change its answer)
+            inv_m = self._inv_mass
+            B[:nb, :nv] = inv_m * state.M[:nb]
+            B[:nb, nv:] = -inv_m * Jc[:, :nb].T
+            c[:nb] = inv_m * (self.tau_ext[:nb] - state.eta[:nb])
         r = nb
         for i, contact in enumerate(self.contacts):
             m = contact.dim
             rows = self._contact_rows[i]
             B[r : r + m] = 0.0
-            if rows is None:
+            if rows is None:  # released: its force is zero (not a free variable)
+                sl = self._slices[i]
+                B[r : r + m, sl] = np.eye(m)
                 c[r : r + m] = 0.0
             else:
                 B[r : r + m, :nv] = rows.J
@@ -867,6 +911,7 @@ class CascadeQP(Controller):
                 ws["rank"],
                 ws["freedom"],
                 *(self.damping or (0.0, 0.0)),
+                1,  # (the contact level is physics: never damped)
             )
             qdd = ws["x"].copy()
             res = B @ qdd - c
@@ -989,7 +1034,7 @@ class CascadeQP(Controller):
         c_free = 1.0 / np.sqrt(self.null_weight * (s[0] ** 2 if rank else 1.0))
         D = np.hstack([Vt[:rank].T / s[:rank], c_free * V_null])
         y0 = np.concatenate([U[:, :rank].T @ b, np.zeros(n_free - rank)])
-        if self.damping is not None and rank:
+        if self.damping is not None and rank and not (k == 1 and self._contact_level):
             # the damped level optimum (as in the unconstrained kernel): the QP aims there
             y0[:rank] *= damped_gain(s[:rank], max(float(s[0]), fro(A_full)), self.damping)
         Cq = C @ qdd
@@ -1287,6 +1332,14 @@ def _contact_list(contacts: Any, robot: Any) -> list[RigidContact]:
     return out
 
 
+def _nnls(A: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """SciPy's NNLS, or ``None`` when it stops at its iteration cap (no certificate then)."""
+    try:
+        return nnls(A, b)[0]
+    except RuntimeError:
+        return None
+
+
 def _inside(res: Any, Cy_y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
     """Whether an uncertified backend answer is solved and inside the unit rows."""
     return bool(
@@ -1312,7 +1365,10 @@ def _vertex(
     A = C[held]
     up = (np.abs(hi) <= np.abs(lo))[held]
     As = np.where(up, 1.0, -1.0)[:, None] * A
-    d = y0 - As.T @ nnls(As.T, y0)[0]
+    lam = _nnls(As.T, y0)
+    if lam is None:
+        return y0, False
+    d = y0 - As.T @ lam
     if np.linalg.norm(d) <= 1e-9 * (1.0 + np.linalg.norm(y0)):
         return np.zeros_like(y0), True
     Cd = C @ d
@@ -1365,7 +1421,9 @@ def _polish(
             # ... then project y0 onto the polyhedral cone of those rows at yp (outward
             # normals As, multipliers >= 0 by NNLS): exact even when the rows are dependent.
             As = np.where(up, 1.0, -1.0)[:, None] * A
-            lam = nnls(As.T, y0 - yp)[0]
+            lam = _nnls(As.T, y0 - yp)
+            if lam is None:
+                continue  # (NNLS did not converge: no certificate from this guess)
             cand = y0 - As.T @ lam
         Cc = C @ cand
         if (
@@ -1458,6 +1516,9 @@ def least_violation(
     norms = np.linalg.norm(C, axis=1)
     norms = np.where(norms > 0.0, norms, 1.0)
     Cn = C / norms[:, None]
+    # a missing side (stored as a huge bound) is no bound
+    lb = np.where(lb <= -_NO_BOUND, -np.inf, lb)
+    ub = np.where(ub >= _NO_BOUND, np.inf, ub)
     lbn, ubn = lb / norms, ub / norms
     finite = np.concatenate([lbn[np.isfinite(lbn)], ubn[np.isfinite(ubn)]])
     unit = max(1.0, float(np.abs(finite).max(initial=0.0)))

@@ -516,8 +516,9 @@ def prioritized(
         ref = float(np.linalg.norm(SJ))
         Jhat = pinv(A, rtol, ref, damping) @ S
         x = x + Jhat @ (a - J @ x)
-        JP = J @ P
-        P = P - pinv(JP, rtol, float(np.linalg.norm(J))) @ JP
+        # the null space of the weighted rows, with the rank rule of Jhat (the same space as
+        # that of J P for an invertible W, but decided the same way as the step)
+        P = P - pinv(A, rtol, ref) @ A
     if beta is not None:
         x = x + P @ np.asarray(beta, dtype=float)
     return x

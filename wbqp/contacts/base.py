@@ -80,6 +80,7 @@ class RigidContact(ABC):
         self._level = 1.0  # the bound's fraction of its full value
         self._ramp: tuple[float, float, int, int] | None = None  # (start, end, ticks, done)
         self._scale = np.inf  # the bound's full value during a ramp (N)
+        self._ramp_token: object | None = None  # (shared by two controllers in a Switch)
 
     # ----------------------------------------------------------------------------- state
     @property
@@ -101,11 +102,14 @@ class RigidContact(ABC):
             if force_scale is None
             else number_param(force_scale, "force_scale (N)", low=0.0, low_open=True)
         )
+        if self._active and self._ramp is None:
+            return  # already in contact: nothing to ramp
+        start = 0.0 if not self._active else self._level  # (from mid-release: where it is)
         self._active = True
         if n:
             self._scale = scale if scale is not None else (self.f_max or np.inf)
-            self._ramp = (0.0, 1.0, n, 0)
-            self._level = 0.0
+            self._ramp = (start, 1.0, n, 0)
+            self._level = start
         else:
             self._ramp, self._level = None, 1.0
 
@@ -126,14 +130,19 @@ class RigidContact(ABC):
         self._ramp = (1.0, 0.0, n, 0)
         self._level = 1.0
 
-    def advance(self, normal_force: float, weight: float) -> None:
-        """One tick of a ramp (the controller calls this; ``normal_force``: the last one)."""
+    def advance(self, normal_force: float, weight: float, share: float | None = None) -> None:
+        """One tick of a ramp (the controller calls this): ``normal_force`` is the last one,
+        ``weight`` the robot's weight (the full bound of a contact without ``f_max``), and
+        ``share`` the force to assume for a release when none is known yet (default the
+        weight)."""
         ramp = self._ramp
         if ramp is None:
             return
         start, end, total, done = ramp
-        if np.isnan(self._scale):
-            self._scale = max(float(normal_force), 1e-9)
+        if np.isnan(self._scale):  # releasing: from the force it carries
+            known = float(normal_force) > 0.0
+            fallback = float(weight if share is None else share)
+            self._scale = float(normal_force) if known else fallback
         if not np.isfinite(self._scale):
             self._scale = float(weight)
         done += 1

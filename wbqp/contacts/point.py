@@ -63,8 +63,9 @@ class PointContact(RigidContact):
 
     def rows(self, state: ModelState) -> ContactRows:
         fq = state.frame(self.frame)
-        lo = np.array([-np.inf, -np.inf, -np.inf, -np.inf, self.f_min])
-        hi = np.array([0.0, 0.0, 0.0, 0.0, self.normal_upper()])
+        upper = self.normal_upper()  # (a ramp may pass below f_min)
+        lo = np.array([-np.inf, -np.inf, -np.inf, -np.inf, min(self.f_min, upper)])
+        hi = np.array([0.0, 0.0, 0.0, 0.0, upper])
         return ContactRows(
             J=fq.J_world[:3],
             drift=fq.drift_world[:3],

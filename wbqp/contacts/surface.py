@@ -108,7 +108,8 @@ class SurfaceContact(RigidContact):
         np.matmul(self._U[:, 3:], R.T, out=F[:16, 3:])
         F[16, :3] = R[:, 2]  # the normal force
         lo, hi = self._lo, self._hi
-        lo[16], hi[16] = self.f_min, self.normal_upper()
+        upper = self.normal_upper()
+        lo[16], hi[16] = min(self.f_min, upper), upper  # (a ramp may pass below f_min)
         return ContactRows(
             J=fq.J_world,
             drift=fq.drift_world,

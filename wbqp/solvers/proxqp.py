@@ -18,6 +18,10 @@ _STATUS = {
 }
 
 
+#: Inner (proximal) iterations per outer step.
+_MAX_ITER_IN = 50
+
+
 class ProxQPSolver(QPSolver):
     """The default backend (proxsuite's dense ProxQP)."""
 
@@ -34,6 +38,9 @@ class ProxQPSolver(QPSolver):
         s.eps_abs = self.eps_abs
         s.eps_rel = 0.0
         s.max_iter = self.max_iter
+        # (the inner loop has its own cap, 1500 per outer step by default: without a small one
+        # a hard problem ran 900,000 inner iterations against max_iter = 2000)
+        s.max_iter_in = _MAX_ITER_IN
         s.verbose = False
         # Without the duality-gap test ProxQP can report "solved" at a point whose
         # multipliers hold an inactive constraint (seen on the arm: 2e-3 off the optimum).

@@ -162,6 +162,14 @@ class ContactForces(Task):
     def W(self) -> np.ndarray:
         return self._W
 
+    @W.setter
+    def W(self, value: Any) -> None:
+        m = self._dim
+        self._W = frozen(
+            np.eye(m) if value is None else matrix_param(value, m, f"{self.name}: W", definite=True)
+        )
+        self._version += 1
+
     @property
     def target(self) -> np.ndarray:
         return self._target.copy()
@@ -185,7 +193,7 @@ class ContactForces(Task):
         )
 
     def _replaceable(self) -> tuple[str, ...]:
-        return ()
+        return ("W",)
 
     def __repr__(self) -> str:
         return f"ContactForces({[c.name for c in self.contacts]})"
