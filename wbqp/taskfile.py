@@ -1249,17 +1249,22 @@ def _dump_settings(settings: Any) -> dict[str, Any]:
     return s
 
 
-def _dump_ground(ground: Any) -> list[PlaneContact]:
-    """``dump_stack``'s ground: PlaneContact objects (the file's compliant planes)."""
-    allowed = "a list of wbqp.sim.PlaneContact objects"
-    if ground is None or isinstance(ground, (str, bytes, Mapping, Contact)):
-        raise TaskFileError(f"dump_stack: ground must be {allowed}; got {ground!r:.80}")
+def _dump_list(items: Any, name: str, allowed: str, single: tuple[type, ...]) -> list[Any]:
+    """A ``dump_stack`` argument that must be a list: not ``None``, a string, a mapping or a
+    single item of ``single`` (a common slip), and iterable."""
+    if items is None or isinstance(items, (str, bytes, Mapping, *single)):
+        raise TaskFileError(f"dump_stack: {name} must be {allowed}; got {items!r:.80}")
     try:
-        out = list(ground)
+        return list(items)
     except TypeError:
         raise TaskFileError(
-            f"dump_stack: ground must be {allowed}; got {type(ground).__name__}"
+            f"dump_stack: {name} must be {allowed}; got {type(items).__name__}"
         ) from None
+
+
+def _dump_ground(ground: Any) -> list[PlaneContact]:
+    """``dump_stack``'s ground: PlaneContact objects (the file's compliant planes)."""
+    out = _dump_list(ground, "ground", "a list of wbqp.sim.PlaneContact objects", (Contact,))
     for i, c in enumerate(out):
         if type(c) is not PlaneContact:
             raise TaskFileError(
@@ -1272,17 +1277,7 @@ def _dump_ground(ground: Any) -> list[PlaneContact]:
 def _dump_contacts(contacts: Any) -> list[RigidContact]:
     """``dump_stack``'s rigid contacts: SurfaceContact and PointContact objects."""
     forms = "SurfaceContact, PointContact"
-    if contacts is None or isinstance(contacts, (str, bytes, Mapping, RigidContact)):
-        raise TaskFileError(
-            f"dump_stack: contacts must be a list of contacts ({forms}); got {contacts!r:.80}"
-        )
-    try:
-        out = list(contacts)
-    except TypeError:
-        raise TaskFileError(
-            f"dump_stack: contacts must be a list of contacts ({forms}); "
-            f"got {type(contacts).__name__}"
-        ) from None
+    out = _dump_list(contacts, "contacts", f"a list of contacts ({forms})", (RigidContact,))
     for i, c in enumerate(out):
         if type(c) not in (SurfaceContact, PointContact):
             raise TaskFileError(
@@ -1294,15 +1289,7 @@ def _dump_contacts(contacts: Any) -> list[RigidContact]:
 
 def _dump_pushes(pushes: Any) -> list[Push]:
     """``dump_stack``'s pushes, checked (frame names are checked when the text is read back)."""
-    allowed = "a list of Push(frame, force, t_start, t_end)"
-    if pushes is None or isinstance(pushes, (str, bytes, Mapping, Push)):
-        raise TaskFileError(f"dump_stack: pushes must be {allowed}; got {pushes!r:.80}")
-    try:
-        items = list(pushes)
-    except TypeError:
-        raise TaskFileError(
-            f"dump_stack: pushes must be {allowed}; got {type(pushes).__name__}"
-        ) from None
+    items = _dump_list(pushes, "pushes", "a list of Push(frame, force, t_start, t_end)", (Push,))
     out: list[Push] = []
     for i, p in enumerate(items):
         if not isinstance(p, Push):
