@@ -848,8 +848,9 @@ class CascadeQP(Controller):
             lb[r0:r1], ub[r0:r1] = rows.lo, rows.hi
             labels.extend(rows.labels)
             r0 = r1
-        # (copies: the caller filters and clips these rows)
-        return C.copy(), lb.copy(), ub.copy(), labels
+        # (the buffers themselves: every row is rewritten each tick, and the caller's
+        # in-place clipping of the bounds only touches this tick's values)
+        return C, lb, ub, labels
 
     def _torque(self, x: np.ndarray, tau_ext: np.ndarray) -> np.ndarray:
         """``tau_a = M qdd + eta - tau_ext - J_c^T f`` (zero on a floating base's rows, which

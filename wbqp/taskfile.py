@@ -1529,14 +1529,7 @@ def _dump_task(out: _Writer, t: Task, contact_names: Mapping[int, str]) -> None:
         out.kv("name", t.name)
         out.kv("frame", t.frame)
         out.kv("axes", t.axes)
-        out.kv("K", _mat(t.K))
-        out.kv("B", _mat(t.B))
-        out.kv("inertia", "passive" if t.passive else _mat(np.asarray(t.inertia)))
-        W = t.W
-        if isinstance(W, str):
-            out.kv("W", W)
-        elif not np.array_equal(W, np.eye(t.dim)):
-            out.kv("W", _mat(W))
+        _dump_impedance(out, t)
         target = t.target
         if target is not None:
             out.kv(
