@@ -46,6 +46,8 @@ from wbqp.sim import Simulator  # noqa: E402
 Row = dict[str, object]
 #: per robot: (ticks with a binding limit, of which certified by the active set, ticks)
 ACTIVITY: dict[str, tuple[int, int, int]] = {}
+#: further lines for the results' header
+NOTES: list[str] = []
 
 
 def stack_for(robot: wbqp.Robot, levels: int, target2: np.ndarray) -> wbqp.Stack:
@@ -286,17 +288,39 @@ def bench_humanoid(ticks: int, warmup: int, solvers: list[str]) -> list[Row]:
         )  # type: ignore[arg-type]
 
     probe = fresh(4, "daqp")
-    bind = 0
+    binding: list[int] = []
+    degraded = uncertified = 0
     for i in range(N):
         probe.compute(Q[i], V[i])
-        bind += bool(probe.last.active)
-    ACTIVITY["humanoid, contacts + 4 levels + limits"] = (bind, 0, N)  # (no active-set path)
+        last = probe.last
+        if last.active:
+            binding.append(i)
+            degraded += last.degraded
+            uncertified += bool(last.uncertified) and not last.degraded
+    label = "humanoid, contacts + 4 levels + limits"
+    ACTIVITY[label] = (len(binding), 0, N)  # (no active-set path with contacts)
+    NOTES.append(
+        f"{label}: on the {len(binding)} binding ticks (QPs, daqp), {degraded} end with a lower "
+        f"level unsolved (`last.degraded`) and {uncertified} more with a level solved but not "
+        "certified optimal (`last.uncertified`)."
+    )
+    bind = np.array(binding, dtype=int)
     for solver in solvers:
         for levels in (3, 4):
             c = fresh(levels, solver)
             ts = time_calls(lambda i, c=c: c.compute(Q[i % N], V[i % N]), ticks, warmup)
             label = f"CascadeQP contacts + {levels} levels + limits [{solver}]"
             rows.append(summarise("humanoid", label, "wbqp-limits", ts))
+    if bind.size:  # the binding ticks alone (QPs: milliseconds each, so fewer calls)
+        for solver in solvers:
+            c = fresh(4, solver)
+            ts = time_calls(
+                lambda i, c=c: c.compute(Q[bind[i % bind.size]], V[bind[i % bind.size]]),
+                max(20, ticks // 10),
+                min(warmup, 20),
+            )
+            label = f"CascadeQP contacts + 4 levels + limits [{solver}], binding ticks only"
+            rows.append(summarise("humanoid", label, "wbqp-qp", ts))
     m = 2 * sc.robot.nv + 34  # torque and position rows, two contact wrench cones
     floor = Floor(sc.robot, m)
     ts = time_calls(lambda i: floor.compute(Q[i % N], V[i % N]), ticks, warmup)
@@ -396,6 +420,7 @@ def write(path: Path, rows: list[Row], peer_note: str, ticks: int) -> None:
             f"active set certified {c} of them (the others ran the QPs)."
             for label, (b, c, n) in ACTIVITY.items()
         ],
+        *[f"- {note}" for note in NOTES],
         "",
         "| robot | controller | median (us) | p99 (us) | p99 / median |",
         "|---|---|---:|---:|---:|",

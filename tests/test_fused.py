@@ -413,4 +413,6 @@ def test_the_kernel_cache_check_looks_where_numba_writes(tmp_path, monkeypatch):
     assert not _tick.kernels_cached()  # an empty cache: the CLI prints its notice
     (tmp_path / "wbqp").mkdir()
     (tmp_path / "wbqp" / "_kernels.tick_cascade-700.py311.nbi").write_bytes(b"")
+    assert not _tick.kernels_cached()  # the whole body's kernel is not there yet
+    (tmp_path / "wbqp" / "_kernels.tick_wholebody-1400.py311.nbi").write_bytes(b"")
     assert _tick.kernels_cached()

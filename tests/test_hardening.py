@@ -420,3 +420,86 @@ def test_marginal_infeasibility_is_an_infeasible_error_and_marginal_feasibility_
             assert info.value.conflicts and "marginally" in str(info.value)
             for row, slack in info.value.details.items():  # each row gives way very little
                 assert slack < 1e-6 * (1 + 0.5 + g.max()), (row, slack)
+
+
+def binding_states(arm, n, margin=3.0, seed=11):
+    """States at which, under tight torque limits, some QP level needs its backend."""
+    from test_fused import tight_limits
+
+    rng = np.random.default_rng(seed)
+    found = []
+    for _ in range(200):
+        q = arm.q0 + 0.3 * rng.standard_normal(arm.nv)
+        v = 0.5 * rng.standard_normal(arm.nv)
+        c = wbqp.CascadeQP(arm, paper_stack(), tight_limits(arm, margin), "daqp", active_set=False)
+        try:
+            c.compute(q, v)
+        except wbqp.WBQPError:
+            continue
+        if any(r.iterations for r in c.last.levels):
+            found.append((q, v))
+            if len(found) == n:
+                break
+    assert len(found) == n
+    return found
+
+
+def test_levels_without_an_optimality_certificate_are_flagged(arm, monkeypatch):
+    """With the exact active-set step and the QP certificates switched off, a level that the
+    backend solved against a row is reported ``certified=False`` (and in
+    ``last.uncertified``), never as a proven optimum.  (Whether certified levels are
+    optimal is ``test_fused.test_constrained_levels_are_lexicographically_optimal``.)"""
+    from test_fused import tight_limits
+
+    import wbqp.cascade as cascade
+
+    states = binding_states(arm, 4)
+    monkeypatch.setattr(cascade, "_exact_level", lambda y, *a, **k: (y, False))
+    monkeypatch.setattr(cascade, "_vertex", lambda y0, C, *a, **k: (y0, False))
+    monkeypatch.setattr(
+        cascade, "_polish", lambda y, dual, y0, C, lo, hi, held=None: (y, C @ y, False)
+    )
+    flagged = 0
+    for q, v in states:
+        c = wbqp.CascadeQP(arm, paper_stack(), tight_limits(arm, 3.0), "daqp", active_set=False)
+        c.compute(q, v)
+        for r in c.last.levels:
+            if not r.iterations:
+                continue
+            near = bool(r.active)
+            # an answer held against a row with no certificate is never called optimal
+            if near:
+                assert not r.certified and r.name in c.last.uncertified
+                flagged += 1
+    assert flagged
+
+
+def test_level_solver_time_counts_every_screening_round(arm, monkeypatch):
+    """The QPs of a tick may run several screening rounds (rows join when a round's answer
+    violates them): each level's ``time_s`` and ``iterations`` add them all up."""
+    from test_fused import tight_limits
+
+    import wbqp.cascade as cascade
+
+    monkeypatch.setattr(cascade, "_SCREEN", 1e-12)  # screen hard: more rounds
+    rounds: list[list[tuple[float, int]]] = []
+    original = wbqp.CascadeQP._cascade
+
+    def spy(self, *args):
+        qdd, reports = original(self, *args)
+        rounds.append([(r.time_s, r.iterations) for r in reports])
+        return qdd, reports
+
+    monkeypatch.setattr(wbqp.CascadeQP, "_cascade", spy)
+    several = 0
+    for q, v in binding_states(arm, 6):
+        rounds.clear()
+        c = wbqp.CascadeQP(arm, paper_stack(), tight_limits(arm, 3.0), "daqp", active_set=False)
+        c.compute(q, v)
+        n = len(c.last.levels)
+        total_t = [sum(r[k][0] for r in rounds if k < len(r)) for k in range(n)]
+        total_i = [sum(r[k][1] for r in rounds if k < len(r)) for k in range(n)]
+        assert [r.iterations for r in c.last.levels] == total_i
+        np.testing.assert_allclose([r.time_s for r in c.last.levels], total_t, rtol=1e-12)
+        several += len(rounds) > 1
+    assert several  # (some tick ran more than one round)

@@ -253,13 +253,17 @@ N_FLOAT_FIELDS = 64
 
 # Integer header of ``ib``
 I_NV, I_NQ, I_NF, I_NT, I_MM, I_NLEV, I_MT, I_TORQUE, I_NB, I_QVEC, I_ML, I_NS, I_ITER = range(13)
+# the number of frame slots whose Jacobians the kernel forms from ``data.J`` (the first ones;
+# the rest, the centre of mass, are given)
+I_NFK = 13
 # offsets (in ib) of the integer arrays
 I_TASKS, I_BREAKS, I_RANK, I_FREEDOM, I_IDENT, I_BOXI = range(16, 22)
 I_ACT, I_SIDE, I_ABRK, I_ARANK, I_AFREE, I_AIDENT = range(22, 28)
 N_INT_HEADER = 32
 # columns of the task table
-T_KIND, T_SLOT, T_SEL0, T_DIM, T_PINERT, T_WKIND, T_ROW0, T_ERRGIVEN = range(8)
-TASK_COLS = 8
+# (T_COL0: a joint task's first velocity coordinate; n_base on a floating base)
+T_KIND, T_SLOT, T_SEL0, T_DIM, T_PINERT, T_WKIND, T_ROW0, T_ERRGIVEN, T_COL0 = range(9)
+TASK_COLS = 9
 KIND_CARTESIAN, KIND_JOINT = 0, 1
 W_IDENTITY, W_FIXED, W_PASSIVE = 0, 1, 2
 BOX_VELOCITY, BOX_POSITION, BOX_ACCELERATION = 0, 1, 2
@@ -448,7 +452,7 @@ def tick_rows(fb, lay, ib, q, v, Jj, Mu, nle) -> int:  # type: ignore[no-untyped
     fH = _f3(fb, lay, F_FH, nf, 4, 4)
     fD = _f2(fb, lay, F_FD, nf, 6)
     fmask = _f2(fb, lay, F_FMASK, nf, nv)
-    for f in range(nf):
+    for f in range(ib[I_NFK]):
         px, py, pz = fH[f, 0, 3], fH[f, 1, 3], fH[f, 2, 3]
         for j in range(nv):
             if fmask[f, j] == 0.0:
@@ -513,10 +517,11 @@ def tick_rows(fb, lay, ib, q, v, Jj, Mu, nle) -> int:  # type: ignore[no-untyped
                 for i in range(3):
                     err[r0 + off + i] = rv[i]
         else:
+            c0 = T[t, T_COL0]
             for i in range(m):
                 for j in range(nv):
-                    J[r0 + i, j] = 1.0 if i == j else 0.0
-                t1[i] = v[i]
+                    J[r0 + i, j] = 1.0 if j == c0 + i else 0.0
+                t1[i] = v[c0 + i]
             if T[t, T_ERRGIVEN] == 0:
                 for i in range(m):
                     err[r0 + i] = q[i] - qref[t, i]
@@ -542,13 +547,16 @@ def tick_rows(fb, lay, ib, q, v, Jj, Mu, nle) -> int:  # type: ignore[no-untyped
                     S[i, k] = acc
                     S[k, i] = acc
         # a = Omega^-1 (f - f_star) - drift
-        if pinert == 1 and kind == KIND_JOINT:
+        if pinert == 1 and kind == KIND_JOINT:  # (M^-1)[sel, sel] (f - f_star)
+            c0 = T[t, T_COL0]
+            for i in range(nv):
+                t3[i] = 0.0
             for i in range(m):
-                t3[i] = t2[i]
+                t3[c0 + i] = t2[i]
             _lsolve(Lm, nv, t3)
             _ltsolve(Lm, nv, t3)
             for i in range(m):
-                a[r0 + i] = t3[i]
+                a[r0 + i] = t3[c0 + i]
         else:
             for i in range(m):
                 acc = 0.0
@@ -1207,13 +1215,42 @@ def tick_active_set(fb, lay, ib, q, v, rtol, max_iter) -> int:  # type: ignore[n
 
 
 @njit(cache=True)
+def _inverse_bound(R, m) -> float:  # type: ignore[no-untyped-def]
+    """A lower bound on the smallest singular value of the upper-triangular ``R[:m, :m]``:
+    ``1 / ||R^-1||_F`` (0 when ``R`` is singular or its inverse overflows)."""
+    total = 0.0
+    col = np.empty(m)
+    for j in range(m):  # column j of R^-1: R col = e_j (back substitution)
+        for i in range(m - 1, -1, -1):
+            acc = 1.0 if i == j else 0.0
+            for l in range(i + 1, m):
+                acc -= R[i, l] * col[l]
+            if R[i, i] == 0.0:
+                return 0.0
+            col[i] = acc / R[i, i]
+            total += col[i] * col[i]
+    if not np.isfinite(total) or total <= 0.0:
+        return 0.0
+    return 1.0 / np.sqrt(total)
+
+
+@njit(cache=True)
 def lexicographic_ls_basis(  # type: ignore[no-untyped-def]
     B, c, breaks, rtol, x, rank, freedom, deps, dlam, first_damped
 ) -> int:
     """:func:`lexicographic_ls` on a null-space basis instead of a projector: each level
-    works on ``A = B_k Z`` (LAPACK's SVD), steps ``x += Z V_r S^-1 U_r^T (c_k - B_k x)`` and
-    keeps ``Z <- Z V_null``.  Same rank rule and damping; cheaper when the variables are many
-    and each level takes a few (the whole-body cascade: ``qdd`` and contact forces).
+    works on ``A = B_k Z``, steps ``x += Z A^+ (c_k - B_k x)`` and keeps ``Z <- Z N`` with
+    ``N`` an orthonormal basis of ``A``'s null space.  Same rank rule and damping; cheaper
+    when the variables are many and each level takes a few (the whole-body cascade:
+    ``qdd`` and contact forces).
+
+    A level first tries a Householder QR (``A^T = Q R`` for a wide ``A``, ``A = Q R`` for a
+    tall one): when ``1 / ||R^-1||_F``, a lower bound on ``A``'s smallest singular value, is
+    above twice the rank cut-off (and the damping threshold), every singular value counts
+    and none is damped, so the SVD step is the QR step (``A^+ = Q_1 R^-T`` or ``R^-1
+    Q_1^T``; ``N = Q_2``) and no SVD is needed.  Otherwise the level takes LAPACK's SVD.
+    (The cut-off ``rtol * max(sigma_max, ||B_k||_F)`` is ``rtol * ||B_k||_F``: ``Z`` has
+    orthonormal columns, so ``sigma_max <= ||B_k||_F``.)
 
     Levels before ``first_damped`` are never damped.  Returns the dimension left free after
     the last level.
@@ -1231,10 +1268,42 @@ def lexicographic_ls_basis(  # type: ignore[no-untyped-def]
         rank[k] = 0
         if free == 0 or m == 0:
             continue
-        Bk = B[r0 : r0 + m]
+        Bk = np.ascontiguousarray(B[r0 : r0 + m])
         A = Bk @ Z
-        U, s, Vt = np.linalg.svd(A)
         ref = np.sqrt(np.sum(Bk * Bk))
+        res = c[r0 : r0 + m] - Bk @ x
+        damped = deps > 0.0 and k >= first_damped
+        need = 2.0 * max(rtol * max(ref, 1e-300), deps * ref if damped else 0.0)
+        if m < free:  # wide: A^T = Q R, A^+ = Q_1 R^-T, the null space Q_2
+            P = np.zeros((free, free))
+            P[:, :m] = A.T
+            Q, R = np.linalg.qr(P)  # (square: the complete Q)
+            if _inverse_bound(R, m) > need:
+                w = np.empty(m)
+                for i in range(m):  # R^T w = res (forward substitution)
+                    acc = res[i]
+                    for l in range(i):
+                        acc -= R[l, i] * w[l]
+                    w[i] = acc / R[i, i]
+                x += Z @ (np.ascontiguousarray(Q[:, :m]) @ w)
+                Z = Z @ np.ascontiguousarray(Q[:, m:])
+                rank[k] = m
+                free -= m
+                continue
+        else:  # tall: A = Q R, the least-squares step R^-1 Q^T res, no null space left
+            Q, R = np.linalg.qr(A)
+            if _inverse_bound(R, free) > need:
+                y = np.ascontiguousarray(Q.T) @ res
+                for i in range(free - 1, -1, -1):  # R y = Q^T res (back substitution)
+                    acc = y[i]
+                    for l in range(i + 1, free):
+                        acc -= R[i, l] * y[l]
+                    y[i] = acc / R[i, i]
+                x += Z @ y
+                rank[k] = free
+                free = 0
+                continue
+        U, s, Vt = np.linalg.svd(A)
         smax = s[0] if s.shape[0] else 0.0
         tol = rtol * max(smax, ref, 1e-300)
         dscale = max(smax, ref)
@@ -1245,7 +1314,6 @@ def lexicographic_ls_basis(  # type: ignore[no-untyped-def]
         rank[k] = rk
         if rk == 0:
             continue
-        res = c[r0 : r0 + m] - Bk @ x
         w = np.zeros(rk)
         for j in range(rk):
             acc = 0.0
@@ -1253,7 +1321,7 @@ def lexicographic_ls_basis(  # type: ignore[no-untyped-def]
                 acc += U[i, j] * res[i]
             sj = s[j]
             step = 1.0 / sj
-            if deps > 0.0 and k >= first_damped and sj < deps * dscale:
+            if damped and sj < deps * dscale:
                 q = sj / (deps * dscale)
                 step = sj / (sj * sj + (dlam * dscale) ** 2 * (1.0 - q * q))
             w[j] = acc * step
@@ -1262,3 +1330,181 @@ def lexicographic_ls_basis(  # type: ignore[no-untyped-def]
         Z = Z @ np.ascontiguousarray(Vt[rk:].T)
         free -= rk
     return free
+
+
+@njit(cache=True)
+def tick_wholebody(  # type: ignore[no-untyped-def]
+    fb,
+    lay,
+    ib,
+    q,
+    v,
+    Jj,
+    Mu,
+    nle,
+    rtol,
+    deps,
+    dlam,
+    wb,
+    ci,
+    cf,
+    cU,
+    clo,
+    chi,
+    Jc,
+    B,
+    c,
+    breaks,
+    x,
+    rank,
+    freedom,
+    res,
+    cn,
+    wout,
+) -> int:
+    """One whole-body tick without inequalities (floating base, contacts): the task rows
+    (:func:`tick_rows`), the contact level, the cascade over ``x = (qdd, f)``
+    (:func:`lexicographic_ls_basis`), the torque and the smallest relative slack of every
+    hard row, each as ``CascadeQP``'s general path computes it.
+
+    ``wb = (n_base, 1 / mass)``; per contact ``ci = (slot, dim, rotate, active, rows)``,
+    ``cf = kd``, ``cU`` its force rows in its own frame (rotated into the world when
+    ``rotate``: ``F = U blockdiag(R^T, R^T)``; the last row is the normal force),
+    ``clo``/``chi`` their bounds.  Writes ``Jc`` (the contacts' world-aligned Jacobians,
+    zero when released), the rows ``B``, ``c`` (the contact level first, then the weighted
+    task rows on the ``qdd`` columns), ``x``, each level's ``rank``, ``freedom`` and
+    residual (``res``, then ``||x||``), the torque (``F_TAU``), the normal forces ``cn``, and
+    ``wout = (smallest slack, free dimension, the contact level's largest residual, its
+    scale 1 + max|c|)``.  Returns the code of :func:`tick_rows`.
+    """
+    code = tick_rows(fb, lay, ib, q, v, Jj, Mu, nle)
+    if code:
+        return code
+    nv, mt, nfr = ib[I_NV], ib[I_MT], ib[I_NF]
+    nb = int(wb[0])
+    inv_m = wb[1]
+    nc = ci.shape[0]
+    M = _f2(fb, lay, F_M, nv, nv)
+    eta = _f1(fb, lay, F_ETA, nv)
+    text = _f1(fb, lay, F_TEXT, nv)
+    tau = _f1(fb, lay, F_TAU, nv)
+    Jf = _f3(fb, lay, F_JF, nfr, 6, nv)
+    fH = _f3(fb, lay, F_FH, nfr, 4, 4)
+    fD = _f2(fb, lay, F_FD, nfr, 6)
+    Bw = _f2(fb, lay, F_BW, mt, nv)
+    cw = _f1(fb, lay, F_CW, mt)
+    col = 0
+    for i in range(nc):
+        slot, d, act = ci[i, 0], ci[i, 1], ci[i, 3]
+        for r in range(d):
+            for j in range(nv):
+                Jc[col + r, j] = Jf[slot, r, j] if act else 0.0
+        col += d
+    nfc = col
+    for i in range(B.shape[0]):
+        for j in range(B.shape[1]):
+            B[i, j] = 0.0
+    # the contact level: the unactuated rows of the equation of motion (over the mass), then
+    # each contact's J_c qdd = -dJ_c v - kd J_c v (a released contact: its force is zero)
+    for i in range(nb):
+        for j in range(nv):
+            B[i, j] = inv_m * M[i, j]
+        for j in range(nfc):
+            B[i, nv + j] = -inv_m * Jc[j, i]
+        c[i] = inv_m * (text[i] - eta[i])
+    r = nb
+    col = 0
+    for i in range(nc):
+        slot, d, act = ci[i, 0], ci[i, 1], ci[i, 3]
+        for k in range(d):
+            if act:
+                vel = 0.0
+                for j in range(nv):
+                    B[r + k, j] = Jc[col + k, j]
+                    vel += Jc[col + k, j] * v[j]
+                c[r + k] = -fD[slot, k] - cf[i] * vel
+            else:
+                B[r + k, nv + col + k] = 1.0
+                c[r + k] = 0.0
+        r += d
+        col += d
+    for i in range(mt):
+        for j in range(nv):
+            B[r + i, j] = Bw[i, j]
+        c[r + i] = cw[i]
+    free = lexicographic_ls_basis(B, c, breaks, rtol, x, rank, freedom, deps, dlam, 1)
+    nlev = breaks.shape[0] - 1
+    worst = 0.0
+    scale = 0.0
+    for k in range(nlev):
+        acc = 0.0
+        for i in range(breaks[k], breaks[k + 1]):
+            e = -c[i]
+            for j in range(B.shape[1]):
+                e += B[i, j] * x[j]
+            acc += e * e
+            if k == 0:
+                worst = max(worst, abs(e))
+                scale = max(scale, abs(c[i]))
+        res[k] = np.sqrt(acc)
+    acc = 0.0
+    for j in range(x.shape[0]):
+        acc += x[j] * x[j]
+    res[nlev] = np.sqrt(acc)
+    # the torque, and the slack of the torque rows (C x = M_i qdd - J_c,i^T f)
+    _bounds(fb, lay, ib, q, v)
+    nt = nv if ib[I_TORQUE] else 0
+    nbox = ib[I_NB]
+    LB = _f1(fb, lay, F_LB, nt + nbox)
+    UB = _f1(fb, lay, F_UB, nt + nbox)
+    best = np.inf
+    for i in range(nv):
+        acc = 0.0
+        for j in range(nv):
+            acc += M[i, j] * x[j]
+        for j in range(nfc):
+            acc -= Jc[j, i] * x[nv + j]
+        tau[i] = 0.0 if i < nb else acc + eta[i] - text[i]
+        if nb <= i < nt:
+            sl = min((UB[i] - acc) / (1.0 + abs(UB[i])), (acc - LB[i]) / (1.0 + abs(LB[i])))
+            best = min(best, sl)
+    if nbox:
+        bi = _i2(ib, I_BOXI, nbox, 3)
+        for k in range(nbox):
+            val = x[bi[k, 1]]
+            lo, hi = LB[nt + k], UB[nt + k]
+            best = min(best, min((hi - val) / (1.0 + abs(hi)), (val - lo) / (1.0 + abs(lo))))
+    # the contacts' force rows: U (R^T f) against their bounds
+    g = np.empty(6)
+    col = 0
+    for i in range(nc):
+        slot, d, rot, act, nr = ci[i, 0], ci[i, 1], ci[i, 2], ci[i, 3], ci[i, 4]
+        cn[i] = 0.0
+        if act:
+            for k in range(d):
+                g[k] = x[nv + col + k]
+            if rot:
+                for h in range(d // 3):
+                    for a in range(3):
+                        acc = 0.0
+                        for b in range(3):
+                            acc += fH[slot, b, a] * x[nv + col + 3 * h + b]
+                        g[3 * h + a] = acc
+            for k in range(nr):
+                val = 0.0
+                for j in range(d):
+                    val += cU[i, k, j] * g[j]
+                lo, hi = clo[i, k], chi[i, k]
+                if k == nr - 1:
+                    cn[i] = val
+                if np.isinf(lo) and np.isinf(hi):
+                    continue
+                lo = min(_NO_BOUND, max(-_NO_BOUND, lo))
+                hi = min(_NO_BOUND, max(-_NO_BOUND, hi))
+                best = min(best, min((hi - val) / (1.0 + abs(hi)), (val - lo) / (1.0 + abs(lo))))
+        col += d
+    wout[0] = best
+    wout[1] = free
+    wout[2] = worst
+    wout[3] = 1.0 + scale
+    return 0

@@ -30,27 +30,50 @@ from .constraints.joint_limits import (
     JointVelocityLimits,
 )
 from .constraints.torque import TorqueLimits
+from .contacts.point import PointContact
+from .contacts.surface import SurfaceContact
 from .model_state import ModelState
 from .robot import Robot
 from .stack import Stack
 from .tasks.cartesian import CartesianImpedance
 from .tasks.joint import JointImpedance
+from .tasks.wholebody import BaseOrientation, CenterOfMass
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _SEL0 = {"pose": 0, "position": 0, "orientation": 3}
 
 
-def supported(stack: Stack, constraints: Sequence[Constraint], robot: Any = None) -> bool:
-    """Whether every task and constraint has a fused implementation (exact types only:
-    a subclass may redefine its rows), on a fixed-base robot."""
-    if robot is not None and robot.floating_base:
-        return False
-    if not all(type(t) in (CartesianImpedance, JointImpedance) for t in stack.tasks):
+def supported(
+    stack: Stack,
+    constraints: Sequence[Constraint],
+    robot: Any = None,
+    contacts: Sequence[Any] = (),
+) -> bool:
+    """Whether every task, constraint and contact has a fused implementation (exact types
+    only: a subclass may redefine its rows).
+
+    A whole body (a floating base or contacts) adds :class:`CenterOfMass` and
+    :class:`BaseOrientation` to the tasks and the shipped contacts, and takes torque and
+    joint position limits (its other constraints and contact force tasks run on the
+    general path)."""
+    whole_body = bool(contacts) or (robot is not None and robot.floating_base)
+    tasks: tuple[type, ...] = (CartesianImpedance, JointImpedance)
+    allowed: tuple[type, ...] = (
+        TorqueLimits,
+        JointVelocityLimits,
+        JointPositionLimits,
+        JointAccelerationLimits,
+    )
+    if whole_body:
+        tasks += (CenterOfMass, BaseOrientation)
+        allowed = (TorqueLimits, JointPositionLimits)
+        if not all(type(c) in (SurfaceContact, PointContact) for c in contacts):
+            return False
+    if not all(type(t) in tasks for t in stack.tasks):
         return False
     kinds = [type(c) for c in constraints]
     if kinds.count(TorqueLimits) > 1:
         return False
-    allowed = (TorqueLimits, JointVelocityLimits, JointPositionLimits, JointAccelerationLimits)
     return all(k in allowed for k in kinds)
 
 
@@ -71,7 +94,12 @@ class FusedTick:
     """
 
     def __init__(
-        self, robot: Robot, stack: Stack, constraints: Sequence[Constraint], state: ModelState
+        self,
+        robot: Robot,
+        stack: Stack,
+        constraints: Sequence[Constraint],
+        state: ModelState,
+        contact_frames: Sequence[str] = (),
     ) -> None:
         self.robot, self.stack, self.state = robot, stack, state
         model = robot.model
@@ -81,12 +109,26 @@ class FusedTick:
         ]
         if len(self.tasks) != len(stack.tasks):
             raise TypeError("FusedTick: the stack has task types without a fused kernel")
+        # frame slots: the tasks' and the contacts' frames (Jacobians formed by the kernel),
+        # then the centre of mass when a task needs it (its Jacobian given by pinocchio)
         frames: list[str] = []
         for task in self.tasks:
-            if isinstance(task, CartesianImpedance) and task.frame not in frames:
+            if (
+                isinstance(task, CartesianImpedance)
+                and not isinstance(task, CenterOfMass)
+                and task.frame not in frames
+            ):
                 frames.append(task.frame)
+        for f in contact_frames:
+            if f not in frames:
+                frames.append(f)
         self.frame_ids = [robot.frame_id(f) for f in frames]
-        nf, nt = len(frames), len(self.tasks)
+        self.com_slot = -1
+        if any(isinstance(task, CenterOfMass) for task in self.tasks):
+            self.com_slot = len(frames)
+        self.slots = {f: i for i, f in enumerate(frames)}
+        nf = len(frames) + (self.com_slot >= 0)
+        nt = len(self.tasks)
         dims = [task.dim for task in self.tasks]
         level_dims = [lvl.dim for lvl in stack]
         mm = max([6, *dims])
@@ -118,7 +160,9 @@ class FusedTick:
         nr = (nv if torque is not None else 0) + nb
         ma = max(ml, nv)
         # labels of the hard rows in the kernel's order: torque rows, then the box rows
-        self.labels: list[str] = list(torque._labels) if torque is not None else []
+        self.labels: list[str] = []
+        if torque is not None:  # (torque rows on every coordinate; a floating base's are free)
+            self.labels = [f"(base {i})" for i in range(robot.n_base)] + list(torque._labels)
         for c in constraints:
             if not isinstance(c, TorqueLimits):
                 self.labels += list(c._labels)  # type: ignore[attr-defined]
@@ -222,6 +266,7 @@ class FusedTick:
         ib[K.I_NV], ib[K.I_NQ], ib[K.I_NF], ib[K.I_NT] = nv, nq, nf, nt
         ib[K.I_MM], ib[K.I_NLEV], ib[K.I_MT], ib[K.I_ML] = mm, nlev, mt, ml
         ib[K.I_TORQUE], ib[K.I_NB], ib[K.I_QVEC] = torque is not None, nb, nq == nv
+        ib[K.I_NFK] = len(self.frame_ids)
 
         def iview(k: int, shape: tuple[int, ...]) -> np.ndarray:
             o = int(ib[k])
@@ -246,6 +291,8 @@ class FusedTick:
             view(K.F_RES),
         )
         self.fH, self.fD = view(K.F_FH), view(K.F_FD)
+        if self.com_slot >= 0:
+            self.fH[self.com_slot] = np.eye(4)  # (a point: its rotation stays the identity)
         self.Jf = view(K.F_JF)
         # frame supports: joint columns that move each frame
         fmask = view(K.F_FMASK)
@@ -258,8 +305,9 @@ class FusedTick:
                 fmask[s, jm.idx_v : jm.idx_v + jm.nv] = 1.0
         # constraints
         if torque is not None:
-            view(K.F_TMIN)[:] = torque.tau_min
-            view(K.F_TMAX)[:] = torque.tau_max
+            tmin, tmax = view(K.F_TMIN), view(K.F_TMAX)
+            tmin[:], tmax[:] = -np.inf, np.inf
+            tmin[torque.dofs], tmax[torque.dofs] = torque.tau_min, torque.tau_max
         if nb:
             bi = iview(K.I_BOXI, (nb, 3))
             bf = view(K.F_BOXF)
@@ -268,17 +316,20 @@ class FusedTick:
                 bf[r] = (p0, p1, p2, dt)
         # task rows: static parts
         row = 0
-        slot = {f: i for i, f in enumerate(frames)}
+        slot = dict(self.slots)
         self._row0: list[int] = []
         for t, task in enumerate(self.tasks):
             tab = self.table[t]
             tab[K.T_ROW0], tab[K.T_DIM] = row, task.dim
             if isinstance(task, CartesianImpedance):
-                tab[K.T_KIND], tab[K.T_SLOT] = K.KIND_CARTESIAN, slot[task.frame]
+                tab[K.T_KIND] = K.KIND_CARTESIAN
+                com = isinstance(task, CenterOfMass)
+                tab[K.T_SLOT] = self.com_slot if com else slot[task.frame]
                 tab[K.T_SEL0] = _SEL0[task.axes]
             else:
                 tab[K.T_KIND] = K.KIND_JOINT
                 tab[K.T_ERRGIVEN] = nq != nv
+                tab[K.T_COL0] = 0 if task._sel is None else int(task._sel[0])
             self._row0.append(row)
             row += task.dim
         for k, lvl in enumerate(stack):
@@ -353,6 +404,12 @@ class FusedTick:
         for s, fid in enumerate(self.frame_ids):
             self.fH[s] = oMf[fid].homogeneous
             self.fD[s] = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).vector
+        c = self.com_slot
+        if c >= 0:  # as ModelState.com(): from this tick's kinematics
+            self.Jf[c, :3] = pin.jacobianCenterOfMass(model, data, False).reshape(3, -1)
+            pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
+            self.fH[c, :3, 3] = data.com[0]
+            self.fD[c, :3] = data.acom[0]
         return True
 
     def prepare(self, forces: dict[str, np.ndarray] | None, tau_ext: np.ndarray | None) -> None:
@@ -361,7 +418,7 @@ class FusedTick:
         for t, task in enumerate(self.tasks):
             if task._target is None:
                 if isinstance(task, CartesianImpedance):
-                    task._target = st.frame(task.frame).pose.copy()
+                    task._target = task._quantities(st).pose.copy()
                 else:
                     task._target = st.q.copy()
                 task._version += 1
@@ -370,7 +427,8 @@ class FusedTick:
         for t in self._joint_gives_err:
             task = self.tasks[t]
             r0 = self._row0[t]
-            self.err[r0 : r0 + task.dim] = -pin.difference(st.model, st.q, task._target)
+            err = -pin.difference(st.model, st.q, task._target)
+            self.err[r0 : r0 + task.dim] = err if task._sel is None else err[task._sel]
         if forces:
             self.force[:] = 0.0
             for t, task in enumerate(self.tasks):
@@ -425,6 +483,100 @@ class FusedTick:
                 vc.warn_outside(st.v)
 
 
+class WholeBodyTick(FusedTick):
+    """The fused path of a whole body (a floating base, contacts): the task rows as
+    :class:`FusedTick`, then the contact level, the cascade over ``x = (qdd, f)``, the torque
+    and the check of every hard row (torque, joint position and contact force rows) in one
+    kernel, :func:`wbqp._kernels.tick_wholebody`.
+
+    The cascade's own row buffers ``B``, ``c`` and ``Jc`` are written in place, so a tick
+    on which a row binds goes on to the QPs with these rows.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        stack: Stack,
+        constraints: Sequence[Constraint],
+        state: ModelState,
+        contacts: Sequence[SurfaceContact | PointContact],
+        rows: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        inv_mass: float,
+    ) -> None:
+        super().__init__(robot, stack, constraints, state, [c.frame for c in contacts])
+        self.B, self.c, self.breaks_all, self.Jc = rows
+        nc = len(contacts)
+        self.contacts = list(contacts)
+        self.ci = np.zeros((nc, 5), dtype=np.int64)  # slot, dim, rotate, active, rows
+        self.cf = np.zeros(nc)  # kd
+        nr = max([17 if isinstance(c, SurfaceContact) else 5 for c in contacts], default=1)
+        self.cU = np.zeros((nc, nr, 6))
+        self.clo = np.full((nc, nr), -np.inf)
+        self.chi = np.zeros((nc, nr))
+        for i, contact in enumerate(self.contacts):
+            if isinstance(contact, SurfaceContact):
+                # the wrench cone in the contact frame, then the normal force f_z
+                U = np.vstack([contact._U, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
+                rotate = 1
+            else:
+                U, rotate = contact._F, 0  # (world rows)
+            self.cU[i, : U.shape[0], : U.shape[1]] = U
+            self.ci[i] = (self.slots[contact.frame], contact.dim, rotate, 1, U.shape[0])
+        self.wb = np.array([float(robot.n_base), inv_mass])
+        nlev = self.breaks_all.shape[0] - 1
+        self.x = np.zeros(self.B.shape[1])
+        self.rank_all = np.zeros(nlev, dtype=np.int64)
+        self.freedom_all = np.zeros(nlev, dtype=np.int64)
+        self.res_all = np.zeros(nlev + 1)
+        self.normal = np.zeros(nc)
+        self.wout = np.zeros(4)
+
+    def wholebody(self, rtol: float, deps: float, dlam: float) -> int:
+        """The tick (after :meth:`begin` and :meth:`prepare`, with the contacts' ramps
+        advanced): the code of :func:`wbqp._kernels.tick_wholebody`."""
+        for i, contact in enumerate(self.contacts):
+            active = contact.active
+            self.ci[i, 3] = active
+            self.cf[i] = contact.kd
+            if active:
+                r = self.ci[i, 4] - 1  # the normal force's row (a ramp moves its bounds)
+                upper = contact.normal_upper()
+                self.clo[i, r], self.chi[i, r] = min(contact.f_min, upper), upper
+        st = self.state
+        d = st.data
+        return int(
+            K.tick_wholebody(
+                self.fb,
+                self.lay,
+                self.ib,
+                st.q,
+                st.v,
+                self._J(),
+                d.M,
+                d.nle,
+                rtol,
+                deps,
+                dlam,
+                self.wb,
+                self.ci,
+                self.cf,
+                self.cU,
+                self.clo,
+                self.chi,
+                self.Jc,
+                self.B,
+                self.c,
+                self.breaks_all,
+                self.x,
+                self.rank_all,
+                self.freedom_all,
+                self.res_all,
+                self.normal,
+                self.wout,
+            )
+        )
+
+
 def kernels_cached() -> bool:
     """Whether numba's on-disk cache already holds the tick kernels (so no compile is due).
 
@@ -436,12 +588,16 @@ def kernels_cached() -> bool:
 
     user = os.environ.get("NUMBA_CACHE_DIR")  # numba then caches only there
     roots = [Path(user)] if user else [Path(K.__file__).parent / "__pycache__"]
-    return any(any(r.rglob("_kernels.tick_cascade-*.nbi")) for r in roots if r.is_dir())
+    names = ("tick_cascade", "tick_wholebody")
+    return all(
+        any(any(r.rglob(f"_kernels.{name}-*.nbi")) for r in roots if r.is_dir()) for name in names
+    )
 
 
 def warm_up() -> None:
-    """Compile (or load from numba's cache) every tick kernel, on the shipped arm: a tick
-    without and one with a binding limit, and the closed form."""
+    """Compile (or load from numba's cache) every tick kernel: on the shipped arm a tick
+    without and one with a binding limit, and the closed form; on the shipped humanoid a
+    standing tick on both feet (the whole body's kernel)."""
     from .cascade import CascadeQP
     from .closed_form import ClosedForm
     from .constraints.torque import TorqueLimits
@@ -466,3 +622,11 @@ def warm_up() -> None:
     j = int(np.argmax(g))
     tau_max[j] = 0.9 * g[j]
     CascadeQP(arm, stack(), [TorqueLimits(arm, tau_max=tau_max)]).compute(arm.q0, v)
+    from .contacts.surface import SurfaceContact
+    from .tasks.wholebody import CenterOfMass
+
+    body = load("humanoid")
+    feet = [SurfaceContact(f, 0.11, 0.06) for f in ("left_sole", "right_sole")]
+    levels = Stack([CenterOfMass(K=100.0, B=20.0)], [JointImpedance(K=1.0, B=2.0)])
+    standing = CascadeQP(body, levels, [TorqueLimits(body)], contacts=feet)
+    standing.compute(body.q0, np.zeros(body.nv))

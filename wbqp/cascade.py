@@ -47,7 +47,7 @@ from ._kernels import F_CXA, F_LB, F_UB, lexicographic_ls, lexicographic_ls_basi
 from ._kernels import I_ITER as K_ITER
 from ._linalg import RANK_RTOL, check_damping, cutoff, damped_gain, fro, sqrtm_spd
 from ._params import number_param
-from ._tick import FusedTick, supported
+from ._tick import FusedTick, WholeBodyTick, supported
 from .constraints.base import Constraint
 from .contacts.base import RigidContact
 from .controllers import Controller, Wrenches
@@ -105,12 +105,16 @@ class LevelReport:
             ``"unsolved (...)"`` when the backend failed below level 1 and the level kept the
             solution of the levels above (feasible, and exact for them).
         backend_status: the solver's own status.
-        iterations: solver iterations.
-        time_s: solver wall time (s).
+        iterations: solver iterations (over every screening round of the tick).
+        time_s: solver wall time (s; over every screening round of the tick).
         active: labels of the constraint rows active at this level's solution.
         sigma_ratio: the smallest singular value the level keeps over its largest (of its
             weighted rows in the space the levels above leave): 1 for well-conditioned rows,
             towards 0 near a singular configuration (``near_singular`` below 1e-3).
+        certified: whether the level's answer is proven optimal (its KKT conditions hold on
+            the active rows found, or no row binds).  ``False`` when the QP's proximal steps
+            stopped (converged or at their cap) without a certificate: the answer meets
+            every row and is the backend's best, but may sit above the level's optimum.
     """
 
     level: int
@@ -125,6 +129,7 @@ class LevelReport:
     time_s: float = 0.0
     active: list[str] = field(default_factory=list)
     sigma_ratio: float = 1.0
+    certified: bool = True
 
     @property
     def near_singular(self) -> bool:
@@ -175,6 +180,11 @@ class CascadeReport:
     def degraded(self) -> bool:
         """Whether a level below the first kept the solution above it (backend failure)."""
         return any(r.status.startswith("unsolved") for r in self.levels)
+
+    @property
+    def uncertified(self) -> list[str]:
+        """The levels whose answers are not proven optimal (``LevelReport.certified``)."""
+        return [r.name for r in self.levels if not r.certified]
 
 
 def _sigma_ratios(
@@ -373,6 +383,22 @@ class CascadeQP(Controller):
         )
         if self._fused is not None:
             self.state.M, self.state.eta = self._fused.M, self._fused.eta
+        self._wb = (
+            WholeBodyTick(
+                robot,
+                stack,
+                constraints,
+                self.state,
+                contacts,  # type: ignore[arg-type]
+                (self._B, self._c, self._breaks, self._Jc),
+                self._inv_mass,
+            )
+            if compiled and self._contact_level and supported(stack, constraints, robot, contacts)
+            else None
+        )
+        self._last_wb = False
+        if self._wb is not None:
+            self.state.M, self.state.eta = self._wb.M, self._wb.eta
 
     def _inequalities(
         self, tau_ext: np.ndarray
@@ -404,6 +430,9 @@ class CascadeQP(Controller):
         if pending is not None:
             self._sigma_pending = None
             _sigma_ratios(pending[0], pending[1], self.rank_rtol, pending[2])
+        if self._last is None and self._last_wb:
+            self._last = self._wb_report()
+            self._split_forces()
         if self._last is None and self._last_fused:
             f = self._fused
             if f is None:  # (set together with _last_fused; never None here)
@@ -583,8 +612,29 @@ class CascadeQP(Controller):
         limit = self.time_limit_s
         self._deadline = None if limit is None else time.perf_counter() + limit
         self._last, self._last_fused, self._last_active = None, False, False
-        fused = self._fused
-        if fused is not None:
+        self._last_wb = False
+        fused, wb = self._fused, self._wb
+        if wb is not None and not wrenches:
+            # the whole body's fused tick; when a row binds, the QPs below take its rows
+            tau_ext = self._fused_begin(wb, q, v, None)
+            self._advance_contacts()
+            code = wb.wholebody(self.rank_rtol, *(self.damping or (0.0, 0.0)))
+            if code:
+                self._kernel_failure(code)
+            if wb.out[3]:
+                wb.warn_outside()
+            self._normal[:] = wb.normal
+            held = wb.wout[2] <= _CONTACT_TOL * wb.wout[3]
+            if held and wb.wout[0] > _ACTIVE_TOL:
+                self._last_wb = True
+                return wb.tau.copy()
+            B, c, breaks = self._B, self._c, self._breaks
+            self._rows = (B, c, breaks, tau_ext)
+            qdd = wb.x.copy()
+            reports = self._kernel_reports(wb.rank_all, wb.freedom_all, wb.res_all, int(wb.wout[1]))
+            for i, contact in enumerate(self.contacts):
+                self._contact_rows[i] = contact.rows(self.state) if contact.active else None
+        elif fused is not None:
             tau_ext = self._fused_begin(fused, q, v, wrenches)
             deps, dlam = self.damping or (0.0, 0.0)
             code = fused.cascade(self.rank_rtol, deps, dlam)
@@ -781,12 +831,8 @@ class CascadeQP(Controller):
         ``J_c qdd = -dJ_c v - kd J_c v`` (an inactive contact's rows are zero)."""
         state, nv, nb = self.state, self.robot.nv, self.robot.n_base
         Jc = self._Jc
-        token = self._ramp_token  # (a Switch shares it: a shared contact's ramp moves once)
-        share = self._weight / max(1, sum(c.active for c in self.contacts))
+        self._advance_contacts()
         for i, contact in enumerate(self.contacts):
-            if token is None or contact._ramp_token is not token:
-                contact._ramp_token = token
-                contact.advance(self._normal[i], self._weight, share)
             sl = slice(self._slices[i].start - nv, self._slices[i].stop - nv)
             if contact.active:
                 rows = contact.rows(state)
@@ -815,6 +861,30 @@ class CascadeQP(Controller):
                 B[r : r + m, :nv] = rows.J
                 c[r : r + m] = -rows.drift - contact.kd * rows.velocity
             r += m
+
+    def _advance_contacts(self) -> None:
+        """One tick of every contact's force ramp (once per tick, also for a contact that
+        two controllers share during a :class:`~wbqp.Switch`)."""
+        token = self._ramp_token
+        share = self._weight / max(1, sum(c.active for c in self.contacts))
+        for i, contact in enumerate(self.contacts):
+            if token is None or contact._ramp_token is not token:
+                contact._ramp_token = token
+                contact.advance(self._normal[i], self._weight, share)
+
+    def _wb_report(self) -> CascadeReport:
+        """The report of a tick the whole body's fused kernel finished (built when read)."""
+        wb = cast(WholeBodyTick, self._wb)
+        reports = self._kernel_reports(wb.rank_all, wb.freedom_all, wb.res_all, int(wb.wout[1]))
+        status = (
+            "unconstrained optimum meets every constraint"
+            if np.isfinite(wb.wout[0])  # (some hard row exists)
+            else "unconstrained (compiled kernel)"
+        )
+        for rep in reports:
+            rep.backend_status = status
+        _sigma_ratios(self._B, self._breaks, self.rank_rtol, reports)
+        return CascadeReport(reports, wb.x.copy(), wb.tau.copy(), [], -float(wb.wout[0]))
 
     def _contact_inequalities(
         self, tau_ext: np.ndarray
@@ -884,18 +954,32 @@ class CascadeQP(Controller):
         lower one), so the result is the same as with every row, with far smaller QPs.
         """
         work = slack < _SCREEN
+        spent: list[tuple[float, int]] = []  # each level's time and iterations, every round
+
+        def tally(reports: list[LevelReport]) -> list[LevelReport]:
+            """Add the earlier rounds' time and iterations to each level's report."""
+            for k, rep in enumerate(reports):
+                if k < len(spent):
+                    rep.time_s += spent[k][0]
+                    rep.iterations += spent[k][1]
+                    spent[k] = (rep.time_s, rep.iterations)
+                else:
+                    spent.append((rep.time_s, rep.iterations))
+            return reports
+
         for _ in range(_SCREEN_ROUNDS):
             idx = np.flatnonzero(work)
             qdd, reports = self._cascade(
                 B, c, breaks, C[idx], lb[idx], ub[idx], [labels[i] for i in idx]
             )
+            tally(reports)
             viol = _violation(C @ qdd, lb, ub)
             missing = (viol > _WIDEN) & ~work
             if not missing.any():
                 return qdd, reports, viol
             work |= missing | (viol > -_SCREEN)
         qdd, reports = self._cascade(B, c, breaks, C, lb, ub, labels)
-        return qdd, reports, _violation(C @ qdd, lb, ub)
+        return qdd, tally(reports), _violation(C @ qdd, lb, ub)
 
     def _unconstrained(
         self, B: np.ndarray, c: np.ndarray, breaks: np.ndarray
@@ -1072,6 +1156,10 @@ class CascadeQP(Controller):
         H = np.eye(n_free)
         iters, t, backend, status = 0, 0.0, "", "solved"
         y: np.ndarray | None = None
+        # whether y is proven to be the level's optimum (its KKT conditions hold): the
+        # vertex or exact certificate, or a certified QP answer with no free directions (the
+        # QP is then the level's own problem) or with no row near a bound (y = y0)
+        optimal = False
         if k > 1:
             # When the levels above leave no real room (a sliver around z = 0, common with
             # several torque limits active), the optimum is usually the projection of y0
@@ -1082,6 +1170,7 @@ class CascadeQP(Controller):
                 cand, certified = _exact_level(cand, y0, Cy, lo, hi, rank, held)
             if certified:
                 y, backend = cand, "certified at the levels above's solution"
+                optimal = True
         w_prev = None
         exact_tries = 0
         for _ in range(self.prox_iterations if y is None else 0):
@@ -1125,14 +1214,16 @@ class CascadeQP(Controller):
                 status = f"unsolved ({why}): kept the levels above's solution"
                 break
             y = cand
+            optimal = certified and rank == n_free
             if rank < n_free and exact_tries < _EXACT_TRIES:
                 exact_tries += 1
-                exact, certified = _exact_level(y, y0, Cy, lo, hi, rank, held)
-                if certified:  # the unbiased level optimum: no more proximal steps
-                    y, backend = exact, backend + "; exact on its active set"
+                exact, exact_ok = _exact_level(y, y0, Cy, lo, hi, rank, held)
+                if exact_ok:  # the unbiased level optimum: no more proximal steps
+                    y, backend, optimal = exact, backend + "; exact on its active set", True
                     break
             w = y[:rank]
             near = np.any(Cy_y >= hi - 1e-6) or np.any(Cy_y <= lo + 1e-6)
+            optimal = optimal or (certified and not near)
             if not near or (
                 w_prev is not None
                 and np.linalg.norm(w - w_prev) <= 1e-11 * (1.0 + np.linalg.norm(w))
@@ -1157,6 +1248,7 @@ class CascadeQP(Controller):
             iterations=iters,
             time_s=t,
             active=self._active(C @ qdd, lb, ub, labels),
+            certified=optimal and status == "solved",
         )
         return qdd, Z @ V_null, report
 

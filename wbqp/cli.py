@@ -473,7 +473,7 @@ def _prepare_kernels() -> None:
 
     if not kernels_cached():
         print(
-            "wbqp: compiling the control kernels (first run after installing: about 30 s; "
+            "wbqp: compiling the control kernels (first run after installing: about 40 s; "
             "cached afterwards)",
             file=sys.stderr,
             flush=True,

@@ -1,0 +1,317 @@
+"""The whole body's fused tick (``wbqp._tick.WholeBodyTick``) against the general numpy path
+(``compiled=False``, the reference), and the null-space-basis kernel against an SVD cascade
+written here in numpy.
+
+The general path builds its rows from the tasks' and contacts' ``rows()`` methods and
+checks the constraints' ``inequalities()``; the fused tick computes the same quantities in
+one compiled call.  Every comparison below runs both on the same state.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import random_spd
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import wbqp
+from wbqp._kernels import lexicographic_ls_basis
+
+SEEDS = st.integers(0, 2**32 - 1)
+SOLES = ("left_sole", "right_sole")
+
+
+@functools.cache
+def humanoid() -> wbqp.Robot:
+    return wbqp.robots.load("humanoid")
+
+
+def targets(robot: wbqp.Robot) -> dict:
+    model, data = robot.model, robot.model.createData()
+    pin.framesForwardKinematics(model, data, robot.q0)
+    pose = {f: data.oMf[model.getFrameId(f)].copy() for f in ("right_hand", "left_hand", "pelvis")}
+    return {"pose": pose, "com": pin.centerOfMass(model, data, robot.q0).copy()}
+
+
+def build(variant: str, robot: wbqp.Robot, rng_seed: int, tau_max=None, **kw):
+    """A fresh controller of one stack variant (every object new: the two paths share
+    nothing).  ``kw`` goes to CascadeQP."""
+    rng = np.random.default_rng(rng_seed)
+    t = targets(robot)
+    hand_W = "passive" if variant == "passive" else None
+    com_inertia = random_spd(rng, 3, 5.0) * 60.0 if variant == "passive" else "passive"
+    posture_inertia = "passive" if variant == "passive" else None
+    levels = [
+        [
+            wbqp.CenterOfMass(K=3000.0, B=800.0, target=t["com"], inertia=com_inertia),
+            wbqp.BaseOrientation(K=300.0, B=60.0, target=t["pose"]["pelvis"].rotation),
+        ],
+        [
+            wbqp.CartesianImpedance(
+                "right_hand",
+                K=[1000.0] * 3 + [5.0] * 3,
+                B=[80.0] * 3 + [0.2] * 3,
+                W=hand_W,
+                target=t["pose"]["right_hand"],
+            )
+        ],
+        [
+            wbqp.CartesianImpedance(
+                "left_hand",
+                K=100.0,
+                B=20.0,
+                axes="position",
+                target=t["pose"]["left_hand"].translation + np.array([0.05, -0.02, 0.03]),
+            )
+        ],
+        [wbqp.JointImpedance(K=10.0, B=2.0, target=robot.q0, inertia=posture_inertia)],
+    ]
+    if variant == "points":
+        # (one corner per foot: more points on one rigid foot over-determine its
+        # acceleration whenever the foot turns, the centripetal terms not being rigid)
+        corners = ("left_sole_front_left", "right_sole_back_right")
+        contacts = [wbqp.PointContact(f, mu=0.8, kd=5.0) for f in corners]
+    else:
+        kd = 10.0 if variant == "kd" else 0.0
+        # (damped levels miss their targets, and the soles' rows would bind: wide soles and
+        # high friction keep the damped ticks on the fused path, which is what is compared)
+        X, Y, mu = (0.4, 0.3, 2.0) if variant == "damping" else (0.11, 0.06, 0.9)
+        contacts = [wbqp.SurfaceContact(f, X, Y, mu=mu, kd=kd) for f in SOLES]
+    constraints = (
+        []
+        if variant in ("points", "bare")
+        else [
+            wbqp.TorqueLimits(robot, tau_max=tau_max),
+            wbqp.JointPositionLimits(robot, dt=1e-3, max_deceleration=100.0),
+        ]
+    )
+    if variant == "three":
+        levels = levels[:3]
+    if variant == "released":  # a released hand contact: its force is zero
+        contacts.append(wbqp.PointContact("right_hand", mu=0.5))
+        contacts[-1].deactivate()
+    damping = (0.02, 0.005) if variant == "damping" else None  # (damps the hand level)
+    stack = wbqp.Stack(*levels)
+    return wbqp.CascadeQP(robot, stack, constraints, contacts=contacts, damping=damping, **kw)
+
+
+VARIANTS = ["plain", "three", "passive", "points", "kd", "released", "damping", "bare"]
+
+
+def near_q0(robot, rng, dq=0.03, dv=0.3):
+    q = pin.integrate(robot.model, robot.q0, rng.uniform(-dq, dq, robot.nv))
+    return q, rng.uniform(-dv, dv, robot.nv)
+
+
+def assert_same_tick(fast: wbqp.CascadeQP, ref: wbqp.CascadeQP, tau_f, tau_r, tol=1e-9):
+    scale = 1.0 + np.abs(tau_r).max()
+    assert np.abs(tau_f - tau_r).max() <= tol * scale
+    lf, lr = fast.last, ref.last
+    assert np.abs(lf.qdd - lr.qdd).max() <= tol * (1.0 + np.abs(lr.qdd).max())
+    assert lf.forces.keys() == lr.forces.keys()
+    for name in lr.forces:
+        np.testing.assert_allclose(lf.forces[name], lr.forces[name], atol=tol * scale, rtol=0)
+    assert [r.rank for r in lf.levels] == [r.rank for r in lr.levels]
+    assert [r.freedom for r in lf.levels] == [r.freedom for r in lr.levels]
+    assert [r.name for r in lf.levels] == [r.name for r in lr.levels]
+    for a, b in zip(lf.levels, lr.levels, strict=True):
+        assert abs(a.residual - b.residual) <= max(1e-7, tol) * (1.0 + b.residual)
+        assert abs(a.sigma_ratio - b.sigma_ratio) <= 1e-6
+    if tol <= 1e-9:  # (after QPs, rows at a bound within their tolerance may tie)
+        assert lf.active == lr.active
+    else:
+        assert bool(lf.active) == bool(lr.active)
+    if np.isfinite(lr.max_violation):
+        assert abs(lf.max_violation - lr.max_violation) <= max(tol, 1e-9)
+    else:
+        assert lf.max_violation == lr.max_violation
+
+
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_fused_whole_body_tick_equals_the_general_path(variant, seed):
+    """(Seeds, not hypothesis: a tick on which a row binds costs milliseconds of QPs, and
+    shrinking a failure would take minutes.)"""
+    robot = humanoid()
+    fast, ref = build(variant, robot, seed), build(variant, robot, seed, compiled=False)
+    assert fast._wb is not None and ref._wb is None
+    rng = np.random.default_rng(seed)
+    fast_ticks = 0
+    for _ in range(4):
+        q, v = near_q0(robot, rng, dq=0.02, dv=0.05)
+        tau_r = ref.compute(q, v)
+        tau_f = fast.compute(q, v)
+        if not ref.last.active:
+            fast_ticks += 1
+            assert fast._last_wb  # nothing binds: the fused tick answered alone
+            assert_same_tick(fast, ref, tau_f, tau_r)
+        else:  # the QPs on both paths' rows (their backends' tolerance; ties in the
+            # active rows may fall either way)
+            assert not fast._last_wb
+            assert np.abs(tau_f - tau_r).max() <= 1e-6 * (1.0 + np.abs(tau_r).max())
+    assert fast_ticks  # (near q0 no limit binds: the fused tick is what these compare)
+
+
+def test_binding_ticks_take_the_qps_on_the_fused_rows():
+    """Torque limits that bind at q0 (70 % of the standing knee and hip torques): the fused
+    tick hands its rows to the QPs, whose answer equals the general path's."""
+    robot = humanoid()
+    probe = build("plain", robot, 0, compiled=False)
+    probe.compute(robot.q0, np.zeros(robot.nv))
+    need = np.abs(probe.last.tau[robot.actuated])
+    tau_max = np.maximum(np.where(need > 20.0, 0.7 * need, robot.effort_limit[robot.actuated]), 1)
+    fast = build("plain", robot, 0, tau_max=tau_max)
+    ref = build("plain", robot, 0, tau_max=tau_max, compiled=False)
+    rng = np.random.default_rng(3)
+    bound = 0
+    for _ in range(5):
+        q, v = near_q0(robot, rng, dq=0.01, dv=0.05)
+        tau_r = ref.compute(q, v)
+        tau_f = fast.compute(q, v)
+        assert ref.last.active, "the torque limits should bind"
+        bound += 1
+        assert not fast._last_wb
+        # (1e-3: on these ticks the QP levels end within their backends' tolerance, with
+        # residuals ~1e-6 where the exact answer has 1e-13, and rows equal to 1e-13 move
+        # the torque by up to 1.5e-4 of its size; the ranks, the presence of active rows
+        # and the limits are exact)
+        assert_same_tick(fast, ref, tau_f, tau_r, tol=1e-3)
+        assert np.all(np.abs(tau_f[robot.actuated]) <= tau_max * (1 + 1e-6))
+    assert bound == 5
+
+
+def test_contact_release_and_touch_down_ramps_match_the_general_path():
+    """A release over 20 ticks (its scale: the force the sole carries, which the fused
+    kernel reports), then a touch-down over 10: the same forces on every tick."""
+    robot = humanoid()
+    fast, ref = build("plain", robot, 1), build("plain", robot, 1, compiled=False)
+    q, v = robot.q0, np.zeros(robot.nv)
+    for tick in range(45):
+        if tick == 2:
+            for c in (fast, ref):
+                c.contacts[1].deactivate(ramp_ticks=20)
+        if tick == 30:
+            for c in (fast, ref):
+                c.contacts[1].activate(ramp_ticks=10)
+        tau_r = ref.compute(q, v)
+        tau_f = fast.compute(q, v)
+        binds = bool(ref.last.active)  # (the ramping normal-force bound binds on some)
+        assert fast._last_wb != binds
+        assert_same_tick(fast, ref, tau_f, tau_r, tol=1e-3 if binds else 1e-9)
+        if tick == 25:  # released: no force on the right sole
+            assert not fast.contacts[1].active
+            assert np.abs(fast.last.forces["right_sole"]).max() == 0.0
+
+
+def test_wrenches_take_the_general_path_for_that_tick():
+    robot = humanoid()
+    fast, ref = build("plain", robot, 2), build("plain", robot, 2, compiled=False)
+    q, v = near_q0(robot, np.random.default_rng(2), dq=0.02, dv=0.05)
+    load = {"right_hand": np.array([5.0, -3.0, 2.0, 0.1, 0.0, -0.2])}
+    tau_f, tau_r = fast.compute(q, v, load), ref.compute(q, v, load)
+    assert not fast._last_wb
+    assert_same_tick(fast, ref, tau_f, tau_r)
+    fast.compute(q, v)
+    assert fast._last_wb  # the next tick without loads is fused again
+
+
+@pytest.mark.parametrize("what", ["contact forces task", "velocity limits", "task subclass"])
+def test_stacks_without_a_fused_form_run_on_the_general_path(what):
+    robot = humanoid()
+    contacts = [wbqp.SurfaceContact(f, 0.11, 0.06) for f in SOLES]
+
+    class Hand(wbqp.CartesianImpedance):
+        pass
+
+    tasks: list = [wbqp.CenterOfMass(K=100.0, B=20.0)]
+    constraints: list = [wbqp.TorqueLimits(robot)]
+    if what == "contact forces task":
+        tasks.append(wbqp.ContactForces(contacts))
+    elif what == "velocity limits":
+        constraints.append(wbqp.JointVelocityLimits(robot, v_max=np.full(robot.nv, 5.0)))
+    else:
+        tasks.append(Hand("right_hand", K=10.0, B=5.0))
+    c = wbqp.CascadeQP(robot, wbqp.Stack(tasks), constraints, contacts=contacts)
+    assert c._wb is None
+    tau = c.compute(robot.q0, np.zeros(robot.nv))
+    assert np.all(np.isfinite(tau)) and not c._last_wb
+
+
+# ------------------------------------------------------------------- the basis kernel
+
+
+def svd_cascade(B, c, breaks, rtol, deps=0.0, dlam=0.0, first_damped=1):
+    """The lexicographic least-squares cascade by SVD on a null-space basis (numpy): each
+    level's minimum-norm step in the space the levels above leave."""
+    n = B.shape[1]
+    x, Z = np.zeros(n), np.eye(n)
+    ranks, freedoms = [], []
+    for k in range(len(breaks) - 1):
+        Bk, ck = B[breaks[k] : breaks[k + 1]], c[breaks[k] : breaks[k + 1]]
+        freedoms.append(Z.shape[1])
+        if Z.shape[1] == 0 or Bk.shape[0] == 0:
+            ranks.append(0)
+            continue
+        U, s, Vt = np.linalg.svd(Bk @ Z)
+        ref = np.linalg.norm(Bk)
+        scale = max(s[0], ref)
+        r = int(np.sum(s > rtol * scale))
+        ranks.append(r)
+        gain = 1.0 / s[:r]
+        if deps > 0 and k >= first_damped:
+            small = s[:r] < deps * scale
+            qq = s[:r] / (deps * scale)
+            damped = s[:r] / (s[:r] ** 2 + (dlam * scale) ** 2 * (1 - qq**2))
+            gain = np.where(small, damped, gain)
+        x = x + Z @ (Vt[:r].T @ (gain * (U[:, :r].T @ (ck - Bk @ x))))
+        Z = Z @ Vt[r:].T
+    return x, ranks, freedoms, Z.shape[1]
+
+
+@st.composite
+def cascades(draw):
+    seed = draw(SEEDS)
+    rng = np.random.default_rng(seed)
+    n = draw(st.integers(2, 40))
+    nlev = draw(st.integers(1, 5))
+    blocks = []
+    for _ in range(nlev):
+        m = draw(st.integers(1, 30))
+        kind = draw(st.sampled_from(["full", "deficient", "nearly", "scaled"]))
+        A = rng.standard_normal((m, n))
+        if kind == "deficient":  # rank below min(m, n)
+            r = draw(st.integers(0, max(0, min(m, n) - 1)))
+            A = rng.standard_normal((m, r)) @ rng.standard_normal((r, n))
+        elif kind == "nearly":  # one direction 1e-12 of the others (below the cut-off)
+            U, s, Vt = np.linalg.svd(A, full_matrices=False)
+            s[-1] = 1e-12 * s[0]
+            A = (U * s) @ Vt
+        elif kind == "scaled":  # rows of very different sizes
+            A = A * np.geomspace(1e-3, 1e3, m)[:, None]
+        blocks.append(A)
+    B = np.vstack(blocks)
+    c = rng.standard_normal(B.shape[0])
+    breaks = np.concatenate([[0], np.cumsum([b.shape[0] for b in blocks])]).astype(np.int64)
+    damped = draw(st.booleans())
+    return B, c, breaks, damped
+
+
+@settings(max_examples=300, deadline=None)
+@given(case=cascades())
+def test_basis_kernel_equals_an_svd_cascade(case):
+    """QR steps where a level is certified well conditioned, the SVD elsewhere: the same
+    ranks, freedoms and answer as the SVD cascade at every level."""
+    B, c, breaks, damped = case
+    nlev = len(breaks) - 1
+    x = np.zeros(B.shape[1])
+    rank = np.zeros(nlev, dtype=np.int64)
+    freedom = np.zeros(nlev, dtype=np.int64)
+    deps, dlam = (0.1, 0.05) if damped else (0.0, 0.0)
+    free = lexicographic_ls_basis(B, c, breaks, 1e-9, x, rank, freedom, deps, dlam, 1)
+    x_ref, r_ref, f_ref, free_ref = svd_cascade(B, c, breaks, 1e-9, deps, dlam)
+    assert list(rank) == r_ref and list(freedom) == f_ref and free == free_ref
+    assert np.abs(x - x_ref).max() <= 1e-8 * (1.0 + np.abs(x_ref).max())
