@@ -232,7 +232,7 @@ def test_stacks_without_a_fused_form_run_on_the_general_path(what):
     if what == "contact forces task":
         tasks.append(wbqp.ContactForces(contacts))
     elif what == "velocity limits":
-        constraints.append(wbqp.JointVelocityLimits(robot, v_max=np.full(robot.nv, 5.0)))
+        constraints.append(wbqp.JointVelocityLimits(robot))
     else:
         tasks.append(Hand("right_hand", K=10.0, B=5.0))
     c = wbqp.CascadeQP(robot, wbqp.Stack(tasks), constraints, contacts=contacts)
@@ -315,3 +315,124 @@ def test_basis_kernel_equals_an_svd_cascade(case):
     x_ref, r_ref, f_ref, free_ref = svd_cascade(B, c, breaks, 1e-9, deps, dlam)
     assert list(rank) == r_ref and list(freedom) == f_ref and free == free_ref
     assert np.abs(x - x_ref).max() <= 1e-8 * (1.0 + np.abs(x_ref).max())
+
+
+def test_velocity_limits_of_a_floating_base_cover_its_joints():
+    """On a floating base the default velocity limits are the joints' (the base has none):
+    one row per actuated coordinate, ``|v + dt qdd| <= v_max`` after the tick."""
+    robot = humanoid()
+    limits = wbqp.JointVelocityLimits(robot, dt=1e-3)
+    assert len(limits.v_max) == len(robot.actuated)
+    np.testing.assert_array_equal(limits.v_max, robot.velocity_limit[robot.actuated])
+    contacts = [wbqp.SurfaceContact(f, 0.11, 0.06) for f in SOLES]
+    stack = wbqp.Stack([wbqp.CenterOfMass(K=100.0, B=20.0)], [wbqp.JointImpedance(K=1.0, B=2.0)])
+    c = wbqp.CascadeQP(robot, stack, [limits], contacts=contacts)
+    v = np.zeros(robot.nv)
+    j = int(robot.actuated[3])
+    v[j] = robot.velocity_limit[j] * 0.9999  # one joint at its limit: it must not speed up
+    c.compute(robot.q0, v)
+    labels = c._inequalities(c.tau_ext)[3]
+    rows = [lab for lab in labels if lab.startswith("JointVelocityLimits")]
+    assert len(rows) == len(robot.actuated)
+    assert not any("root_joint" in lab for lab in rows)
+    v_next = v + 1e-3 * c.last.qdd
+    assert np.all(np.abs(v_next[robot.actuated]) <= limits.v_max * (1 + 1e-6))
+
+
+# ------------------------------------------------ review findings (each failed before its fix)
+
+
+def test_a_load_does_not_outlive_its_tick_on_a_binding_tick():
+    """A tick with a measured load runs the general path; the next tick without one, on
+    which a row binds, must not see the old load in its torque rows."""
+    robot = humanoid()
+    fast, ref = build("plain", robot, 0), build("plain", robot, 0, compiled=False)
+    w = {"right_hand": np.array([0.0, 0.0, -40.0, 0.0, 0.0, 0.0])}
+    q1, v1 = near_q0(robot, np.random.default_rng(0), 0.03, 0.05)
+    q2, v2 = near_q0(robot, np.random.default_rng(1), 0.03, 0.05)
+    fast.compute(q1, v1, w)
+    ref.compute(q1, v1, w)
+    tau_f, tau_r = fast.compute(q2, v2), ref.compute(q2, v2)
+    assert ref.last.active  # (a binding tick: the QPs use tau_ext)
+    assert np.abs(fast.tau_ext).max() == 0.0
+    assert np.abs(tau_f - tau_r).max() <= 1e-3 * (1.0 + np.abs(tau_r).max())
+
+
+def test_a_failed_tick_keeps_the_last_normal_forces_for_the_ramps():
+    """A tick that raises leaves the contacts' last normal forces (a release ramp's scale)
+    at the last good tick's, as on the general path."""
+    robot = humanoid()
+    fast, ref = build("plain", robot, 0), build("plain", robot, 0, compiled=False)
+    q, v = near_q0(robot, np.random.default_rng(11), 0.01, 0.0)
+    fast.compute(q, v)
+    ref.compute(q, v)
+    q2, v2 = near_q0(robot, np.random.default_rng(12), 0.02, 0.5)
+    for c in (fast, ref):
+        c.contacts[0].f_min = c.contacts[1].f_min = 20000.0  # cannot be carried
+        with pytest.raises(wbqp.WBQPError):
+            c.compute(q2, v2)
+        c.contacts[0].f_min = c.contacts[1].f_min = 0.0
+        c.contacts[0].deactivate(3)
+    np.testing.assert_allclose(fast._normal, ref._normal, rtol=1e-9)
+    tau_f, tau_r = fast.compute(q, v), ref.compute(q, v)
+    assert fast.contacts[0].normal_upper() == pytest.approx(ref.contacts[0].normal_upper())
+    assert np.abs(tau_f - tau_r).max() <= 1e-3 * (1.0 + np.abs(tau_r).max())
+
+
+def test_closed_form_on_a_floating_base_runs_on_the_general_path():
+    """The closed form's fused kernel is the fixed base's: a floating base (whose posture
+    rows are the actuated coordinates only) runs the numpy laws on both settings."""
+    robot = humanoid()
+
+    def make(compiled):
+        levels = wbqp.Stack(
+            [wbqp.CartesianImpedance("right_hand", K=100.0, B=20.0, axes="position")],
+            [wbqp.CartesianImpedance("left_hand", K=100.0, B=20.0, axes="position")],
+            [wbqp.JointImpedance(K=10.0, B=2.0, target=robot.q0)],
+        )
+        return wbqp.ClosedForm(robot, levels, law="platt", compiled=compiled)
+
+    fast, ref = make(True), make(False)
+    assert fast._fused is None
+    q, v = near_q0(robot, np.random.default_rng(3), 0.01, 0.02)
+    outcomes = []
+    for c in (fast, ref):
+        try:
+            outcomes.append(c.compute(q, v))
+        except wbqp.WBQPError as exc:
+            outcomes.append(type(exc))
+    if isinstance(outcomes[1], type):
+        assert outcomes[0] is outcomes[1]
+    else:
+        np.testing.assert_allclose(outcomes[0], outcomes[1], rtol=1e-12, atol=1e-12)
+
+
+def test_an_overflowing_contact_row_is_an_error_not_a_nan_torque():
+    robot = humanoid()
+    c = build("plain", robot, 0)
+    c.contacts[0].kd = 1e308
+    q, _ = near_q0(robot, np.random.default_rng(11), 0.01, 0.0)
+    v = np.zeros(robot.nv)
+    v[0] = 2.0  # the feet sliding at 2 m/s: kd J v overflows
+    with pytest.raises(wbqp.SolverError):
+        c.compute(q, v)
+
+
+@pytest.mark.parametrize(
+    "make, field",
+    [
+        (lambda r: wbqp.TorqueLimits(r), "tau_max"),
+        (lambda r: wbqp.TorqueLimits(r), "tau_min"),
+        (lambda r: wbqp.JointPositionLimits(r), "q_max"),
+        (lambda r: wbqp.JointVelocityLimits(r), "v_max"),
+        (lambda r: wbqp.JointAccelerationLimits(r, 10.0), "a_max"),
+    ],
+)
+def test_constraint_limits_are_fixed_at_construction(make, field):
+    """The fused kernels pack the limits once: a limit changed later (in place or by
+    assignment) would be seen by the numpy path only, so neither is possible."""
+    constraint = make(humanoid())
+    with pytest.raises(ValueError, match="read-only"):
+        getattr(constraint, field)[0] = 1.0
+    with pytest.raises(AttributeError):
+        setattr(constraint, field, getattr(constraint, field) * 0.5)

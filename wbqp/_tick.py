@@ -142,8 +142,8 @@ class FusedTick:
                 torque = c
             elif isinstance(c, JointVelocityLimits):
                 self.box += [
-                    (K.BOX_VELOCITY, i, 0, c.v_max[i], c.max_deceleration[i], 0.0, c.dt)
-                    for i in range(nv)
+                    (K.BOX_VELOCITY, int(d), 0, c.v_max[i], c.max_deceleration[i], 0.0, c.dt)
+                    for i, d in enumerate(c.dofs)
                 ]
             elif isinstance(c, JointPositionLimits):
                 self.box += [

@@ -623,10 +623,12 @@ class CascadeQP(Controller):
                 self._kernel_failure(code)
             if wb.out[3]:
                 wb.warn_outside()
-            self._normal[:] = wb.normal
+            if not (np.isfinite(wb.tau).all() and np.isfinite(wb.x).all()):
+                self._kernel_failure(3)  # (a NaN would slip through the kernel's min, max)
             held = wb.wout[2] <= _CONTACT_TOL * wb.wout[3]
             if held and wb.wout[0] > _ACTIVE_TOL:
                 self._last_wb = True
+                self._normal[:] = wb.normal  # (the ramps' last normal forces)
                 return wb.tau.copy()
             B, c, breaks = self._B, self._c, self._breaks
             self._rows = (B, c, breaks, tau_ext)
@@ -1499,7 +1501,7 @@ def _polish(
     if held is not None and held.any():
         candidates.append(near | held)
     if dual is not None and dual.shape == lo.shape and np.all(np.isfinite(dual)):
-        candidates.insert(0, np.abs(dual) > 1e-9 * max(1.0, float(np.abs(dual).max())))
+        candidates.insert(0, np.abs(dual) > 1e-9 * max(1.0, float(np.abs(dual).max(initial=0.0))))
     for act in candidates:
         if not act.any():
             cand = y0

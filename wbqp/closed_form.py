@@ -106,7 +106,11 @@ class ClosedForm(Controller):
         # Eq. 18 runs in the fused kernel (wbqp._tick) when every task type has one.
         self._fused = (
             FusedTick(robot, stack, (), self.state)
-            if compiled and damping is None and law == "platt" and supported(stack, (), robot)
+            if compiled
+            and damping is None
+            and law == "platt"
+            and not robot.floating_base
+            and supported(stack, (), robot)
             else None
         )
         if self._fused is not None:

@@ -92,6 +92,7 @@ class Controller(ABC):
         tau_ext[:] = 0.0
         for frame, f in w6.items():
             tau_ext += self.state.frame(frame).J_world.T @ f
+        self._loads_set = bool(w6)  # (a fused tick after this one clears the loads)
         return w6, tau_ext
 
     def _fused_begin(self, fused: Any, q: Any, v: Any, wrenches: Wrenches | None) -> np.ndarray:

@@ -70,6 +70,13 @@ def numeric_array(value: object, what: str) -> np.ndarray:
         raise InvalidTaskError(f"{what}; got {value!r}") from None
 
 
+def fixed(name: str, doc: str) -> property:
+    """A read-only attribute backed by ``_<name>`` (a read-only array or a number): a
+    constraint's limits are fixed at construction, where they are validated and where the
+    fused kernels pack them; build a new constraint (and controller) to change them."""
+    return property(lambda self: getattr(self, "_" + name), doc=doc)
+
+
 def positive_vector(value: object, size: int, name: str) -> np.ndarray:
     """A limit vector: a scalar or ``size`` values, all finite and > 0."""
     arr = numeric_array(value, f"{name} must be a scalar or {size} numbers")

@@ -8,11 +8,11 @@ from typing import Any
 import numpy as np
 
 from .._kernels import position_limit_bounds
-from .._params import number_param
+from .._params import frozen, number_param
 from ..errors import InvalidTaskError, ModelError, WBQPWarning
 from ..model_state import ModelState
 from ..robot import Robot
-from .base import _NO_LIMIT, Constraint, Inequalities, positive_vector
+from .base import _NO_LIMIT, Constraint, Inequalities, fixed, positive_vector
 
 _NO_POSITION_LIMIT = 1e9
 
@@ -41,9 +41,11 @@ class JointAccelerationLimits(Constraint):
         a_max: a scalar or nv positive values.
     """
 
+    a_max = fixed("a_max", "Acceleration bounds (read-only).")
+
     def __init__(self, robot: Robot, a_max: Any) -> None:
         super().__init__(robot)
-        self.a_max = positive_vector(a_max, robot.nv, "JointAccelerationLimits: a_max")
+        self._a_max = frozen(positive_vector(a_max, robot.nv, "JointAccelerationLimits: a_max"))
         self._C = np.eye(robot.nv)
         self._labels = [f"JointAccelerationLimits[{n}]" for n in robot.dof_names]
 
@@ -57,13 +59,22 @@ class JointVelocityLimits(Constraint):
     A joint already faster than ``v_max`` is slowed at up to ``max_deceleration`` (the
     bound never asks for more), instead of an infeasible one-period correction.
 
+    On a floating base the rows cover the actuated coordinates (``robot.actuated``; the
+    base's velocity is no joint's), and ``v_max``, ``max_deceleration`` have one value per
+    actuated coordinate.
+
     Args:
         robot: the robot.
         dt: control period (s).
-        v_max: a scalar or nv positive values; default: the model's velocity limits.
+        v_max: a scalar or one positive value per (actuated) coordinate; default: the
+            model's velocity limits.
         max_deceleration: the largest deceleration asked of a joint beyond ``v_max``
-            (rad/s^2), scalar or nv values.
+            (rad/s^2), scalar or one value per (actuated) coordinate.
     """
+
+    dt = fixed("dt", "Control period (s; read-only).")
+    v_max = fixed("v_max", "Velocity bounds of the covered coordinates (read-only).")
+    max_deceleration = fixed("max_deceleration", "Deceleration beyond v_max (read-only).")
 
     def __init__(
         self,
@@ -73,28 +84,33 @@ class JointVelocityLimits(Constraint):
         max_deceleration: Any = 50.0,
     ) -> None:
         super().__init__(robot)
-        self.dt = _check_dt(dt, "JointVelocityLimits")
+        self._dt = _check_dt(dt, "JointVelocityLimits")
+        self.dofs = robot.actuated
+        n = len(self.dofs)
         if v_max is None:
-            v_max = robot.velocity_limit
-            bad = [robot.dof_names[i] for i in np.flatnonzero(~((v_max > 0) & (v_max < _NO_LIMIT)))]
+            v_max = robot.velocity_limit[self.dofs]
+            bad = [
+                robot.dof_names[self.dofs[i]]
+                for i in np.flatnonzero(~((v_max > 0) & (v_max < _NO_LIMIT)))
+            ]
             if bad:
                 raise ModelError(
                     f"JointVelocityLimits: the model has no positive velocity limit for {bad}; "
                     "set <limit velocity=...> in the URDF or pass v_max"
                 )
-        self.v_max = positive_vector(v_max, robot.nv, "JointVelocityLimits: v_max")
-        self.max_deceleration = positive_vector(
-            max_deceleration, robot.nv, "JointVelocityLimits: max_deceleration"
+        self._v_max = frozen(positive_vector(v_max, n, "JointVelocityLimits: v_max"))
+        self._max_deceleration = frozen(
+            positive_vector(max_deceleration, n, "JointVelocityLimits: max_deceleration")
         )
-        self._C = np.eye(robot.nv)
-        self._labels = [f"JointVelocityLimits[{n}]" for n in robot.dof_names]
+        self._C = np.eye(robot.nv)[self.dofs]
+        self._labels = [f"JointVelocityLimits[{robot.dof_names[i]}]" for i in self.dofs]
         self._warned = False
 
     def inequalities(self, state: ModelState, tau_ext: np.ndarray) -> Inequalities:
-        v = state.v
+        v = state.v[self.dofs]
         A = self.max_deceleration
         if not self._warned and np.any(np.abs(v) > self.v_max):
-            self.warn_outside(v)
+            self.warn_outside(state.v)
         return Inequalities(
             C=self._C,
             lb=np.minimum((-self.v_max - v) / self.dt, A),
@@ -103,8 +119,9 @@ class JointVelocityLimits(Constraint):
         )
 
     def warn_outside(self, v: np.ndarray) -> None:
-        """Warn (once per object) that joints are faster than their limits."""
-        bad = [self.robot.dof_names[i] for i in np.flatnonzero(np.abs(v) > self.v_max)]
+        """Warn (once per object) that joints are faster than their limits (``v``: nv)."""
+        fast = np.abs(v[self.dofs]) > self.v_max
+        bad = [self.robot.dof_names[i] for i in self.dofs[fast]]
         if bad and not self._warned:
             self._warned = True
             warnings.warn(
@@ -133,14 +150,20 @@ class JointPositionLimits(Constraint):
         margin: keep this far (rad or m) inside the model's limits.
     """
 
+    dt = fixed("dt", "Control period (s; read-only).")
+    q_min = fixed("q_min", "Lower position limits of the limited joints, margin in (read-only).")
+    q_max = fixed("q_max", "Upper position limits of the limited joints, margin in (read-only).")
+    max_deceleration = fixed("max_deceleration", "Braking deceleration, nv values (read-only).")
+    margin = fixed("margin", "Distance kept inside the model's limits (read-only).")
+
     def __init__(
         self, robot: Robot, dt: float = 1e-3, max_deceleration: Any = 10.0, margin: float = 0.0
     ) -> None:
         super().__init__(robot)
-        self.dt = _check_dt(dt, "JointPositionLimits")
+        self._dt = _check_dt(dt, "JointPositionLimits")
         A = positive_vector(max_deceleration, robot.nv, "JointPositionLimits: max_deceleration")
         margin = number_param(margin, "JointPositionLimits: margin (rad or m)", low=0.0)
-        self.max_deceleration, self.margin = A, margin
+        self._max_deceleration, self._margin = frozen(A), margin
         iv, iq = _scalar_dofs(robot)
         lo = robot.lower_position_limit[iq] + margin
         hi = robot.upper_position_limit[iq] - margin
@@ -154,7 +177,7 @@ class JointPositionLimits(Constraint):
         if np.any(lo >= hi):
             bad = [robot.dof_names[i] for i in iv[lo >= hi]]
             raise InvalidTaskError(f"JointPositionLimits: empty range after the margin for {bad}")
-        self._iv, self._iq, self.q_min, self.q_max = iv, iq, lo, hi
+        self._iv, self._iq, self._q_min, self._q_max = iv, iq, frozen(lo), frozen(hi)
         self._A = A[iv]
         self._C = np.zeros((iv.size, robot.nv))
         self._C[np.arange(iv.size), iv] = 1.0

@@ -6,10 +6,11 @@ from typing import Any
 
 import numpy as np
 
+from .._params import frozen
 from ..errors import InvalidTaskError, ModelError
 from ..model_state import ModelState
 from ..robot import Robot
-from .base import _NO_LIMIT, Constraint, Inequalities, numeric_array, positive_vector
+from .base import _NO_LIMIT, Constraint, Inequalities, fixed, numeric_array, positive_vector
 
 
 class TorqueLimits(Constraint):
@@ -29,6 +30,9 @@ class TorqueLimits(Constraint):
             effort limit.
     """
 
+    tau_max = fixed("tau_max", "Upper torque limits (N m or N; read-only).")
+    tau_min = fixed("tau_min", "Lower torque limits (N m or N; read-only).")
+
     def __init__(self, robot: Robot, tau_max: Any = None, tau_min: Any = None) -> None:
         super().__init__(robot)
         # the actuated coordinates (all of them on a fixed base; a floating base's six
@@ -47,9 +51,9 @@ class TorqueLimits(Constraint):
                     "set <limit effort=...> in the URDF or pass tau_max"
                 )
             tau_max = eff
-        self.tau_max = positive_vector(tau_max, nv, "TorqueLimits: tau_max")
+        self._tau_max = frozen(positive_vector(tau_max, nv, "TorqueLimits: tau_max"))
         if tau_min is None:
-            self.tau_min = -self.tau_max
+            self._tau_min = frozen(-self.tau_max)
         else:
             tmin = numeric_array(tau_min, f"TorqueLimits: tau_min must be a scalar or {nv} numbers")
             tmin = np.full(nv, float(tmin)) if tmin.ndim == 0 else tmin
@@ -61,7 +65,7 @@ class TorqueLimits(Constraint):
                 raise InvalidTaskError(
                     "TorqueLimits: tau_min must be below tau_max for every joint"
                 )
-            self.tau_min = tmin
+            self._tau_min = frozen(tmin)
         self._labels = [f"TorqueLimits[{robot.dof_names[i]}]" for i in self.dofs]
         self._all = robot.n_base == 0
 
