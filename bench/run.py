@@ -289,18 +289,19 @@ def bench_humanoid(ticks: int, warmup: int, solvers: list[str]) -> list[Row]:
 
     probe = fresh(4, "daqp")
     binding: list[int] = []
-    degraded = uncertified = 0
+    degraded = uncertified = certified = 0
     for i in range(N):
         probe.compute(Q[i], V[i])
         last = probe.last
         if last.active:
             binding.append(i)
+            certified += last.levels[0].backend_status.startswith("active set")
             degraded += last.degraded
             uncertified += bool(last.uncertified) and not last.degraded
     label = "humanoid, contacts + 4 levels + limits"
-    ACTIVITY[label] = (len(binding), 0, N)  # (no active-set path with contacts)
+    ACTIVITY[label] = (len(binding), certified, N)
     NOTES.append(
-        f"{label}: on the {len(binding)} binding ticks (QPs, daqp), {degraded} end with a lower "
+        f"{label}: of the {len(binding)} binding ticks (daqp), {degraded} end with a lower "
         f"level unsolved (`last.degraded`) and {uncertified} more with a level solved but not "
         "certified optimal (`last.uncertified`)."
     )
@@ -311,9 +312,10 @@ def bench_humanoid(ticks: int, warmup: int, solvers: list[str]) -> list[Row]:
             ts = time_calls(lambda i, c=c: c.compute(Q[i % N], V[i % N]), ticks, warmup)
             label = f"CascadeQP contacts + {levels} levels + limits [{solver}]"
             rows.append(summarise("humanoid", label, "wbqp-limits", ts))
-    if bind.size:  # the binding ticks alone (QPs: milliseconds each, so fewer calls)
-        for solver in solvers:
-            c = fresh(4, solver)
+    if bind.size:  # the binding ticks alone (up to milliseconds each: fewer calls)
+        for solver in [*solvers, "daqp, QPs only"]:
+            name = solver.split(",")[0]
+            c = fresh(4, name, active_set="QPs only" not in solver)
             ts = time_calls(
                 lambda i, c=c: c.compute(Q[bind[i % bind.size]], V[bind[i % bind.size]]),
                 max(20, ticks // 10),

@@ -436,3 +436,83 @@ def test_constraint_limits_are_fixed_at_construction(make, field):
         getattr(constraint, field)[0] = 1.0
     with pytest.raises(AttributeError):
         setattr(constraint, field, getattr(constraint, field) * 0.5)
+
+
+# ------------------------------------------------------- the whole body's active set
+
+
+def test_binding_ticks_are_certified_by_the_active_set_and_equal_the_qps():
+    """Along a closed loop whose soles' rows bind (the scenario's centre of mass moved 3 cm
+    sideways over 100 ticks), the active set, warm-started from the last tick's rows,
+    certifies the binding ticks; a twin controller with ``active_set=False`` (the QP
+    cascade), fed the same states, gives the same torques."""
+    runs = [wbqp.scenarios.humanoid(duration=0.5, reach=False, push=False) for _ in range(2)]
+    fast, ref = runs[0].controller, runs[1].controller
+    ref.active_set = False
+    shift = np.array([0.0, 0.03, 0.0])
+
+    def move():
+        for run in runs:
+            com = run.tasks["com"]
+            com.set_target(com.target.translation + shift, ramp_ticks=100)
+
+    runs[0].events.append((0.2, move))
+    compute = fast.compute
+    binding, certified = 0, 0
+
+    def twin(q, v, *args, **kw):
+        nonlocal binding, certified
+        tau = compute(q, v, *args, **kw)
+        tau_r = ref.compute(q, v, *args, **kw)
+        last = fast.last
+        if last.active:
+            binding += 1
+            if last.levels[0].backend_status.startswith("active set"):
+                certified += 1
+                assert last.uncertified == []
+            assert last.max_violation <= 1e-9
+            assert np.abs(tau - tau_r).max() <= 1e-7 * (1.0 + np.abs(tau_r).max())
+        return tau
+
+    fast.compute = twin  # type: ignore[method-assign]
+    runs[0].run()
+    assert binding >= 20
+    assert certified >= 0.9 * binding
+
+
+def test_active_set_answers_are_lexicographically_optimal():
+    """An independent check of the certificate: each level's residual at the certified
+    answer equals SciPy's SLSQP optimum of that level over the hard rows and the levels
+    above's optimal set (the reduced problem in the null space of the levels above)."""
+    from test_fused import reference_level_value
+
+    robot = humanoid()
+    probe = build("plain", robot, 0, compiled=False)
+    probe.compute(robot.q0, np.zeros(robot.nv))
+    need = np.abs(probe.last.tau[robot.actuated])
+    tau_max = np.maximum(np.where(need > 20.0, 0.7 * need, robot.effort_limit[robot.actuated]), 1)
+    c = build("plain", robot, 0, tau_max=tau_max)
+    rng = np.random.default_rng(3)
+    checked = 0
+    for _ in range(6):
+        q, v = near_q0(robot, rng, dq=0.01, dv=0.05)
+        c.compute(q, v)
+        if not c.last.levels[0].backend_status.startswith("active set"):
+            continue
+        checked += 1
+        x = c.last.x
+        B, cc, breaks = c._B, c._c, c._breaks
+        C, lb, ub, _ = c._inequalities(c.tau_ext)
+        Z, base = np.eye(x.size), np.zeros(x.size)
+        for k in range(len(breaks) - 1):
+            A, b = B[breaks[k] : breaks[k + 1]], cc[breaks[k] : breaks[k + 1]]
+            best = reference_level_value(A, b, Z, base, C, lb, ub, widen=False)
+            got = float(np.linalg.norm(A @ x - b))
+            scale = 1.0 + best + np.linalg.norm(b) + np.linalg.norm(A @ x)
+            assert got <= best + 1e-7 * scale, (k, got, best)
+            _, s, Vt = np.linalg.svd(A @ Z)
+            r = int(np.sum(s > 1e-9 * max(s.max(initial=0.0), 1.0)))
+            Z, base = Z @ Vt[r:].T, x
+            if Z.shape[1] == 0:
+                break
+    assert checked >= 3

@@ -84,6 +84,11 @@ _NO_BOUND = 1e300
 _SCREEN = 1e-3
 _SCREEN_ROUNDS = 8
 _WIDEN = 1e-9
+#: At most this many working sets in the whole body's active set (then the QPs): from last
+#: tick's active rows, and from only the rows violated now (a cold start, which rarely
+#: converges in a few changes).
+_AS_ITERATIONS = 10
+_AS_COLD_ITERATIONS = 4
 #: A row whose bound lies this close to y = 0 (unit-sized level problem) passes through it.
 _HELD = 1e-8
 #: An uncertified backend answer must meet every row to this (relative, unit-row) tolerance.
@@ -397,6 +402,8 @@ class CascadeQP(Controller):
             else None
         )
         self._last_wb = False
+        # the last certified working set: (number of rows, {row: side})
+        self._wb_S: tuple[int, dict[int, int]] = (0, {})
         if self._wb is not None:
             self.state.M, self.state.eta = self._wb.M, self._wb.eta
 
@@ -680,7 +687,24 @@ class CascadeQP(Controller):
                     rep.backend_status = "unconstrained optimum meets every constraint"
                 viol = -slack
             else:
-                qdd, reports, viol = self._screened(B, c, breaks, C, lb, ub, labels, slack)
+                found = None
+                if self._wb is not None and self.active_set and self.damping is None:
+                    found = self._wb_active_set(B, c, breaks, C, lb, ub, qdd, reports)
+                if found is not None:
+                    qdd, reports = found
+                    viol = _violation(C @ qdd, lb, ub)
+                    rows_at = self._active(C @ qdd, lb, ub, labels)
+                    for rep in reports:  # (every level's answer is the final one)
+                        rep.active = list(rows_at)
+                else:
+                    qdd, reports, viol = self._screened(B, c, breaks, C, lb, ub, labels, slack)
+                    if self._wb is not None:  # the next tick's active set starts here
+                        Cq = C @ qdd
+                        at = np.flatnonzero(viol > -_ACTIVE_TOL)
+                        self._wb_S = (
+                            C.shape[0],
+                            {int(j): 1 if Cq[j] >= 0.5 * (lb[j] + ub[j]) else -1 for j in at},
+                        )
                 active = self._active(C @ qdd, lb, ub, labels)
         tau = self._torque(qdd, tau_ext)
         max_violation = float(viol.max()) if viol.size else -np.inf
@@ -873,6 +897,140 @@ class CascadeQP(Controller):
             if token is None or contact._ramp_token is not token:
                 contact._ramp_token = token
                 contact.advance(self._normal[i], self._weight, share)
+
+    def _wb_active_set(
+        self,
+        B: np.ndarray,
+        c: np.ndarray,
+        breaks: np.ndarray,
+        C: np.ndarray,
+        lb: np.ndarray,
+        ub: np.ndarray,
+        x0: np.ndarray,
+        reports: list[LevelReport],
+    ) -> tuple[np.ndarray, list[LevelReport]] | None:
+        """A binding whole-body tick by a certified active set, before the QPs.
+
+        A working set ``S`` of rows, each at one of its bounds (first last tick's rows that
+        still bind or are violated, and the rows the unconstrained answer ``x0`` violates),
+        is held as a top level of equalities above the contact level and the task levels;
+        the null-space-basis kernel solves the cascade under it.  The most violated row
+        joins ``S``; then each level ``k`` (and the final minimum-norm level) must satisfy
+        its KKT conditions over ``x + null(B_<k)`` under ``S``'s rows as inequalities:
+        ``Z_k^T (g_k + C_S^T D lam) = 0`` with ``lam >= 0`` (NNLS; ``D`` the rows' sides,
+        ``g_k`` the level's gradient, ``Z_k`` a basis of the levels above's null space).
+        Each level's optimal set lies in ``x + null(B_<k)`` (a least-squares level's optimal
+        set has one value of ``B_j x``), so this certifies ``x`` as the lexicographic
+        optimum; a level without such multipliers drops the row of ``S`` whose least-squares
+        multiplier has the wrong sign the most.  Returns ``None`` (the QPs take the tick)
+        when no certified answer is found within the iteration cap.
+        """
+        nx = B.shape[1]
+        nlev = len(breaks) - 1
+        # the levels above's null spaces (the ranks as the kernel found them)
+        wb = cast(WholeBodyTick, self._wb)
+        Zs = [np.eye(nx)]
+        for k in range(nlev):
+            Z = Zs[-1]
+            Bk = B[breaks[k] : breaks[k + 1]]
+            r = int(wb.rank_all[k])
+            if Z.shape[1] == 0 or r == 0:
+                Zs.append(Z)
+                continue
+            _, _, Vt = np.linalg.svd(Bk @ Z)
+            Zs.append(Z @ Vt[r:].T)
+
+        def grad(k: int, x: np.ndarray) -> np.ndarray:  # level k's gradient; then ||x||^2/2
+            if k == nlev:
+                return x
+            Bk = B[breaks[k] : breaks[k + 1]]
+            return Bk.T @ (Bk @ x - c[breaks[k] : breaks[k + 1]])
+
+        tol = _ACTIVE_TOL
+        viol0 = _violation(C @ x0, lb, ub)
+        S: dict[int, int] = {}
+        rows, last = self._wb_S
+        if rows == C.shape[0]:  # (the same rows: no contact was made or broken)
+            for j, side in last.items():
+                if viol0[j] > -_SCREEN:
+                    S[j] = side
+        cap = _AS_ITERATIONS if S else _AS_COLD_ITERATIONS
+        for j in np.flatnonzero(viol0 > tol):
+            j = int(j)
+            if j not in S:
+                S[j] = 1 if (C[j] @ x0) > ub[j] else -1
+        x = x0
+        solves = 0
+        seen: set[frozenset[tuple[int, int]]] = set()
+        for _ in range(cap):
+            key = frozenset(S.items())
+            if key in seen:
+                return None  # the working set cycles: the QPs take the tick
+            seen.add(key)
+            idx = np.fromiter(S.keys(), dtype=np.int64, count=len(S))
+            sides = np.fromiter(S.values(), dtype=np.float64, count=len(S))
+            CS = C[idx]
+            bS = np.where(sides > 0, ub[idx], lb[idx])
+            BB = np.vstack([CS, B])
+            cc = np.concatenate([bS, c])
+            bb = np.concatenate([[0], breaks + len(idx)]).astype(np.int64)
+            xx = np.zeros(nx)
+            rk = np.zeros(nlev + 1, dtype=np.int64)
+            fr = np.zeros(nlev + 1, dtype=np.int64)
+            lexicographic_ls_basis(BB, cc, bb, self.rank_rtol, xx, rk, fr, 0.0, 0.0, 0)
+            solves += 1
+            x = xx
+            if len(idx) and np.abs(CS @ x - bS).max() > _WIDEN * (1.0 + np.abs(bS).max()):
+                return None  # the working set's rows cannot all be held at once
+            v = _violation(C @ x, lb, ub)
+            over = np.flatnonzero(v > _WIDEN)
+            if over.size:  # every violated row joins (at the bound it passes)
+                Cx = C @ x
+                for j in over:
+                    if int(j) in S:
+                        return None
+                    S[int(j)] = 1 if Cx[j] > ub[j] else -1
+                continue
+            # dual feasibility, level by level (the contact level, the tasks, minimum norm);
+            # a row with a positive multiplier at a level is met by every optimum of that
+            # level: below it, the row is an equality (a multiplier of either sign)
+            drop = -1
+            G = (CS * sides[:, None]).T  # outward normals (nx x |S|)
+            equal = np.zeros(len(idx), dtype=bool)
+            for k in range(nlev + 1):
+                Z = Zs[k]
+                if Z.shape[1] == 0 or not len(idx):
+                    continue
+                g = Z.T @ grad(k, x)
+                A = Z.T @ G
+                scale = 1.0 + float(np.linalg.norm(g))
+                if float(np.linalg.norm(g)) <= 1e-10 * scale:
+                    continue
+                sol = _nnls(np.hstack([A, -A[:, equal]]), -g)  # (equalities: lam+ - lam-)
+                lam = None
+                if sol is not None:
+                    lam = sol[: len(idx)].copy()
+                    lam[equal] -= sol[len(idx) :]
+                if lam is not None and np.linalg.norm(A @ lam + g) <= 1e-8 * scale:
+                    equal |= lam > 1e-9 * max(1.0, float(np.abs(lam).max()))
+                    continue
+                w = np.linalg.lstsq(A, -g, rcond=None)[0]
+                w[equal] = np.inf  # (equalities may take either sign)
+                drop = int(np.argmin(w))
+                if w[drop] >= 0.0:
+                    return None  # no sign to fix: not certifiable here
+                break
+            if drop >= 0:
+                del S[int(idx[drop])]
+                continue
+            self._wb_S = (C.shape[0], S)
+            status = f"active set, certified ({solves} solves, {len(idx)} rows held)"
+            for k, rep in enumerate(reports):  # (the kernel's levels: ranks and freedoms)
+                r0, r1 = (breaks[k], breaks[k + 1]) if k < nlev else (0, 0)
+                rep.residual = fro(B[r0:r1] @ x - c[r0:r1]) if k < nlev else fro(x)
+                rep.backend_status = status
+            return x.copy(), reports
+        return None
 
     def _wb_report(self) -> CascadeReport:
         """The report of a tick the whole body's fused kernel finished (built when read)."""
