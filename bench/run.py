@@ -419,7 +419,7 @@ def write(path: Path, rows: list[Row], peer_note: str, ticks: int) -> None:
         "",
         *[
             f"- {label}: a limit binds on {b} of {n} ticks of the trajectory; the compiled "
-            f"active set certified {c} of them (the others ran the QPs)."
+            f"active-set step certified {c} of them (the others ran the QPs)."
             for label, (b, c, n) in ACTIVITY.items()
         ],
         *[f"- {note}" for note in NOTES],
