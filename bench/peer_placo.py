@@ -111,6 +111,85 @@ class PlacoPeer:
         return np.asarray(result.tau)[self._iv]
 
 
+class PlacoHumanoidPeer:
+    """PlaCo's ``DynamicsSolver`` on wbqp's humanoid standing scenario: one QP over ``qdd``,
+    the contact wrenches and ``tau``.
+
+    * robot: the same URDF; PlaCo's free flyer and joint order equal wbqp's model's, so
+      wbqp's ``q`` and ``v`` are PlaCo's state as they are.
+    * contacts: a planar (6D) contact under each sole (``length`` x ``width`` of the sole,
+      friction ``mu``), each on a hard frame task holding the sole where it is.
+    * hard: the centre of mass (a CoM task) and the pelvis orientation, the first level of
+      wbqp's stack.
+    * soft (weights, not priorities: PlaCo has two levels): the right hand's pose (weight 1),
+      the left hand's position (0.1), the posture (1e-3).
+    * torque limits on the joints (the URDF's efforts), PlaCo's torque regularisation.
+
+    PlaCo's gains are acceleration-level (``a = kp e + kd de``, critical damping by default),
+    not wbqp's impedances: the problem is the same size and shape, not the same law.
+    """
+
+    def __init__(
+        self,
+        urdf_path: str,
+        q0: np.ndarray,
+        soles: tuple[str, str] = ("left_sole", "right_sole"),
+        sole_size: tuple[float, float] = (0.22, 0.12),
+        mu: float = 0.9,
+        dt: float = 1e-3,
+    ) -> None:
+        self.robot = placo.RobotWrapper(urdf_path, placo.Flags.ignore_collisions)
+        self.robot.state.q = np.asarray(q0, dtype=float).copy()
+        self.robot.state.qd = np.zeros(self.robot.model.nv)
+        self.robot.update_kinematics()
+        self.solver = placo.DynamicsSolver(self.robot)
+        self.solver.enable_torque_limits(True)
+        self.solver.dt = dt
+        self.contacts = []
+        for sole in soles:
+            task = self.solver.add_frame_task(sole, self.robot.get_T_world_frame(sole))
+            task.configure(sole, "hard", 1.0, 1.0)
+            contact = self.solver.add_planar_contact(task)
+            contact.length, contact.width = sole_size
+            contact.mu = mu
+            self.contacts.append(contact)
+        self.com = self.solver.add_com_task(self.robot.com_world())
+        self.com.configure("com", "hard", 1.0)
+        self.com.kp = 50.0
+        pelvis = self.robot.get_T_world_frame("pelvis")[:3, :3]
+        self.base = self.solver.add_orientation_task("pelvis", pelvis)
+        self.base.configure("pelvis", "hard", 1.0)
+        self.base.kp = 50.0
+        self.right = self.solver.add_frame_task(
+            "right_hand", self.robot.get_T_world_frame("right_hand")
+        )
+        self.right.configure("right_hand", "soft", 1.0, 1.0)
+        self.right.position().kp = 100.0
+        self.right.orientation().kp = 25.0
+        goal = self.robot.get_T_world_frame("left_hand")[:3, 3] + np.array([0.06, -0.08, 0.12])
+        self.left = self.solver.add_position_task("left_hand", goal)
+        self.left.configure("left_hand", "soft", 0.1)
+        self.left.kp = 25.0
+        self.posture = self.solver.add_joints_task()
+        names = list(self.robot.joint_names())
+        self.posture.set_joints({n: float(q0[self.robot.get_joint_offset(n)]) for n in names})
+        self.posture.configure("posture", "soft", 1e-3)
+        self.posture.kp = 1.0
+
+    def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
+        """wbqp's state as PlaCo's (the same coordinates)."""
+        self.robot.state.q = q
+        self.robot.state.qd = v
+
+    def step(self) -> np.ndarray:
+        """One control step from the current state: the torques (nv, base rows zero)."""
+        self.robot.update_kinematics()
+        result = self.solver.solve(False)
+        if not result.success:
+            raise RuntimeError("PlaCo DynamicsSolver: QP failed")
+        return np.asarray(result.tau)
+
+
 if __name__ == "__main__":
     import gc
     import time

@@ -323,6 +323,19 @@ def bench_humanoid(ticks: int, warmup: int, solvers: list[str]) -> list[Row]:
             )
             label = f"CascadeQP contacts + 4 levels + limits [{solver}], binding ticks only"
             rows.append(summarise("humanoid", label, "wbqp-qp", ts))
+    try:  # the peer on the same robot and trajectory (see bench/peer_placo.py)
+        from peer_placo import PlacoHumanoidPeer
+    except ImportError:
+        pass
+    else:
+        peer = PlacoHumanoidPeer(str(sc.robot.urdf_path), sc.q0)
+
+        def step(i: int) -> None:
+            peer.set_state(Q[i % N], V[i % N])
+            peer.step()
+
+        label = "PlaCo DynamicsSolver (hard contacts, CoM, pelvis; soft hands, posture; torques)"
+        rows.append(summarise("humanoid", label, "peer", time_calls(step, ticks, warmup)))
     m = 2 * sc.robot.nv + 34  # torque and position rows, two contact wrench cones
     floor = Floor(sc.robot, m)
     ts = time_calls(lambda i: floor.compute(Q[i % N], V[i % N]), ticks, warmup)
@@ -433,17 +446,19 @@ def write(path: Path, rows: list[Row], peer_note: str, ticks: int) -> None:
             f"{r['p99'] / r['median']:.2f} |"
         )
     lines += ["", "## Ratios (same run)", ""]
-    placo = find(
-        "bifurcated", next((str(r["controller"]) for r in rows if r["group"] == "peer"), "")
-    )
+
+    def peer_of(robot: str) -> Row | None:
+        return next((r for r in rows if r["robot"] == robot and r["group"] == "peer"), None)
+
     for robot in sorted({str(r["robot"]) for r in rows}):
         naive = find(robot, "naive cascade (qpsolvers, fresh matrices)")
         floor = find(robot, "floor (computeAllTerms + 1 dense QP)")
+        placo = peer_of("bifurcated" if robot.startswith("bifurcated") else robot)
         for r in rows:
             if r["robot"] != robot or r["group"] not in ("wbqp-limits", "wbqp-tight"):
                 continue
             parts = [f"- {robot}, {r['controller']}:"]
-            if placo is not None and robot.startswith("bifurcated"):
+            if placo is not None:
                 parts.append(f"wbqp / PlaCo = {r['median'] / placo['median']:.2f}")
             if floor is not None:
                 parts.append(f"wbqp / floor = {r['median'] / floor['median']:.1f}")

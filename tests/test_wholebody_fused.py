@@ -516,3 +516,26 @@ def test_active_set_answers_are_lexicographically_optimal():
             if Z.shape[1] == 0:
                 break
     assert checked >= 3
+
+
+@pytest.mark.parametrize(
+    "make, field",
+    [
+        (lambda: wbqp.SurfaceContact("left_sole", 0.11, 0.06), "mu"),
+        (lambda: wbqp.SurfaceContact("left_sole", 0.11, 0.06), "half_length"),
+        (lambda: wbqp.SurfaceContact("left_sole", 0.11, 0.06), "half_width"),
+        (lambda: wbqp.PointContact("left_sole"), "normal"),
+    ],
+)
+def test_contact_geometry_is_fixed_at_construction(make, field):
+    """A contact's force rows are built from its friction and geometry once (both paths):
+    changing them later would silently do nothing, so it is refused."""
+    contact = make()
+    with pytest.raises(AttributeError):
+        setattr(contact, field, 0.5)
+    if field == "normal":
+        with pytest.raises(ValueError, match="read-only"):
+            contact.normal[0] = 1.0
+    contact.kd = 3.0  # (these change between ticks, on both paths)
+    contact.f_min = 1.0
+    assert contact.kd == 3.0 and contact.f_min == 1.0

@@ -67,7 +67,7 @@ class RigidContact(ABC):
             raise InvalidTaskError(f"name must be a non-empty string or None; got {name!r}")
         self.frame = frame
         self.name = name or frame
-        self.mu = number_param(mu, f"{self.name}: mu (friction coefficient)", low=0, low_open=True)
+        self._mu = number_param(mu, f"{self.name}: mu (friction coefficient)", low=0, low_open=True)
         self.f_min = number_param(f_min, f"{self.name}: f_min (N)", low=0.0)
         self.f_max = (
             None
@@ -83,6 +83,12 @@ class RigidContact(ABC):
         self._ramp_token: object | None = None  # (shared by two controllers in a Switch)
 
     # ----------------------------------------------------------------------------- state
+    @property
+    def mu(self) -> float:
+        """The friction coefficient (read-only: the force rows are built from it once;
+        ``f_min``, ``f_max`` and ``kd`` may change between ticks)."""
+        return self._mu
+
     @property
     def active(self) -> bool:
         """Whether the contact holds its frame (and may carry force) at the next tick."""

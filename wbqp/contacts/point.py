@@ -47,7 +47,8 @@ class PointContact(RigidContact):
         t1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
         t1 /= np.linalg.norm(t1)
         t2 = np.cross(n, t1)
-        self.normal = n
+        n.flags.writeable = False
+        self._normal = n
         F = np.empty((5, 3))
         F[0], F[1] = t1 - self.mu * n, -t1 - self.mu * n
         F[2], F[3] = t2 - self.mu * n, -t2 - self.mu * n
@@ -60,6 +61,11 @@ class PointContact(RigidContact):
             f"{self.name}: slide -t2",
             f"{self.name}: normal force",
         ]
+
+    @property
+    def normal(self) -> np.ndarray:
+        """The environment's outward unit normal in the world (read-only)."""
+        return self._normal
 
     def rows(self, state: ModelState) -> ContactRows:
         fq = state.frame(self.frame)

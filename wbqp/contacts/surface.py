@@ -82,10 +82,10 @@ class SurfaceContact(RigidContact):
         name: str | None = None,
     ) -> None:
         super().__init__(frame, mu, f_min, f_max, kd, name)
-        self.half_length = number_param(
+        self._half_length = number_param(
             half_length, f"{self.name}: half_length (m)", low=0.0, low_open=True
         )
-        self.half_width = number_param(
+        self._half_width = number_param(
             half_width, f"{self.name}: half_width (m)", low=0.0, low_open=True
         )
         self._U = wrench_cone(self.half_length, self.half_width, self.mu)
@@ -95,6 +95,16 @@ class SurfaceContact(RigidContact):
         self._F = np.zeros((17, 6))
         self._lo = np.full(17, -np.inf)
         self._hi = np.zeros(17)
+
+    @property
+    def half_length(self) -> float:
+        """Half the rectangle's length along the frame's x (m; read-only)."""
+        return self._half_length
+
+    @property
+    def half_width(self) -> float:
+        """Half the rectangle's width along the frame's y (m; read-only)."""
+        return self._half_width
 
     def bind(self, robot) -> None:  # type: ignore[no-untyped-def]
         self._fid = robot.frame_id(self.frame)
