@@ -11,7 +11,34 @@ null space is carried as an orthogonal projector ``P`` (updated with the row-spa
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+
+# LAPACK's QR through numba's own bindings (the symbols behind ``np.linalg.qr`` in compiled
+# code; unlike ctypes pointers they keep the kernels cacheable): ``geqrf`` and ``orgqr``
+_GEQRF = types.ExternalFunction(
+    "numba_ez_geqrf",
+    types.intc(
+        types.char,
+        types.intp,
+        types.intp,
+        types.CPointer(types.float64),
+        types.intp,
+        types.CPointer(types.float64),
+    ),
+)
+_ORGQR = types.ExternalFunction(
+    "numba_ez_xxgqr",
+    types.intc(
+        types.char,
+        types.intp,
+        types.intp,
+        types.intp,
+        types.CPointer(types.float64),
+        types.intp,
+        types.CPointer(types.float64),
+    ),
+)
+_KIND_D = ord("d")
 
 
 @njit(cache=True)
@@ -1215,6 +1242,20 @@ def tick_active_set(fb, lay, ib, q, v, rtol, max_iter) -> int:  # type: ignore[n
 
 
 @njit(cache=True)
+def _complete_qr(A, P, tau) -> int:  # type: ignore[no-untyped-def]
+    """Householder QR of ``A^T`` for a wide ``A`` (m x n, m < n, C order), LAPACK's
+    ``geqrf`` on ``P`` (n x n): afterwards ``R[i, j] = P[j, i]`` for ``i <= j < m``, and
+    ``orgqr(n, n, m, P, n, tau)`` turns ``P`` into ``Q^T`` of the complete ``Q`` (its rows
+    from ``m`` on span ``A``'s null space).  Returns LAPACK's info (0: done)."""
+    m, n = A.shape
+    for i in range(n):
+        for j in range(n):
+            P[i, j] = A[i, j] if i < m else 0.0
+    # (P in C order is A^T in Fortran order: geqrf factors its first m columns)
+    return int(_GEQRF(_KIND_D, n, m, P.ctypes, n, tau.ctypes))  # type: ignore[call-overload]
+
+
+@njit(cache=True)
 def _inverse_bound(R, m) -> float:  # type: ignore[no-untyped-def]
     """A lower bound on the smallest singular value of the upper-triangular ``R[:m, :m]``:
     ``1 / ||R^-1||_F`` (0 when ``R`` is singular or its inverse overflows)."""
@@ -1275,18 +1316,30 @@ def lexicographic_ls_basis(  # type: ignore[no-untyped-def]
         damped = deps > 0.0 and k >= first_damped
         need = 2.0 * max(rtol * max(ref, 1e-300), deps * ref if damped else 0.0)
         if m < free:  # wide: A^T = Q R, A^+ = Q_1 R^-T, the null space Q_2
-            P = np.zeros((free, free))
-            P[:, :m] = A.T
-            Q, R = np.linalg.qr(P)  # (square: the complete Q)
-            if _inverse_bound(R, m) > need:
+            P = np.empty((free, free))
+            tau = np.empty(m)
+            info = _complete_qr(A, P, tau)
+            R = np.zeros((m, m))
+            for j in range(m):
+                for i in range(j + 1):
+                    R[i, j] = P[j, i]
+            if info == 0 and _inverse_bound(R, m) > need:
+                # P becomes Q^T (the complete Q of the m reflectors)
+                _ORGQR(_KIND_D, free, free, m, P.ctypes, free, tau.ctypes)  # type: ignore[call-overload]
                 w = np.empty(m)
                 for i in range(m):  # R^T w = res (forward substitution)
                     acc = res[i]
                     for l in range(i):
                         acc -= R[l, i] * w[l]
                     w[i] = acc / R[i, i]
-                x += Z @ (np.ascontiguousarray(Q[:, :m]) @ w)
-                Z = Z @ np.ascontiguousarray(Q[:, m:])
+                y = np.ascontiguousarray(P[:m].T) @ w
+                Q2 = np.ascontiguousarray(P[m:].T)
+                if free == n:  # (Z is still the identity)
+                    x += y
+                    Z = Q2
+                else:
+                    x += Z @ y
+                    Z = Z @ Q2
                 rank[k] = m
                 free -= m
                 continue
