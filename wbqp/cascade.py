@@ -166,7 +166,8 @@ class CascadeReport:
             constraint rows act on it); ``None`` without.
         restored: how far (2-norm, in the units of ``qdd``) the cascade's answer was moved onto
             the hard rows because its levels' backends left it just outside them (more than
-            the 1e-6 relative tolerance); 0 when it was not.
+            the 1e-6 relative tolerance); 0 when it was not.  With contacts the move is of
+            ``x = (qdd, f)``, and the norm mixes rad/s^2 (m/s^2) and N (N m).
     """
 
     levels: list[LevelReport]
