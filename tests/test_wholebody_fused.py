@@ -37,7 +37,7 @@ def targets(robot: wbqp.Robot) -> dict:
     return {"pose": pose, "com": pin.centerOfMass(model, data, robot.q0).copy()}
 
 
-def build(variant: str, robot: wbqp.Robot, rng_seed: int, tau_max=None, **kw):
+def build(variant: str, robot: wbqp.Robot, rng_seed: int, tau_max=None, posture_W=None, **kw):
     """A fresh controller of one stack variant (every object new: the two paths share
     nothing).  ``kw`` goes to CascadeQP."""
     rng = np.random.default_rng(rng_seed)
@@ -68,7 +68,7 @@ def build(variant: str, robot: wbqp.Robot, rng_seed: int, tau_max=None, **kw):
                 target=t["pose"]["left_hand"].translation + np.array([0.05, -0.02, 0.03]),
             )
         ],
-        [wbqp.JointImpedance(K=10.0, B=2.0, target=robot.q0, inertia=posture_inertia)],
+        [wbqp.JointImpedance(K=10.0, B=2.0, target=robot.q0, inertia=posture_inertia, W=posture_W)],
     ]
     if variant == "points":
         # (one corner per foot: more points on one rigid foot over-determine its
@@ -438,6 +438,13 @@ def test_constraint_limits_are_fixed_at_construction(make, field):
         setattr(constraint, field, getattr(constraint, field) * 0.5)
 
 
+def test_a_constraint_does_not_freeze_the_callers_array():
+    robot = humanoid()
+    tau_max = np.full(len(robot.actuated), 50.0)
+    wbqp.TorqueLimits(robot, tau_max=tau_max, tau_min=-tau_max)
+    tau_max[0] = 10.0  # still the caller's to change
+
+
 # ------------------------------------------------------- the whole body's active set
 
 
@@ -539,3 +546,36 @@ def test_contact_geometry_is_fixed_at_construction(make, field):
     contact.kd = 3.0  # (these change between ticks, on both paths)
     contact.f_min = 1.0
     assert contact.kd == 3.0 and contact.f_min == 1.0
+
+
+def test_a_lightly_weighted_level_is_certified_on_its_own_scale():
+    """(Review finding.)  A level's optimum does not depend on its weight's size, so the
+    certificate must not either: with the posture weighted 1e-9, a warm-started row that no
+    longer binds (its limit 5e-4 beyond the unconstrained answer) is dropped, and the answer
+    equals the QP cascade's.  It was certified while holding the row, 1.5 % off in torque."""
+    robot = humanoid()
+    probe = build("plain", robot, 0, compiled=False)
+    probe.compute(robot.q0, np.zeros(robot.nv))
+    need = np.abs(probe.last.tau[robot.actuated])
+    tau_max = np.maximum(np.where(need > 20.0, 0.7 * need, robot.effort_limit[robot.actuated]), 1)
+    rng = np.random.default_rng(3)
+    for _ in range(4):
+        q, v = near_q0(robot, rng, dq=0.01, dv=0.05)
+    W = 1e-9 * np.eye(len(robot.actuated))
+    probe = build("plain", robot, 0, tau_max=tau_max, posture_W=W)
+    probe.compute(q, v)
+    C, lb, ub, labels = probe._inequalities(probe.tau_ext)
+    j = labels.index("TorqueLimits[left_shoulder_roll]")
+    k = j  # (the torque rows come first, one per actuated joint)
+    Cx0 = C[j] @ probe._wb.x
+    offset = -0.5 * (lb[j] + ub[j])  # the row's bounds are +-tau_max - offset
+    tau_max[k] = (abs(Cx0 + offset) + 5e-4 * (1 + abs(Cx0))) / (1 - 5e-4)
+    side = 1 if Cx0 > -offset else -1
+    fast = build("plain", robot, 0, tau_max=tau_max, posture_W=W)
+    ref = build("plain", robot, 0, tau_max=tau_max, posture_W=W, active_set=False)
+    fast.compute(q, v)
+    S = fast._wb_S[1]
+    fast._wb_S = (fast._inequalities(fast.tau_ext)[0].shape[0], {**S, j: side})
+    tau_f, tau_r = fast.compute(q, v), ref.compute(q, v)
+    assert all(r.certified for r in ref.last.levels)
+    assert np.abs(tau_f - tau_r).max() <= 1e-7 * (1.0 + np.abs(tau_r).max())

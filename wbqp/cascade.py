@@ -43,7 +43,14 @@ import numpy as np
 from scipy.linalg.lapack import dpotrf
 from scipy.optimize import nnls
 
-from ._kernels import F_CXA, F_LB, F_UB, lexicographic_ls, lexicographic_ls_basis
+from ._kernels import (
+    F_CXA,
+    F_LB,
+    F_UB,
+    level_null_bases,
+    lexicographic_ls,
+    lexicographic_ls_basis,
+)
 from ._kernels import I_ITER as K_ITER
 from ._linalg import RANK_RTOL, check_damping, cutoff, damped_gain, fro, sqrtm_spd
 from ._params import number_param
@@ -405,6 +412,7 @@ class CascadeQP(Controller):
         self._last_wb = False
         # the last certified working set: (number of rows, {row: side})
         self._wb_S: tuple[int, dict[int, int]] = (0, {})
+        self._zbuf: np.ndarray | None = None  # the active set's null-space bases
         if self._wb is not None:
             self.state.M, self.state.eta = self._wb.M, self._wb.eta
 
@@ -930,16 +938,12 @@ class CascadeQP(Controller):
         nlev = len(breaks) - 1
         # the levels above's null spaces (the ranks as the kernel found them)
         wb = cast(WholeBodyTick, self._wb)
-        Zs = [np.eye(nx)]
-        for k in range(nlev):
-            Z = Zs[-1]
-            Bk = B[breaks[k] : breaks[k + 1]]
-            r = int(wb.rank_all[k])
-            if Z.shape[1] == 0 or r == 0:
-                Zs.append(Z)
-                continue
-            _, _, Vt = np.linalg.svd(Bk @ Z)
-            Zs.append(Z @ Vt[r:].T)
+        if self._zbuf is None:
+            self._zbuf = np.zeros((nlev + 1, nx, nx))
+        Zb = self._zbuf
+        last_free = level_null_bases(B, breaks, wb.rank_all, Zb)
+        free = [*(int(f) for f in wb.freedom_all), last_free]
+        Zs = [Zb[k, :, : free[k]] for k in range(nlev + 1)]
 
         def grad(k: int, x: np.ndarray) -> np.ndarray:  # level k's gradient; then ||x||^2/2
             if k == nlev:
@@ -981,7 +985,7 @@ class CascadeQP(Controller):
             lexicographic_ls_basis(BB, cc, bb, self.rank_rtol, xx, rk, fr, 0.0, 0.0, 0)
             solves += 1
             x = xx
-            if len(idx) and np.abs(CS @ x - bS).max() > _WIDEN * (1.0 + np.abs(bS).max()):
+            if len(idx) and np.any(np.abs(CS @ x - bS) > _WIDEN * (1.0 + np.abs(bS))):
                 return None  # the working set's rows cannot all be held at once
             v = _violation(C @ x, lb, ub)
             over = np.flatnonzero(v > _WIDEN)
@@ -995,8 +999,12 @@ class CascadeQP(Controller):
             # dual feasibility, level by level (the contact level, the tasks, minimum norm);
             # a row with a positive multiplier at a level is met by every optimum of that
             # level: below it, the row is an equality (a multiplier of either sign)
+            # (every test is scale-free: a level's optimum does not depend on its weight's
+            # size, nor a row's on its units: unit outward normals, and each level's
+            # gradient against the size of its terms, ||B_k|| (||B_k x|| + ||c_k||))
             drop = -1
-            G = (CS * sides[:, None]).T  # outward normals (nx x |S|)
+            norms = np.linalg.norm(CS, axis=1)
+            G = (CS * (sides / np.maximum(norms, 1e-300))[:, None]).T  # (nx x |S|)
             equal = np.zeros(len(idx), dtype=bool)
             for k in range(nlev + 1):
                 Z = Zs[k]
@@ -1004,7 +1012,12 @@ class CascadeQP(Controller):
                     continue
                 g = Z.T @ grad(k, x)
                 A = Z.T @ G
-                scale = 1.0 + float(np.linalg.norm(g))
+                if k < nlev:
+                    Bk, ck = B[breaks[k] : breaks[k + 1]], c[breaks[k] : breaks[k + 1]]
+                    size = fro(Bk) * (fro(Bk @ x) + fro(ck))
+                else:  # the minimum-norm level, 1/2 ||x||^2
+                    size = fro(x)
+                scale = max(size, 1e-300)
                 if float(np.linalg.norm(g)) <= 1e-10 * scale:
                     continue
                 sol = _nnls(np.hstack([A, -A[:, equal]]), -g)  # (equalities: lam+ - lam-)

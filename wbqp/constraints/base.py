@@ -86,4 +86,4 @@ def positive_vector(value: object, size: int, name: str) -> np.ndarray:
         raise InvalidTaskError(f"{name} must be a scalar or {size} values; got shape {arr.shape}")
     if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
         raise InvalidTaskError(f"{name} must be finite and > 0; got {arr.tolist()}")
-    return arr
+    return arr.copy()  # (the caller's array stays its own: the constraint freezes this one)

@@ -65,7 +65,7 @@ class TorqueLimits(Constraint):
                 raise InvalidTaskError(
                     "TorqueLimits: tau_min must be below tau_max for every joint"
                 )
-            self._tau_min = frozen(tmin)
+            self._tau_min = frozen(tmin.copy())
         self._labels = [f"TorqueLimits[{robot.dof_names[i]}]" for i in self.dofs]
         self._all = robot.n_base == 0
 
