@@ -575,7 +575,7 @@ def test_a_lightly_weighted_level_is_certified_on_its_own_scale():
     ref = build("plain", robot, 0, tau_max=tau_max, posture_W=W, active_set=False)
     fast.compute(q, v)
     S = fast._wb_S[1]
-    fast._wb_S = (fast._inequalities(fast.tau_ext)[0].shape[0], {**S, j: side})
+    fast._wb_S = (fast._row_layout(), {**S, j: side})
     tau_f, tau_r = fast.compute(q, v), ref.compute(q, v)
     assert all(r.certified for r in ref.last.levels)
     assert np.abs(tau_f - tau_r).max() <= 1e-7 * (1.0 + np.abs(tau_r).max())

@@ -411,7 +411,7 @@ class CascadeQP(Controller):
         )
         self._last_wb = False
         # the last certified working set: (number of rows, {row: side})
-        self._wb_S: tuple[int, dict[int, int]] = (0, {})
+        self._wb_S: tuple[Any, dict[int, int]] = (None, {})
         self._zbuf: np.ndarray | None = None  # the active set's null-space bases
         if self._wb is not None:
             self.state.M, self.state.eta = self._wb.M, self._wb.eta
@@ -711,7 +711,7 @@ class CascadeQP(Controller):
                         Cq = C @ qdd
                         at = np.flatnonzero(viol > -_ACTIVE_TOL)
                         self._wb_S = (
-                            C.shape[0],
+                            self._row_layout(),
                             {int(j): 1 if Cq[j] >= 0.5 * (lb[j] + ub[j]) else -1 for j in at},
                         )
                 active = self._active(C @ qdd, lb, ub, labels)
@@ -897,6 +897,11 @@ class CascadeQP(Controller):
                 c[r : r + m] = -rows.drift - contact.kd * rows.velocity
             r += m
 
+    def _row_layout(self) -> tuple[bool, ...]:
+        """What the hard rows' order depends on between ticks: which contacts are active
+        (the constraints' rows are fixed)."""
+        return tuple(r is not None for r in self._contact_rows)
+
     def _advance_contacts(self) -> None:
         """One tick of every contact's force ramp (once per tick, also for a contact that
         two controllers share during a :class:`~wbqp.Switch`)."""
@@ -954,8 +959,8 @@ class CascadeQP(Controller):
         tol = _ACTIVE_TOL
         viol0 = _violation(C @ x0, lb, ub)
         S: dict[int, int] = {}
-        rows, last = self._wb_S
-        if rows == C.shape[0]:  # (the same rows: no contact was made or broken)
+        layout, last = self._wb_S
+        if layout == self._row_layout():  # (the same rows: no contact made or broken)
             for j, side in last.items():
                 if viol0[j] > -_SCREEN:
                     S[j] = side
@@ -1037,7 +1042,7 @@ class CascadeQP(Controller):
             if drop >= 0:
                 del S[int(idx[drop])]
                 continue
-            self._wb_S = (C.shape[0], S)
+            self._wb_S = (self._row_layout(), S)
             status = f"active set, certified ({solves} solves, {len(idx)} rows held)"
             for k, rep in enumerate(reports):  # (the kernel's levels: ranks and freedoms)
                 r0, r1 = (breaks[k], breaks[k + 1]) if k < nlev else (0, 0)
