@@ -431,7 +431,7 @@ def write(path: Path, rows: list[Row], peer_note: str, ticks: int) -> None:
         "Written by `python bench/run.py`; compare ratios within this file only.",
         "",
         *[
-            f"- {label}: a limit binds on {b} of {n} ticks of the trajectory; the compiled "
+            f"- {label}: a limit binds on {b} of {n} ticks of the trajectory; the "
             f"active-set step certified {c} of them (the others ran the QPs)."
             for label, (b, c, n) in ACTIVITY.items()
         ],

@@ -579,3 +579,80 @@ def test_a_lightly_weighted_level_is_certified_on_its_own_scale():
     tau_f, tau_r = fast.compute(q, v), ref.compute(q, v)
     assert all(r.certified for r in ref.last.levels)
     assert np.abs(tau_f - tau_r).max() <= 1e-7 * (1.0 + np.abs(tau_r).max())
+
+
+FUZZ_COMPARED: list[int] = []
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_whole_body_fuzz_fused_and_numpy_agree_and_keep_the_physics(seed):
+    """Random stacks (one of the variants, torque limits from 30 % to 150 % of the standing
+    torques), random states (up to 4 cm / 0.04 rad and 0.4 rad/s per coordinate) and random
+    contact events: the fused path and the numpy path either both raise a ``WBQPError`` or
+    both return torques that agree; a returned torque is finite, meets the torque limits,
+    and with its forces satisfies the equation of motion (pinocchio's, independently) and
+    each held contact's rows."""
+    from test_wholebody import pin_dynamics
+
+    robot = humanoid()
+    rng = np.random.default_rng(seed)
+    variant = ["plain", "three", "passive", "points", "kd", "released"][seed % 6]
+    probe = build("plain", robot, seed, compiled=False)
+    probe.compute(robot.q0, np.zeros(robot.nv))
+    need = np.abs(probe.last.tau[robot.actuated])
+    tau_max = np.maximum(rng.uniform(0.3, 1.5) * need, 5.0)
+    # (DAQP: on such hard binding ticks ProxQP's proximal steps can take seconds)
+    pair = [
+        build(variant, robot, seed, tau_max=tau_max, compiled=flag, solver="daqp")
+        for flag in (True, False)
+    ]
+    compared = 0
+    for tick in range(3):
+        q, v = near_q0(robot, rng, dq=rng.uniform(0.0, 0.04), dv=rng.uniform(0.0, 0.4))
+        if tick == 1 and rng.random() < 0.5:
+            for c in pair:
+                c.contacts[0].deactivate(ramp_ticks=2)
+        outcomes = []
+        for c in pair:
+            try:
+                outcomes.append(c.compute(q, v))
+            except wbqp.WBQPError as exc:
+                outcomes.append(exc)
+        a, b = outcomes
+        assert isinstance(a, Exception) == isinstance(b, Exception), (a, b)
+        if isinstance(a, Exception):
+            assert type(a) is type(b)
+            continue
+        assert np.all(np.isfinite(a))
+        if not (pair[0].last.uncertified or pair[1].last.uncertified):
+            # (two certified answers are the lexicographic optimum: they agree; where the
+            # QPs stop without a certificate, answers from rows equal to 1e-13 differ by up
+            # to a few percent, which last.uncertified reports)
+            assert np.abs(a - b).max() <= 1e-6 * (1.0 + np.abs(b).max())
+            compared += 1
+            FUZZ_COMPARED.append(seed)
+        c = pair[0]
+        held = [ct for ct in c.contacts if ct.active]
+        # pinocchio's equation of motion and contact accelerations (point contacts: the
+        # linear rows), at the returned torque, forces and qdd
+        M, h, frames = pin_dynamics(robot, q, v, [ct.frame for ct in held])
+        if c.constraints:  # (the contract: each row within 1e-6 of 1 + |its bound on qdd|)
+            h_a = np.abs(h[robot.actuated])
+            assert np.all(np.abs(a[robot.actuated]) <= tau_max + 1e-6 * (1 + tau_max + h_a))
+        last = c.last
+        rhs = a.copy()
+        for ct in held:
+            _, J, dJv = frames[ct.frame]
+            d = ct.dim
+            rhs += J[:d].T @ last.forces[ct.name]
+            acc = J[:d] @ last.qdd + dJv[:d] + ct.kd * (J[:d] @ v)
+            assert np.abs(acc).max() <= 1e-6 * (1.0 + np.abs(dJv).max() + np.abs(v).max())
+        assert np.abs(M @ last.qdd + h - rhs).max() <= 1e-6 * (1.0 + np.abs(h).max())
+
+
+def test_the_fuzz_compared_certified_answers():
+    """(After the fuzz above: enough of its ticks had two certified answers to compare.)"""
+    if not FUZZ_COMPARED:  # (run alone: run the fuzz first)
+        for seed in range(30):
+            test_whole_body_fuzz_fused_and_numpy_agree_and_keep_the_physics(seed)
+    assert len(FUZZ_COMPARED) >= 10  # (15 of the 90 ticks when written)

@@ -1373,7 +1373,7 @@ class CascadeQP(Controller):
             cand, Cy_y, certified = _polish(res.x, res.dual, y0, Cy, lo, hi, held)
             usable = certified or _inside(res, Cy_y, lo, hi)
             fallback = self._fallback(k) if not usable else None
-            if fallback is not None:
+            if fallback is not None and fallback is not solver:
                 # an iterative backend that stalls on a thin or degenerate level: DAQP, an
                 # exact active-set method, gets the same unit problem once
                 res = fallback.solve(H, -y0, Cy, lo, hi)
@@ -1381,6 +1381,8 @@ class CascadeQP(Controller):
                 backend = f"{backend}; daqp fallback: {res.backend_status}"
                 cand, Cy_y, certified = _polish(res.x, res.dual, y0, Cy, lo, hi, held)
                 usable = certified or _inside(res, Cy_y, lo, hi)
+                if usable:  # the level's remaining proximal steps go to DAQP too (the
+                    solver = fallback  # stalled backend would spend its cap on each)
             if not usable:
                 why = res.status if not res.ok else "answer outside the constraints"
                 if y is not None:  # an earlier proximal step was solved: keep it
