@@ -156,14 +156,20 @@ def test_fused_whole_body_tick_equals_the_general_path(variant, seed):
     assert fast_ticks  # (near q0 no limit binds: the fused tick is what these compare)
 
 
+def tight_torque_limits(robot: wbqp.Robot) -> np.ndarray:
+    """Torque limits at 70 % of the standing torques above 20 N m (the knees and hips):
+    they bind at q0."""
+    probe = build("plain", robot, 0, compiled=False)
+    probe.compute(robot.q0, np.zeros(robot.nv))
+    need = np.abs(probe.last.tau[robot.actuated])
+    return np.maximum(np.where(need > 20.0, 0.7 * need, robot.effort_limit[robot.actuated]), 1)
+
+
 def test_binding_ticks_take_the_qps_on_the_fused_rows():
     """Torque limits that bind at q0 (70 % of the standing knee and hip torques): the fused
     tick hands its rows to the QPs, whose answer equals the general path's."""
     robot = humanoid()
-    probe = build("plain", robot, 0, compiled=False)
-    probe.compute(robot.q0, np.zeros(robot.nv))
-    need = np.abs(probe.last.tau[robot.actuated])
-    tau_max = np.maximum(np.where(need > 20.0, 0.7 * need, robot.effort_limit[robot.actuated]), 1)
+    tau_max = tight_torque_limits(robot)
     fast = build("plain", robot, 0, tau_max=tau_max)
     ref = build("plain", robot, 0, tau_max=tau_max, compiled=False)
     rng = np.random.default_rng(3)
@@ -494,10 +500,7 @@ def test_active_set_answers_are_lexicographically_optimal():
     from test_fused import reference_level_value
 
     robot = humanoid()
-    probe = build("plain", robot, 0, compiled=False)
-    probe.compute(robot.q0, np.zeros(robot.nv))
-    need = np.abs(probe.last.tau[robot.actuated])
-    tau_max = np.maximum(np.where(need > 20.0, 0.7 * need, robot.effort_limit[robot.actuated]), 1)
+    tau_max = tight_torque_limits(robot)
     c = build("plain", robot, 0, tau_max=tau_max)
     rng = np.random.default_rng(3)
     checked = 0
@@ -554,10 +557,7 @@ def test_a_lightly_weighted_level_is_certified_on_its_own_scale():
     longer binds (its limit 5e-4 beyond the unconstrained answer) is dropped, and the answer
     equals the QP cascade's.  It was certified while holding the row, 1.5 % off in torque."""
     robot = humanoid()
-    probe = build("plain", robot, 0, compiled=False)
-    probe.compute(robot.q0, np.zeros(robot.nv))
-    need = np.abs(probe.last.tau[robot.actuated])
-    tau_max = np.maximum(np.where(need > 20.0, 0.7 * need, robot.effort_limit[robot.actuated]), 1)
+    tau_max = tight_torque_limits(robot)
     rng = np.random.default_rng(3)
     for _ in range(4):
         q, v = near_q0(robot, rng, dq=0.01, dv=0.05)
