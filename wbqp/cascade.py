@@ -965,8 +965,7 @@ class CascadeQP(Controller):
                 if viol0[j] > -_SCREEN:
                     S[j] = side
         cap = _AS_ITERATIONS if S else _AS_COLD_ITERATIONS
-        for j in np.flatnonzero(viol0 > tol):
-            j = int(j)
+        for j in np.flatnonzero(viol0 > tol).tolist():
             if j not in S:
                 S[j] = 1 if (C[j] @ x0) > ub[j] else -1
         x = x0
@@ -996,10 +995,10 @@ class CascadeQP(Controller):
             over = np.flatnonzero(v > _WIDEN)
             if over.size:  # every violated row joins (at the bound it passes)
                 Cx = C @ x
-                for j in over:
-                    if int(j) in S:
+                for j in over.tolist():
+                    if j in S:
                         return None
-                    S[int(j)] = 1 if Cx[j] > ub[j] else -1
+                    S[j] = 1 if Cx[j] > ub[j] else -1
                 continue
             # dual feasibility, level by level (the contact level, the tasks, minimum norm);
             # a row with a positive multiplier at a level is met by every optimum of that
