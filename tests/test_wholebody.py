@@ -825,3 +825,33 @@ def test_contact_ramps_start_where_they_are_and_move_once_per_tick_in_a_switch()
     for _ in range(5):
         sw.compute(q, v)
     assert not ca[1].active
+
+
+def test_the_humanoid_stays_balanced_for_the_demo_s_whole_run():
+    """``wbqp demo humanoid`` runs 10 s.  With the soles' contact velocity gain at 0 the
+    stance drifted on the compliant ground into an oscillation that grew until, 4.3 s in,
+    the contacts could not be held; ``scenarios.SOLE_KD`` damps it.  Over the last 2 s: the
+    joints and the base nearly still, the soles within 1 cm of where they started, the
+    centre of mass over the middle of the feet."""
+    sc = wbqp.scenarios.humanoid(duration=10.0)
+    log = sc.run()
+    robot = sc.robot
+    assert len(log.q) >= 10_000
+    V = np.asarray(log.v)[-2000:]
+    assert np.abs(V[:, robot.actuated]).max() < 0.5  # rad/s
+    assert np.abs(V[:, :6]).max() < 0.05
+    model, data = robot.model, robot.model.createData()
+    q_end, q_start = np.asarray(log.q[-1]), np.asarray(log.q[0])
+    for q in (q_start, q_end):
+        pin.framesForwardKinematics(model, data, q)
+        if q is q_start:
+            soles0 = [data.oMf[model.getFrameId(f)].translation.copy() for f in SOLES]
+        else:
+            soles1 = [data.oMf[model.getFrameId(f)].translation.copy() for f in SOLES]
+    for a, b in zip(soles0, soles1, strict=True):
+        # (the simulated friction is regularised: under the push and the reach the soles
+        # creep, 4.5 mm over the 10 s when written)
+        assert np.linalg.norm(a - b) < 1e-2  # m
+    com = pin.centerOfMass(model, data, q_end)
+    middle = 0.5 * (soles1[0] + soles1[1])
+    assert np.linalg.norm(com[:2] - middle[:2]) < 0.05

@@ -295,6 +295,11 @@ HUMANOID_REACH = (0.06, -0.08, 0.12)
 HUMANOID_PUSH = (0.0, -20.0, 0.0)  # N, world frame, at the right hand, t in [1.0, 1.5) s
 #: The simulated ground under each sole corner (compliant; see ``wbqp.sim.PlaneContact``).
 GROUND = {"stiffness": 4e4, "damping": 800.0, "friction": 0.9, "slip_speed": 0.02}
+#: The soles' contact velocity gain (1/s): ``J_c qdd + dJ_c v = -kd J_c v``.  The ground is
+#: compliant, so the soles move a little; with ``kd = 0`` that motion is kept, not damped,
+#: and the stance drifts into an oscillation that grows until the contacts cannot be held
+#: (about 4.3 s into the scenario).
+SOLE_KD = 20.0
 _CORNERS = ("front_left", "front_right", "back_right", "back_left")
 
 
@@ -398,6 +403,7 @@ def humanoid(
             float(sole.get(f"{side}_sole", {}).get("half_length", 0.11)),
             float(sole.get(f"{side}_sole", {}).get("half_width", 0.06)),
             mu=0.7,
+            kd=SOLE_KD,
         )
         for side in ("left", "right")
     ]
