@@ -298,8 +298,9 @@ GROUND = {"stiffness": 4e4, "damping": 800.0, "friction": 0.9, "slip_speed": 0.0
 #: The soles' contact velocity gain (1/s): ``J_c qdd + dJ_c v = -kd J_c v``.  The ground is
 #: compliant, so the soles move a little; with ``kd = 0`` that motion is kept, not damped,
 #: and the stance drifts into an oscillation that grows until the contacts cannot be held
-#: (about 4.3 s into the scenario).
-SOLE_KD = 20.0
+#: (about 4.3 s into the scenario).  10-15 keep it still with few binding ticks (3 and 6
+#: still lose the contacts; 20 and 30 make the soles' rows bind 6-14 times as often).
+SOLE_KD = 15.0
 _CORNERS = ("front_left", "front_right", "back_right", "back_left")
 
 
