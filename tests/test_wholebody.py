@@ -852,7 +852,7 @@ def test_the_humanoid_stays_balanced_for_the_demo_s_whole_run():
             soles1 = [data.oMf[model.getFrameId(f)].translation.copy() for f in SOLES]
     for a, b in zip(soles0, soles1, strict=True):
         # (the simulated friction is regularised: under the push and the reach the soles
-        # creep, 4.5 mm over the 10 s when written)
+        # creep, 6.7 and 2.9 mm over the 10 s when written)
         assert np.linalg.norm(a - b) < 1e-2  # m
     com = pin.centerOfMass(model, data, q_end)
     middle = 0.5 * (soles1[0] + soles1[1])
