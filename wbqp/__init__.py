@@ -31,13 +31,14 @@ from .errors import (
     WBQPError,
     WBQPWarning,
 )
+from .problem import Hierarchy
 from .robot import Robot
 from .solvers import available_solvers
 from .stack import Level, Stack
 from .switch import Switch
 from .taskfile import StackFile, dump_stack, load_stack, loads_stack
 from .tasks import CartesianImpedance, JointImpedance, Task, TaskRows
-from .tasks.checks import check_gains
+from .tasks.checks import check_gains, critical_damping
 from .tasks.wholebody import BaseOrientation, CenterOfMass, ContactForces
 
 __version__ = "0.1.0"
@@ -53,6 +54,7 @@ __all__ = [
     "Constraint",
     "ContactForces",
     "Controller",
+    "Hierarchy",
     "Inequalities",
     "InfeasibleError",
     "InvalidStackError",
@@ -83,6 +85,7 @@ __all__ = [
     "WBQPWarning",
     "available_solvers",
     "check_gains",
+    "critical_damping",
     "dump_stack",
     "laws",
     "load_stack",

@@ -43,6 +43,7 @@ import numpy as np
 from scipy.linalg.lapack import dpotrf
 from scipy.optimize import nnls
 
+from . import active_set
 from ._kernels import (
     F_CXA,
     F_LB,
@@ -56,6 +57,7 @@ from ._linalg import RANK_RTOL, check_damping, cutoff, damped_gain, fro, sqrtm_s
 from ._params import number_param
 from ._tick import FusedTick, WholeBodyTick, supported
 from .constraints.base import Constraint
+from .constraints.torque import TorqueLimits
 from .contacts.base import RigidContact
 from .controllers import Controller, Wrenches
 from .errors import (
@@ -65,6 +67,7 @@ from .errors import (
     InvalidTaskError,
     SolverError,
 )
+from .problem import Hierarchy
 from .robot import Robot
 from .solvers import available_solvers, make_solver
 from .solvers.base import INFEASIBLE, QPSolver
@@ -173,8 +176,13 @@ class CascadeReport:
             constraint rows act on it); ``None`` without.
         restored: how far (2-norm, in the units of ``qdd``) the cascade's answer was moved onto
             the hard rows because its levels' backends left it just outside them (more than
-            the 1e-6 relative tolerance); 0 when it was not.  With contacts the move is of
-            ``x = (qdd, f)``, and the norm mixes rad/s^2 (m/s^2) and N (N m).
+            the 1e-6 relative tolerance of the QP path); 0 when it was not.  With contacts the
+            move is of ``x = (qdd, f)``, and the norm mixes rad/s^2 (m/s^2) and N (N m).
+        clipped: the largest change (N m or N) made to ``tau`` to put it exactly inside its
+            torque limits, when the solution met them only to the solvers' tolerance (at most
+            1e-6 relative); 0 when ``tau`` met them as computed.  The returned torque always
+            satisfies ``tau_min <= tau <= tau_max`` exactly, unless ``relaxed`` names a torque
+            row.
     """
 
     levels: list[LevelReport]
@@ -188,6 +196,7 @@ class CascadeReport:
     restored: float = 0.0
     forces: dict[str, np.ndarray] = field(default_factory=dict)
     x: np.ndarray | None = None
+    clipped: float = 0.0
 
     @property
     def degraded(self) -> bool:
@@ -351,6 +360,9 @@ class CascadeQP(Controller):
         self._setup_contacts(contacts)
         self.active_set = bool(active_set)
         self.constraints = constraints
+        self._torque_limits = [c for c in constraints if isinstance(c, TorqueLimits)]
+        self._clipped = 0.0
+        self._clip_tau: np.ndarray | None = None
         self._deadline: float | None = None
         self._held = 0
         self._last_valid: np.ndarray | None = None
@@ -413,6 +425,9 @@ class CascadeQP(Controller):
         # the last certified working set: (number of rows, {row: side})
         self._wb_S: tuple[Any, dict[int, int]] = (None, {})
         self._zbuf: np.ndarray | None = None  # the active set's null-space bases
+        # the exact active set's last answer and the rows' layout it was found for
+        self._as_start: np.ndarray | None = None
+        self._as_layout: tuple[bool, ...] | None = None
         if self._wb is not None:
             self.state.M, self.state.eta = self._wb.M, self._wb.eta
 
@@ -474,7 +489,43 @@ class CascadeQP(Controller):
                 rep.active = list(active)
             _sigma_ratios(f.Bw, f.breaks, self.rank_rtol, reports)
             self._last = CascadeReport(reports, f.qdd.copy(), f.tau.copy(), active, worst)
+        if self._clip_tau is not None and self._last is not None:
+            self._last.tau, self._last.clipped = self._clip_tau, self._clipped
+            self._clip_tau = None
         return self._last
+
+    def problem(self) -> Hierarchy:
+        """The problem of the last tick, as this cascade posed it (copies): the levels'
+        weighted rows and the hard rows over ``x = (qdd, f)`` (see :class:`wbqp.Hierarchy`).
+        Solved lexicographically it gives ``last.x`` (``last.qdd`` without contacts).
+
+        Raises:
+            InvalidStateError: no tick has been computed yet.
+        """
+        tau_ext = self.tau_ext
+        if self._rows is not None:
+            B, c, breaks, tau_ext = self._rows
+        elif self._last_wb:
+            B, c, breaks = self._B, self._c, self._breaks
+            for i, contact in enumerate(self.contacts):  # (the fused tick leaves them)
+                self._contact_rows[i] = contact.rows(self.state) if contact.active else None
+        elif self._last_fused and self._fused is not None:
+            f = self._fused
+            B, c, breaks = f.Bw, f.cw, f.breaks
+        else:
+            raise InvalidStateError("problem(): no tick has been computed yet (call compute first)")
+        C, lb, ub, labels = self._inequalities(tau_ext)
+        return Hierarchy(
+            B=np.array(B, dtype=float),
+            c=np.array(c, dtype=float),
+            breaks=np.array(breaks, dtype=np.int64),
+            level_names=tuple(self._names),
+            C=np.array(C, dtype=float),
+            lb=np.array(lb, dtype=float),
+            ub=np.array(ub, dtype=float),
+            labels=tuple(labels),
+            nv=self.robot.nv,
+        )
 
     @staticmethod
     def _fused_violation(f: FusedTick) -> float:
@@ -499,6 +550,7 @@ class CascadeQP(Controller):
                     f"wrenches at contact frames {bad}: a contact's force is a decision variable "
                     "of the cascade, not a measured load; give loads at other frames only"
                 )
+        self._clipped, self._clip_tau = 0.0, None
         try:
             tau = self._compute(q, v, wrenches)
         except (InfeasibleError, SolverError) as exc:
@@ -510,14 +562,46 @@ class CascadeQP(Controller):
             if self.on_infeasible == "hold":
                 return self._hold(exc)
             tau = self._relax(exc)
+            self._exact_torque(tau)
             if self._contact_level:
                 self._split_forces()
             return tau
+        if not (self._last_wb or (self._last_fused and not self._last_active)):
+            # (the fused shortcuts return only torques with room inside every row)
+            self._exact_torque(tau)
         self._held = 0
         self._last_valid = tau.copy()
         if self._contact_level:
             self._split_forces()
         return tau
+
+    def _exact_torque(self, tau: np.ndarray) -> None:
+        """Put ``tau`` exactly inside its torque limits (in place) where it lies outside by no
+        more than the solvers' tolerance (the hard rows hold to 1e-6 relative: round-off and
+        the backends' tolerances, seen in the torque's own units), and remember the change for
+        ``last.clipped``.  A larger excess (a torque row that ``on_infeasible="relax"`` let give
+        way) is left as it is: it is reported in ``last.relaxed``."""
+        for con in self._torque_limits:
+            d = con.dofs
+            t = tau[d]
+            hi, lo = con.tau_max, con.tau_min
+            over = np.maximum(t - hi, lo - t)
+            if over.max(initial=0.0) <= 0.0:
+                continue
+            tol = _VIOLATION_TOL * (1.0 + np.maximum(np.abs(hi), np.abs(lo)))
+            fix = (over > 0.0) & (over <= tol)
+            if fix.any():
+                clipped = np.clip(t, lo, hi)
+                change = float(np.abs(clipped - t)[fix].max())
+                t[fix] = clipped[fix]
+                tau[d] = t
+                self._clipped = max(self._clipped, change)
+        if self._clipped:
+            last = self._last
+            if last is not None:
+                last.tau, last.clipped = tau.copy(), self._clipped
+            else:  # (a lazily built report: `last` takes this torque)
+                self._clip_tau = tau.copy()
 
     def _split_forces(self) -> None:
         """With contacts: ``last.qdd`` is ``qdd``, ``last.x`` the whole decision vector,
@@ -699,6 +783,8 @@ class CascadeQP(Controller):
                 found = None
                 if self._wb is not None and self.active_set and self.damping is None:
                     found = self._wb_active_set(B, c, breaks, C, lb, ub, qdd, reports)
+                if found is None and self.active_set:
+                    found = self._exact_active_set(B, c, breaks, C, lb, ub, qdd, labels)
                 if found is not None:
                     qdd, reports = found
                     viol = _violation(C @ qdd, lb, ub)
@@ -1050,6 +1136,100 @@ class CascadeQP(Controller):
             return x.copy(), reports
         return None
 
+    def _exact_active_set(
+        self,
+        B: np.ndarray,
+        c: np.ndarray,
+        breaks: np.ndarray,
+        C: np.ndarray,
+        lb: np.ndarray,
+        ub: np.ndarray,
+        x_u: np.ndarray,
+        labels: list[str],
+    ) -> tuple[np.ndarray, list[LevelReport]] | None:
+        """A binding tick by the exact hierarchical active set (:mod:`wbqp.active_set`).
+
+        Its feasible start is sought from the last tick's answer when the rows' layout is the
+        same (fewer working-set changes; the answer does not depend on the start), else from
+        the unconstrained solution ``x_u``.  Returns ``None`` (the QPs take the tick) when a
+        level did not converge.
+
+        Raises:
+            InfeasibleError: the hard rows have no common point (names the rows that must
+                give way).
+        """
+        layout = self._row_layout()
+        start = self._as_start if self._as_layout == layout else None
+        try:
+            result = active_set.solve(
+                B,
+                c,
+                breaks,
+                C,
+                lb,
+                ub,
+                x_u if start is None else start,
+                self.rank_rtol,
+                damping=self.damping,
+                first_damped=1 if self._contact_level else 0,
+                regularization=getattr(self, "_regularization", None),
+            )
+        except active_set.Infeasible:
+            # (found before the first level is solved: it is the first level's problem)
+            self._raise_infeasible(C, lb, ub, labels, 1, self._names[0])
+            raise  # (not reached: _raise_infeasible raises)
+        if result.failed_level is not None:
+            return None
+        x = result.x
+        for i, rows in enumerate(self._contact_rows):  # a released contact's force is zero
+            if rows is None:
+                x[self._slices[i]] = 0.0
+        self._as_start, self._as_layout = x.copy(), layout
+        Cx = C @ x
+        rows_at = self._active(Cx, lb, ub, labels)
+        if self._wb is not None:  # the whole body's active set starts here next tick
+            at = np.flatnonzero(_violation(Cx, lb, ub) > -_ACTIVE_TOL)
+            self._wb_S = (layout, {int(j): 1 if Cx[j] >= 0.5 * (lb[j] + ub[j]) else -1 for j in at})
+        changes = sum(r.changes for r in result.levels)
+        status = f"exact active set ({changes} working-set changes)"
+        reports: list[LevelReport] = []
+        nlev = len(breaks) - 1
+        for k, name in enumerate(self._names):
+            lev = result.levels[k]
+            r0, r1 = breaks[k], breaks[k + 1]
+            reports.append(
+                LevelReport(
+                    level=k + 1,
+                    name=name,
+                    rows=int(r1 - r0),
+                    freedom=lev.freedom,
+                    rank=lev.rank,
+                    residual=fro(B[r0:r1] @ x - c[r0:r1]),
+                    status="solved" if lev.freedom else "no freedom",
+                    backend_status=status,
+                    iterations=lev.changes,
+                    time_s=result.time_s if k == 0 else 0.0,
+                    active=list(rows_at),
+                )
+            )
+        last = result.levels[nlev]
+        if last.freedom:
+            reports.append(
+                LevelReport(
+                    nlev + 1,
+                    "minimum norm",
+                    self._nx,
+                    last.freedom,
+                    last.freedom,
+                    fro(x),
+                    "solved",
+                    status,
+                    iterations=last.changes,
+                    active=list(rows_at),
+                )
+            )
+        return x.copy(), reports
+
     def _wb_report(self) -> CascadeReport:
         """The report of a tick the whole body's fused kernel finished (built when read)."""
         wb = cast(WholeBodyTick, self._wb)
@@ -1260,9 +1440,19 @@ class CascadeQP(Controller):
         if Z.shape[1]:
             # The final minimum-norm level: min ||qdd||^2 over what the stack leaves free.
             k = len(reports) + 1
-            qdd, Z, rep = self._solve_level(
+            qdd_in = qdd
+            qdd, _, rep = self._solve_level(
                 k, "minimum norm", self._eye, self._zeros, qdd, Z, C, lb, ub, labels
             )
+            if rep.status != "solved":
+                # what remains must not keep arbitrary values: its exact least-distance point
+                exact = _min_norm_exact(qdd_in, Z, C, lb, ub)
+                if exact is not None:
+                    qdd = exact
+                    rep.status, rep.certified = "solved", True
+                    rep.backend_status += "; exact least-distance point (Lawson-Hanson LDP)"
+                    rep.residual = fro(qdd)
+                    rep.active = self._active(C @ qdd, lb, ub, labels)
             reports.append(rep)
         return qdd, reports
 
@@ -1430,6 +1620,11 @@ class CascadeQP(Controller):
             active=self._active(C @ qdd, lb, ub, labels),
             certified=optimal and status == "solved",
         )
+        if status != "solved":
+            # Safe degradation: the level keeps the levels above's solution and hands its own
+            # directions on unset, so the levels below and the final minimum-norm level decide
+            # them (none is left at the value a tie-breaker or a failed solve gave it).
+            return qdd, Z, report
         return qdd, Z @ V_null, report
 
     def _restore(
@@ -1574,6 +1769,28 @@ def _nearest_feasible(
     if not (res.ok and np.all(np.isfinite(res.x))):
         return res, None
     return res, unit * res.x
+
+
+def _min_norm_exact(
+    x: np.ndarray, Z: np.ndarray, C: np.ndarray, lb: np.ndarray, ub: np.ndarray
+) -> np.ndarray | None:
+    """The point of ``x + span(Z)`` (``Z`` orthonormal columns) nearest the origin within the
+    hard rows, exactly (Lawson & Hanson's LDP, :func:`wbqp.active_set.nearest_feasible`);
+    the rows that ``x`` holds get the lower levels' sliver of room (``_WIDEN``).  ``None``
+    when there is no such point."""
+    CZ, Cx = C @ Z, C @ x
+    norms = np.linalg.norm(CZ, axis=1)
+    live = norms > 1e-12 * np.maximum(np.linalg.norm(C, axis=1), 1e-300)
+    room = _WIDEN * (1.0 + np.abs(Cx))
+    lo = np.minimum(lb - Cx, -room)[live] / norms[live]
+    hi = np.maximum(ub - Cx, room)[live] / norms[live]
+    lo = np.where(lb[live] <= -_NO_BOUND, -_NO_BOUND, lo)
+    hi = np.where(ub[live] >= _NO_BOUND, _NO_BOUND, hi)
+    try:
+        z, _ = active_set.nearest_feasible(CZ[live] / norms[live, None], lo, hi, -(Z.T @ x))
+    except active_set.Infeasible:
+        return None
+    return x + Z @ z
 
 
 def _bound_list(items: Any, kind: type, what: str, noun: str, robot: Any) -> list[Any]:

@@ -23,7 +23,7 @@ from .cascade import CascadeQP
 from .closed_form import LAWS, ClosedForm
 from .constraints import TorqueLimits
 from .controllers import Controller
-from .errors import InvalidStackError, InvalidTaskError, ModelError
+from .errors import InvalidStackError, InvalidStateError, InvalidTaskError, ModelError
 from .model_state import ModelState
 from .robot import Robot
 from .sim import Contact, PlaneContact, SimLog, Simulator
@@ -282,17 +282,25 @@ __all__ = [
 
 
 # ------------------------------------------------------------------------------ humanoid
-#: The humanoid scenario's gains (SI units).
+#: The humanoid scenario's gains (SI units): ``(K, B)``, where ``B = "critical"`` is the
+#: damping that makes every mode of the task critically damped at the robot's ``q0``
+#: (:func:`wbqp.critical_damping`).  The hands need it: a hand's passive inertia spans four
+#: orders of magnitude (its rotation about the forearm is 4,000 times lighter than about the
+#: other axes), and one scalar damping small enough for the light direction to stay stable at
+#: dt = 1 ms (0.2 N m s/rad) left the others at a damping ratio of 0.2: after the push they
+#: rang for seconds, the posture's three free directions drifted with them, and at 4.2 s the
+#: arm reached a configuration where the strict levels asked for 1e4 rad/s^2.
 HUMANOID_GAINS: dict[str, Any] = {
-    "com": (3000.0, 800.0),  # N/m, N s/m (about 1.1 Hz for 62 kg)
+    "com": (3000.0, 800.0),  # N/m, N s/m (about 1.1 Hz for 62 kg; damping ratio 0.93)
     "base": (300.0, 60.0),  # N m/rad, N m s/rad
-    "right_hand": ([1000.0] * 3 + [5.0] * 3, [80.0] * 3 + [0.2] * 3),
-    "left_hand": (100.0, 20.0),
-    "posture": (10.0, 2.0),
+    "right_hand": ([1000.0] * 3 + [5.0] * 3, "critical"),
+    "left_hand": (100.0, "critical"),
+    "posture": (100.0, 20.0),  # unit inertia: 10 rad/s, critically damped
 }
 #: The left hand's reach (m, from its initial position) and the push on the right hand.
 HUMANOID_REACH = (0.06, -0.08, 0.12)
 HUMANOID_PUSH = (0.0, -20.0, 0.0)  # N, world frame, at the right hand, t in [1.0, 1.5) s
+HUMANOID_PUSH_TIME = (1.0, 1.5)  # s
 #: The simulated ground under each sole corner (compliant; see ``wbqp.sim.PlaneContact``).
 GROUND = {"stiffness": 4e4, "damping": 800.0, "friction": 0.9, "slip_speed": 0.02}
 #: The soles' contact velocity gain (1/s): ``J_c qdd + dJ_c v = -kd J_c v``.  The ground is
@@ -361,8 +369,8 @@ def humanoid(
     duration: float = 3.0,
     dt: float = 1e-3,
     solver: str = "daqp",
-    push: bool = True,
-    reach: bool = True,
+    push: Any = True,
+    reach: Any = True,
     robot: Robot | None = None,
 ) -> WholeBodyScenario:
     """The humanoid standing on both feet with four priority levels.
@@ -370,10 +378,10 @@ def humanoid(
     - contacts (the cascade's contact level): both soles rigid, their wrenches in the contact
       wrench cone (mu = 0.7);
     - level 1: the centre of mass (position impedance) and the pelvis orientation;
-    - level 2: the right hand holds its pose (impedance) against a 20 N push at
-      t = 1.0-1.5 s;
-    - level 3: the left hand reaches a point 16 cm away (its reference ramped over 0.3 s
-      from t = 0.5 s);
+    - level 2: the right hand holds its pose (impedance) against a push, by default 20 N
+      along -y at t = 1.0-1.5 s;
+    - level 3: the left hand reaches a point, by default 16 cm away (its reference ramped
+      over 0.3 s from t = 0.5 s);
     - level 4: a joint posture on the actuated joints.
 
     Torque and joint position limits hold at every level.  The ground is compliant (a
@@ -381,8 +389,21 @@ def humanoid(
     ``substeps`` integration steps per control tick; the robot starts at the ground's
     equilibrium depth.
 
+    Args:
+        push: ``True`` (the default push), ``False``/``None`` (none), or ``(t_start, t_end,
+            force)``: a world-frame force (N) on the right hand, unmeasured.
+        reach: ``True`` (the default reach), ``False``/``None`` (the left hand holds), or a
+            3-vector: the left hand's new reference relative to its initial position (m).
+
+    The envelope the tests run (``tests/test_scenario_humanoid.py``, every tick judged):
+    horizontal pushes up to 30 N for up to 0.5 s in any direction at any time from 0.8 to
+    2 s, and reach offsets up to 12 cm that do not go more than 3 cm below the hand's start.
+    A target farther down is out of the arm's reach with the centre of mass (level 1) held at
+    its height: the strict level 3 then stretches the arm to its elbow limit, a singular
+    configuration, and the run is not safe (see ``damping`` in :class:`wbqp.CascadeQP`).
+
     Raises:
-        InvalidTaskError: a bad ``duration`` or ``dt``.
+        InvalidTaskError: a bad ``duration``, ``dt``, ``push`` or ``reach``.
         ModelError: ``robot`` is not a floating-base robot with the humanoid's frames.
     """
     from .constraints import JointPositionLimits
@@ -408,14 +429,20 @@ def humanoid(
         )
         for side in ("left", "right")
     ]
+    push_at = _humanoid_push(push)
+    offset = _humanoid_reach(reach)
     g = HUMANOID_GAINS
-    com = CenterOfMass(K=g["com"][0], B=g["com"][1])
-    base = BaseOrientation(K=g["base"][0], B=g["base"][1])
-    right = CartesianImpedance("right_hand", K=g["right_hand"][0], B=g["right_hand"][1])
-    left = CartesianImpedance(
-        "left_hand", K=g["left_hand"][0], B=g["left_hand"][1], axes="position"
+    com = _critical(robot, CenterOfMass(K=g["com"][0], B=0.0), g["com"][1])
+    base = _critical(robot, BaseOrientation(K=g["base"][0], B=0.0), g["base"][1])
+    right = _critical(
+        robot, CartesianImpedance("right_hand", K=g["right_hand"][0], B=0.0), g["right_hand"][1]
     )
-    posture = JointImpedance(K=g["posture"][0], B=g["posture"][1])
+    left = _critical(
+        robot,
+        CartesianImpedance("left_hand", K=g["left_hand"][0], B=0.0, axes="position"),
+        g["left_hand"][1],
+    )
+    posture = _critical(robot, JointImpedance(K=g["posture"][0], B=0.0), g["posture"][1])
     stack = Stack([com, base], right, left, posture)
     limits = [TorqueLimits(robot), JointPositionLimits(robot, dt=dt, max_deceleration=30.0)]
     controller = CascadeQP(robot, stack, limits, solver=solver, contacts=contacts)
@@ -430,8 +457,8 @@ def humanoid(
     state = ModelState(robot)
     state.update(robot.q0, np.zeros(robot.nv))
     left0 = state.frame("left_hand").pose.translation.copy()
-    goal = left0 + np.array(HUMANOID_REACH)
-    events = [(0.5, lambda: left.set_target(goal, ramp_ticks=300))] if reach else []
+    goal = None if offset is None else left0 + offset
+    events = [] if goal is None else [(0.5, lambda: left.set_target(goal, ramp_ticks=300))]
     return WholeBodyScenario(
         name="humanoid",
         robot=robot,
@@ -450,5 +477,48 @@ def humanoid(
         dt=dt,
         ground=ground,
         events=events,
-        push=(1.0, 1.5, np.array(HUMANOID_PUSH)) if push else None,
+        push=push_at,
     )
+
+
+def _critical(robot: Robot, task: Any, B: Any) -> Any:
+    """``task`` with its damping: ``B``, or ``"critical"`` (:func:`wbqp.critical_damping` at the
+    robot's ``q0``)."""
+    from .tasks.checks import critical_damping
+
+    task.B = critical_damping(robot, task) if isinstance(B, str) and B == "critical" else B
+    return task
+
+
+def _humanoid_push(push: Any) -> tuple[float, float, np.ndarray] | None:
+    """The scenario's ``push`` argument as ``(t_start, t_end, force)`` or ``None``."""
+    if push is None or push is False:
+        return None
+    if push is True:
+        return (*HUMANOID_PUSH_TIME, np.array(HUMANOID_PUSH, dtype=float))
+    try:
+        t0, t1, force = push
+        t0 = number_param(t0, "push: t_start (s)", low=0.0)
+        t1 = number_param(t1, "push: t_end (s)", low=t0)
+    except (TypeError, ValueError):
+        raise InvalidTaskError(
+            "push must be True, False/None or (t_start, t_end, force) with a world-frame force "
+            f"(3 numbers, N); got {push!r:.80}"
+        ) from None
+    return (t0, t1, _vector3(force, "push: force (N)"))
+
+
+def _humanoid_reach(reach: Any) -> np.ndarray | None:
+    """The scenario's ``reach`` argument as an offset (m) or ``None``."""
+    if reach is None or reach is False:
+        return None
+    if reach is True:
+        return np.array(HUMANOID_REACH, dtype=float)
+    return _vector3(reach, "reach: the left hand's offset (m)")
+
+
+def _vector3(value: Any, name: str) -> np.ndarray:
+    try:
+        return vector_state(value, 3, name)
+    except InvalidStateError as exc:  # (a scenario's setting, not a state)
+        raise InvalidTaskError(str(exc)) from None

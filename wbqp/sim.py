@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+import warnings
 import zipfile
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -23,7 +24,14 @@ import numpy as np
 import pinocchio as pin
 
 from ._params import number_param, vector_state
-from .errors import InvalidStackError, InvalidStateError, InvalidTaskError, ModelError, WBQPError
+from .errors import (
+    InvalidStackError,
+    InvalidStateError,
+    InvalidTaskError,
+    ModelError,
+    WBQPError,
+    WBQPWarning,
+)
 from .model_state import ModelState
 from .robot import Robot
 from .stack import Stack
@@ -363,6 +371,12 @@ class Simulator:
         disturbance: ``disturbance(t, q, v) -> {frame: wrench}``: external loads
             (world-aligned ``[force; moment]`` at the frame's origin, N and N m) that act
             on the robot and are not measured (a push); ``None``: none.
+        base_torques: what a floating-base robot does with a command on its six unactuated
+            coordinates (no actuator drives the base: a real robot cannot apply them):
+            ``"reject"`` (default) raises an :class:`InvalidStateError` when the controller
+            commands more than round-off there (``|tau_base| > 1e-9 (1 + max |tau|)``);
+            ``"project"`` sets them to zero and warns once.  Round-off is zeroed in both
+            cases, so the simulated robot is always underactuated.
 
     Raises:
         ModelError: ``robot`` is not a :class:`wbqp.Robot`.
@@ -383,6 +397,7 @@ class Simulator:
         log_frames: Sequence[str] | None = None,
         substeps: int = 1,
         disturbance: Callable[[float, np.ndarray, np.ndarray], Any] | None = None,
+        base_torques: str = "reject",
     ) -> None:
         if not isinstance(robot, Robot):
             raise ModelError(f"Simulator: robot must be a wbqp.Robot; got {type(robot).__name__}")
@@ -410,6 +425,12 @@ class Simulator:
                 f"{type(disturbance).__name__}"
             )
         self.disturbance = disturbance
+        if base_torques not in ("reject", "project"):
+            raise InvalidTaskError(
+                f"base_torques must be 'reject' or 'project'; got {base_torques!r}"
+            )
+        self.base_torques = base_torques
+        self._base_warned = False
         self._t = 0.0
         contact_list = _contact_list(contacts)
         for c in contact_list:
@@ -443,6 +464,35 @@ class Simulator:
         self.log_frames = list(dict.fromkeys(frames))
         self._state = ModelState(robot)
         self._data = robot.model.createData()
+
+    def _underactuated(self, tau: np.ndarray, t: float) -> np.ndarray:
+        """``tau`` with its floating base's coordinates zero (see ``base_torques``)."""
+        nb = self.robot.n_base
+        base = tau[:nb]
+        if not base.any():
+            return tau
+        worst = float(np.abs(base).max())
+        if worst > 1e-9 * (1.0 + float(np.abs(tau).max())):
+            if self.base_torques == "reject":
+                raise InvalidStateError(
+                    f"the controller commanded {worst:.3g} N (N m) on the floating base's "
+                    f"unactuated coordinates at t = {t:.4f} s (tau[:{nb}] = "
+                    f"{np.array2string(base, precision=3)}); no actuator drives the base. "
+                    "Return zeros there (wbqp's controllers do), or pass "
+                    "Simulator(..., base_torques='project') to drop them"
+                )
+            if not self._base_warned:
+                self._base_warned = True
+                warnings.warn(
+                    f"Simulator: the controller commands {worst:.3g} N (N m) on the floating "
+                    f"base (t = {t:.4f} s); they are set to zero (base_torques='project', "
+                    "warned once)",
+                    WBQPWarning,
+                    stacklevel=3,
+                )
+        tau = tau.copy()
+        tau[:nb] = 0.0
+        return tau
 
     def contact_wrenches(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
         """Contact wrenches at state ``(q, v)``, summed per frame."""
@@ -496,7 +546,10 @@ class Simulator:
 
     def step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One control period with the torque held (``substeps`` integration steps):
-        returns the next ``(q, v)``."""
+        returns the next ``(q, v)``.  On a floating base the base's coordinates of ``tau``
+        are checked as ``base_torques`` says (see the class docstring)."""
+        if self.robot.n_base:
+            tau = self._underactuated(tau, self._t)
         if self.substeps == 1:
             return self._step(q, v, tau, self.dt)
         h = self.dt / self.substeps
@@ -595,6 +648,8 @@ class Simulator:
             tau = self.controller.compute(q, v, w if (uses_ff and w) else None)
             if not (type(tau) is np.ndarray and tau.shape == (robot.nv,)):
                 tau = _torque(tau, robot.nv, t)
+            if robot.n_base:
+                tau = self._underactuated(tau, float(t))
             Q[i], V[i], TAU[i] = q, v, tau
             if observer is not None:
                 observer(t, q)

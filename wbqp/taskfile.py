@@ -108,6 +108,7 @@ from .sim import Contact, PlaneContact, SimLog, Simulator
 from .solvers import available_solvers
 from .stack import Level, Stack
 from .tasks import CartesianImpedance, JointImpedance, Task
+from .tasks.checks import critical_damping
 from .tasks.wholebody import BaseOrientation, CenterOfMass, ContactForces
 
 if sys.version_info >= (3, 11):
@@ -870,20 +871,24 @@ def _sim(ctx: _Ctx, value: Any, robot: Robot) -> tuple[list[Contact], list[Push]
     return ground, pushes
 
 
-_CART_KEYS = ("type", "name", "frame", "axes", "K", "B", "inertia", "W", "target")
-_JOINT_KEYS = ("type", "name", "K", "B", "inertia", "W", "target")
-_COM_KEYS = ("type", "name", "K", "B", "inertia", "W", "target")
-_BASE_KEYS = ("type", "name", "frame", "K", "B", "inertia", "W", "target")
+_CART_KEYS = ("type", "name", "frame", "axes", "K", "B", "zeta", "inertia", "W", "target")
+_JOINT_KEYS = ("type", "name", "K", "B", "zeta", "inertia", "W", "target")
+_COM_KEYS = ("type", "name", "K", "B", "zeta", "inertia", "W", "target")
+_BASE_KEYS = ("type", "name", "frame", "K", "B", "zeta", "inertia", "W", "target")
 _FORCE_KEYS = ("type", "name", "contacts", "W", "target")
 
 
 def _impedance_args(ctx: _Ctx, t: dict[str, Any], key: str, kind: str) -> dict[str, Any]:
-    """K and B (required), inertia, W and name of a Cartesian-type task table."""
-    needs = "frame, K and B" if kind == "cartesian" else "K and B"
+    """K and B (required; or ``zeta`` for B), inertia, W and name of a Cartesian-type task
+    table."""
+    needs = "frame, K and B (or zeta)" if kind == "cartesian" else "K and B (or zeta)"
+    _check_zeta(ctx, t, key)
     for req in ("K", "B"):
-        if req not in t:
+        if req not in t and not (req == "B" and "zeta" in t):
             raise ctx.fail(f"{key}.{req}", f"missing (a {kind} task needs {needs})")
-    kwargs: dict[str, Any] = {k: _array(ctx, t[k], f"{key}.{k}") for k in ("K", "B")}
+    kwargs: dict[str, Any] = {k: _array(ctx, t[k], f"{key}.{k}") for k in ("K", "B") if k in t}
+    if "zeta" in t:
+        kwargs["B"] = 0.0  # (set from zeta once the task exists)
     for k in ("inertia", "W"):
         if k in t:
             kwargs[k] = t[k] if isinstance(t[k], str) else _array(ctx, t[k], f"{key}.{k}")
@@ -924,6 +929,7 @@ def _task(
                 lambda: BaseOrientation(kwargs.pop("K"), kwargs.pop("B"), frame=frame, **kwargs),
             )
             _wrap(ctx, key, lambda: task.bind(robot))  # the root body, or a fixed base: refused
+        _apply_zeta(ctx, t, key, task, robot)
         if "target" in t:
             target = _target(ctx, t["target"], f"{key}.target", task)
             _wrap(ctx, f"{key}.target", lambda: task.set_target(target))
@@ -932,6 +938,7 @@ def _task(
         t = _table(ctx, value, key, _FORCE_KEYS)
         return _contact_forces(ctx, t, key, contacts)
     t = _table(ctx, value, key, _JOINT_KEYS)
+    _check_zeta(ctx, t, key)
     jkw: dict[str, Any] = {}
     for k in ("K", "B"):
         if k in t:
@@ -948,10 +955,27 @@ def _task(
         jkw["name"] = str(t["name"])
     jt = _wrap(ctx, key, lambda: JointImpedance(**jkw))
     _wrap(ctx, key, lambda: jt.bind(robot))  # sizes are the robot's: check them now
+    _apply_zeta(ctx, t, key, jt, robot)
     if "target" in t:
         target = _target(ctx, t["target"], f"{key}.target", jt)
         _wrap(ctx, f"{key}.target", lambda: jt.set_target(target))
     return jt
+
+
+def _check_zeta(ctx: _Ctx, t: dict[str, Any], key: str) -> None:
+    """``zeta`` (a damping ratio, > 0) replaces ``B``; both at once are refused."""
+    if "zeta" not in t:
+        return
+    if "B" in t:
+        raise ctx.fail(f"{key}.zeta", "give B or zeta (a damping ratio), not both")
+    _number(ctx, t["zeta"], f"{key}.zeta", positive=True, zero=False)
+
+
+def _apply_zeta(ctx: _Ctx, t: dict[str, Any], key: str, task: Any, robot: Robot) -> None:
+    """``B`` from ``zeta``: :func:`wbqp.critical_damping` at the robot's ``q0``."""
+    if "zeta" in t:
+        zeta = float(t["zeta"])
+        task.B = _wrap(ctx, f"{key}.zeta", lambda: critical_damping(robot, task, zeta=zeta))
 
 
 def _contact_forces(

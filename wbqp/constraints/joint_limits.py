@@ -15,6 +15,8 @@ from ..robot import Robot
 from .base import _NO_LIMIT, Constraint, Inequalities, fixed, positive_vector
 
 _NO_POSITION_LIMIT = 1e9
+#: A joint past its limit by no more than this (relative) is at it (round-off): no warning.
+_ROUND_OFF = 1e-9
 
 
 def _check_dt(dt: float, name: str) -> float:
@@ -104,12 +106,12 @@ class JointVelocityLimits(Constraint):
         )
         self._C = np.eye(robot.nv)[self.dofs]
         self._labels = [f"JointVelocityLimits[{robot.dof_names[i]}]" for i in self.dofs]
-        self._warned = False
+        self._warned: set[str] = set()
 
     def inequalities(self, state: ModelState, tau_ext: np.ndarray) -> Inequalities:
         v = state.v[self.dofs]
         A = self.max_deceleration
-        if not self._warned and np.any(np.abs(v) > self.v_max):
+        if np.any(np.abs(v) > self.v_max * (1.0 + _ROUND_OFF)):
             self.warn_outside(state.v)
         return Inequalities(
             C=self._C,
@@ -119,14 +121,17 @@ class JointVelocityLimits(Constraint):
         )
 
     def warn_outside(self, v: np.ndarray) -> None:
-        """Warn (once per object) that joints are faster than their limits (``v``: nv)."""
+        """Warn that joints are faster than their limits (``v``: nv): once per joint, the
+        first time it is."""
         fast = np.abs(v[self.dofs]) > self.v_max
-        bad = [self.robot.dof_names[i] for i in self.dofs[fast]]
-        if bad and not self._warned:
-            self._warned = True
+        bad = [
+            n for n in (self.robot.dof_names[i] for i in self.dofs[fast]) if n not in self._warned
+        ]
+        if bad:
+            self._warned.update(bad)
             warnings.warn(
                 f"JointVelocityLimits: {bad} move faster than v_max; they are slowed at up to "
-                f"max_deceleration (warned once)",
+                f"max_deceleration (each joint is named once)",
                 WBQPWarning,
                 stacklevel=4,
             )
@@ -182,12 +187,13 @@ class JointPositionLimits(Constraint):
         self._C = np.zeros((iv.size, robot.nv))
         self._C[np.arange(iv.size), iv] = 1.0
         self._labels = [f"JointPositionLimits[{robot.dof_names[i]}]" for i in iv]
-        self._warned = False
+        self._warned: set[str] = set()
 
     def inequalities(self, state: ModelState, tau_ext: np.ndarray) -> Inequalities:
         q = state.q[self._iq]
         v = state.v[self._iv]
-        if not self._warned and (np.any(q > self.q_max) or np.any(q < self.q_min)):
+        slack = _ROUND_OFF * (1.0 + np.abs(q))
+        if np.any(q > self.q_max + slack) or np.any(q < self.q_min - slack):
             self.warn_outside(state.q)
         # (one compiled formula for both paths: wbqp._kernels._upper_acc)
         k = q.shape[0]
@@ -196,15 +202,18 @@ class JointPositionLimits(Constraint):
         return Inequalities(C=self._C, lb=lb, ub=ub, labels=self._labels)
 
     def warn_outside(self, q: np.ndarray) -> None:
-        """Warn (once per object) that joints are outside their position limits."""
+        """Warn that joints are outside their position limits: once per joint, the first
+        time it is (every joint that crosses is named)."""
         qi = q[self._iq]
-        out = (qi > self.q_max) | (qi < self.q_min)
-        bad = [self.robot.dof_names[i] for i in self._iv[out]]
-        if bad and not self._warned:
-            self._warned = True
+        slack = _ROUND_OFF * (1.0 + np.abs(qi))
+        out = (qi > self.q_max + slack) | (qi < self.q_min - slack)
+        bad = [n for n in (self.robot.dof_names[i] for i in self._iv[out]) if n not in self._warned]
+        if bad:
+            self._warned.update(bad)
+            worst = np.maximum(qi - self.q_max, self.q_min - qi)[out].max()
             warnings.warn(
-                f"JointPositionLimits: {bad} are outside their limits; they are brought back "
-                "at up to max_deceleration (warned once)",
+                f"JointPositionLimits: {bad} are outside their limits (by up to {worst:.3g}); "
+                "they are brought back at up to max_deceleration (each joint is named once)",
                 WBQPWarning,
                 stacklevel=4,
             )

@@ -24,6 +24,27 @@ def _max_rate(Omega_inv: np.ndarray, G: np.ndarray) -> float:
     return float(np.linalg.eigvalsh(S @ (0.5 * (G + G.T)) @ S)[-1])
 
 
+def _state_at(robot: Robot, q: Any) -> ModelState:
+    """The model quantities at ``q`` (default ``robot.q0``), at rest."""
+    state = ModelState(robot)
+    state.update(
+        robot.q0 if q is None else robot.check_state(q, np.zeros(robot.nv))[0], np.zeros(robot.nv)
+    )
+    return state
+
+
+def _inverse_inertia(task: Any, state: ModelState) -> np.ndarray | None:
+    """``Omega^-1`` of a task's closed loop ``Omega xdd + B xd + K x_err = 0`` at ``state``:
+    ``J M^-1 J^T`` for a passive inertia, the desired one's inverse otherwise; ``None`` for a
+    task without an impedance."""
+    if isinstance(task, CartesianImpedance):
+        J = task._quantities(state).J_world[task._sel]
+        return J @ state.M_inv @ J.T if task.passive else task._omega_inv
+    if isinstance(task, JointImpedance):
+        return state.M_inv if task._omega_inv is None else task._omega_inv
+    return None
+
+
 def check_gains(
     robot: Robot, stack: Stack, dt: float, q: Any = None, *, warn: bool = True
 ) -> list[str]:
@@ -47,19 +68,12 @@ def check_gains(
             f"check_gains: stack must be a wbqp.Stack; got {type(stack).__name__}"
         )
     stack.bind(robot)
-    state = ModelState(robot)
-    state.update(
-        robot.q0 if q is None else robot.check_state(q, np.zeros(robot.nv))[0], np.zeros(robot.nv)
-    )
+    state = _state_at(robot, q)
     out: list[str] = []
     for task in stack.tasks:
-        if isinstance(task, CartesianImpedance):
-            J = task._quantities(state).J_world[task._sel]
-            Oi = J @ state.M_inv @ J.T if task.passive else task._omega_inv
-        elif isinstance(task, JointImpedance):
-            Oi = state.M_inv if task._omega_inv is None else task._omega_inv
-        else:
+        if not isinstance(task, (CartesianImpedance, JointImpedance)):
             continue
+        Oi = _inverse_inertia(task, state)
         if Oi is None:
             continue
         k = _max_rate(Oi, task.K)
@@ -75,3 +89,65 @@ def check_gains(
             if warn:
                 warnings.warn(msg, WBQPWarning, stacklevel=2)
     return out
+
+
+def critical_damping(robot: Robot, task: Any, *, zeta: float = 1.0, q: Any = None) -> np.ndarray:
+    """A damping matrix ``B`` that damps every mode of the task's impedance by ``zeta``.
+
+    The task's closed loop is ``Omega xdd + B xd + K x_err = 0``, with ``Omega`` its inertia at
+    ``q`` (default ``robot.q0``): the passive ``Lambda = (J M^-1 J^T)^-1``, or the desired
+    inertia.  With ``A = Omega^-1/2 K Omega^-1/2``, ``B = 2 zeta Omega^1/2 A^1/2 Omega^1/2``
+    gives each mode of ``A`` (stiffness ``k``) the damping ``2 zeta sqrt(k)``: ``zeta = 1`` is
+    critical damping on every mode at once (the factorization design, Albu-Schaeffer, Ott,
+    Frese and Hirzinger, ICRA 2003), where one scalar ``B`` over-damps the light directions and
+    under-damps the heavy ones.  A passive inertia changes with the configuration: ``B`` is
+    exact at ``q`` and approximate near it.
+
+    A joint posture (:class:`JointImpedance`) has unit inertia unless it was given one:
+    ``B = 2 zeta K^1/2``.
+
+    Args:
+        robot: the robot.
+        task: a :class:`CartesianImpedance` (or :class:`CenterOfMass`, :class:`BaseOrientation`)
+            or :class:`JointImpedance`, with its ``K``.
+        zeta: the damping ratio (> 0).
+        q: the configuration (default ``robot.q0``).
+
+    Returns:
+        ``B``, symmetric positive definite, of the task's size.
+
+    Raises:
+        InvalidTaskError: ``zeta`` not > 0, or a task without an impedance.
+        ModelError: ``robot`` is not a :class:`wbqp.Robot`.
+    """
+    from ..errors import InvalidTaskError
+
+    zeta = number_param(zeta, "zeta (the damping ratio)", low=0.0, low_open=True)
+    if not isinstance(robot, Robot):
+        raise ModelError(
+            f"critical_damping: robot must be a wbqp.Robot; got {type(robot).__name__}"
+        )
+    if not isinstance(task, (CartesianImpedance, JointImpedance)):
+        raise InvalidTaskError(
+            "critical_damping: task must be a CartesianImpedance (or CenterOfMass, "
+            f"BaseOrientation) or a JointImpedance; got {type(task).__name__}"
+        )
+    task.bind(robot)
+    K = 0.5 * (task.K + task.K.T)
+    if isinstance(task, JointImpedance) and task._omega_inv is None:
+        B = 2.0 * zeta * sqrtm_spd(K)
+        return 0.5 * (B + B.T)
+    Oi = _inverse_inertia(task, _state_at(robot, q))
+    if Oi is None:  # (not reached: every impedance task has an inertia)
+        raise InvalidTaskError(f"critical_damping: {task.name!r} has no inertia")
+    w = np.linalg.eigvalsh(0.5 * (Oi + Oi.T))
+    if not (w[0] > 1e-12 * max(w[-1], 1e-300)):
+        raise InvalidTaskError(
+            f"critical_damping: {task.name!r} is singular at this configuration (its inverse "
+            f"inertia's eigenvalues span {w[0]:.3g} to {w[-1]:.3g}): no inertia to damp along "
+            "the lost direction; pass another q"
+        )
+    Si = sqrtm_spd(0.5 * (Oi + Oi.T))  # Omega^-1/2
+    S = np.linalg.inv(Si)  # Omega^1/2
+    B = 2.0 * zeta * S @ sqrtm_spd(Si @ K @ Si) @ S
+    return 0.5 * (B + B.T)
