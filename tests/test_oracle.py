@@ -155,13 +155,13 @@ def run_case(
     check(c, tally, tau, active_tol, value_rtol, feasible_tol)
 
 
-def report(tally: Tally, floor: int) -> None:
+def report(tally: Tally, floor: int, bracketed: float = 0.2) -> None:
     print("\n" + tally.line())
     assert tally.compared >= floor, tally.line()
     # the oracle must pin down most levels (where quadprog stops on a degenerate vertex of the
     # humanoid's contact cones, its bracket stays open: the value is then held in the bracket
     # and the KKT check carries the proof)
-    assert tally.inconclusive <= 0.2 * (tally.conclusive + tally.inconclusive), tally.line()
+    assert tally.inconclusive <= bracketed * (tally.conclusive + tally.inconclusive), tally.line()
 
 
 # ------------------------------------------------------------------------------ the arm
@@ -196,7 +196,9 @@ def test_arm_binding_ticks_match_the_oracle(arm, active_set):
                 run_case(c, tally, q, v)
             else:
                 run_case(c, tally, q, v, active_tol=1e-5, value_rtol=1e-4, feasible_tol=1e-6)
-    report(tally, 60)
+    # (the QPs' answers sit up to 1e-6 off the rows they hold: the oracle's attained point,
+    # made exact on its active set from there, brackets fewer of their levels)
+    report(tally, 60, bracketed=0.2 if active_set else 0.3)
 
 
 def test_arm_with_measured_loads_matches_the_oracle(arm):

@@ -426,14 +426,16 @@ def _upper_acc(D: float, v: float, dt: float, A: float) -> float:
     The step is predicted as a semi-implicit Euler step (``v1 = v + dt a``,
     ``q1 = q + dt v1``: the integrator of ``wbqp.sim`` and of most simulators), for which
     the bound is exact: the joint never passes its limit.  Under exact continuous-time
-    integration of a held acceleration the joint can pass it by up to about
-    ``0.6 A dt^2`` (6e-6 rad at dt = 1 ms, A = 10 rad/s^2); a ``margin`` of ``A dt^2``
-    covers that.  We require ``q1 <= q_max``, i.e. ``v1 <= D / dt``, and that the joint can
-    still brake at ``A`` from the next state: ``v1^2 <= 2 A (q_max - q1)``, i.e.
-    ``v1 <= -A dt + sqrt(A^2 dt^2 + 2 A D)``.  A joint already past its limit (``D < 0``) is
-    brought back: ``v1 <= -min(sqrt(2 A |D|), |D| / dt)``, the speed from which braking at
-    ``A`` covers the overshoot.  The required deceleration never exceeds ``A`` (the bound is
-    at least ``-A``), so a joint that cannot stop in time is asked to brake at ``A``.
+    integration of a held acceleration the joint can pass it by about ``A dt^2 / 2``; with
+    the torque held (substeps) 0.4 ``A dt^2`` at moderate speeds, and more for fast motions
+    of strongly coupled joints (docs/reference/joint_position_limits.md gives the measured
+    figures); a ``margin`` covers that.  We require ``q1 <= q_max``, i.e.
+    ``v1 <= D / dt``, and that the joint can still brake at ``A`` from the next state:
+    ``v1^2 <= 2 A (q_max - q1)``, i.e. ``v1 <= -A dt + sqrt(A^2 dt^2 + 2 A D)``.  A joint
+    already past its limit (``D < 0``) is brought back:
+    ``v1 <= -min(sqrt(2 A |D|), |D| / dt)``, the speed from which braking at ``A`` covers
+    the overshoot.  The required deceleration never exceeds ``A`` (the bound is at least
+    ``-A``), so a joint that cannot stop in time is asked to brake at ``A``.
     """
     if D >= 0.0:
         v1 = min(D / dt, -A * dt + np.sqrt((A * dt) ** 2 + 2.0 * A * D))

@@ -175,6 +175,7 @@ def solve(
     damping: tuple[float, float] | None = None,
     first_damped: int = 0,
     regularization: float | None = None,
+    x_ref: np.ndarray | None = None,
     max_changes: int = MAX_CHANGES,
 ) -> HierarchyResult:
     """The lexicographic optimum of the levels ``B[breaks[k]:breaks[k+1]]`` under the hard rows.
@@ -240,6 +241,7 @@ def solve(
             k == nlev,
             damping if damped else None,
             regularization if damped else None,
+            x_start if x_ref is None else x_ref,
         )
         levels.append(res)
         if not res.solved and failed is None:
@@ -262,6 +264,7 @@ def _level(
     identity: bool,
     damping: tuple[float, float] | None,
     regularization: float | None = None,
+    x_ref: np.ndarray | None = None,
 ) -> tuple[np.ndarray, dict[int, int], np.ndarray, LevelResult]:
     """One level: ``min ||Bk x - ck||^2 (+ ||L x||^2)`` over ``x + null(E)`` under the hard rows
     (unit rows ``C``), by a primal active set from the feasible ``x`` with working set ``W``
@@ -283,29 +286,36 @@ def _level(
     if NE.shape[1] == 0:
         res.residual, res.solved = fro(Bk @ x - ck), True
         return x, W, E, res
-    # the level's own directions in that space (they become equalities below it) and, with
-    # damping, the damping rows
+    # the level's own directions in that space (they become equalities below it) and the
+    # rows of the terms added to its objective: ||L x - t||^2
+    L: np.ndarray | None = None
+    t = np.zeros(0)
     if identity:
         dirs = NE.T
-        L = None
     else:
-        _, s, Vt = np.linalg.svd(Bk @ NE, full_matrices=regularization is not None)
+        _, s, Vt = np.linalg.svd(Bk @ NE, full_matrices=False)
         tol = cutoff(s[0] if s.size else 0.0, rtol, ref)
         rank_E = int(np.sum(s > tol))
         dirs = Vt[:rank_E] @ NE.T
         scale = max(float(s[0]) if s.size else 0.0, ref)
-        parts = []
+        terms: list[np.ndarray] = []
+        targets: list[np.ndarray] = []
         if damping is not None and rank_E:
             eps, lam = damping
             low = np.flatnonzero(s[:rank_E] < eps * scale)
             if low.size:
                 l2 = (lam * scale) ** 2 * (1.0 - (s[low] / (eps * scale)) ** 2)
-                parts.append(np.sqrt(l2)[:, None] * dirs[low])
-        if regularization is not None and rank_E:
-            # moves the level's rows do not see: free when no row binds (the levels above's
-            # solution has no part there), penalised when binding rows tie them to its rows
-            parts.append((regularization * scale) * (Vt[rank_E:] @ NE.T))
-        L = np.vstack(parts) if parts else None
+                terms.append(np.sqrt(l2)[:, None] * dirs[low])
+                targets.append(np.zeros(low.size))
+        if regularization is not None and rank_E and x_ref is not None:
+            # every move away from the unconstrained answer costs (mu s_max)^2 |d|^2: nothing
+            # when no row binds (the answer is then x_ref itself), and no excursion along a
+            # direction the level's rows barely see (a whip) when binding rows close the others
+            R_reg = (regularization * scale) * NE.T
+            terms.append(R_reg)
+            targets.append(R_reg @ x_ref)
+        if terms:
+            L, t = np.vstack(terms), np.concatenate(targets)
     res.rank = dirs.shape[0]
     # rows of W implied by E (constant on the space left) leave it; the rest stay independent
     W = _independent(W, C, NE)
@@ -328,7 +338,7 @@ def _level(
             G = Bk @ N
             if L is not None:  # the damped objective: stacked least squares
                 G = np.vstack([G, L @ N])
-                r = np.concatenate([r, -(L @ x)])
+                r = np.concatenate([r, t - L @ x])
             U, sv, Vt = np.linalg.svd(G, full_matrices=False)
             tol = cutoff(sv[0] if sv.size else 0.0, rtol, ref)
             rank = int(np.sum(sv > tol))
@@ -349,7 +359,7 @@ def _level(
         g = Bk.T @ (Bk @ x - ck)
         scale_g = ref * (fro(Bk @ x) + fro(ck))
         if L is not None:
-            Lx = L @ x
+            Lx = L @ x - t
             g = g + L.T @ Lx
             scale_g += fro(L) * fro(Lx)
         scale_g = max(scale_g, 1e-300)

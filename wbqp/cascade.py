@@ -299,6 +299,17 @@ class CascadeQP(Controller):
             lower levels stay exact.  Away from singularities the torque is unchanged.  Under
             active limits the levels' QPs aim at the damped solution; the compiled active-set
             path is not used.  ``None`` (default): no damping.
+        regularization: ``mu`` in ``(0, 1]``: on a tick where a hard row binds, each task
+            level (not the contact level) also pays ``(mu s_max)^2 ||x - x_u||^2`` on the
+            moves the levels above leave it, where ``x_u`` is the tick's unconstrained answer
+            and ``s_max`` the level's largest singular value there: the exact active set then
+            finds that objective's optimum.  It changes nothing when no row binds (the answer
+            is then ``x_u``); where binding rows leave a level only directions its rows barely
+            see, it keeps the answer from an excursion along them (a strict level would buy a
+            tiny residual with a huge acceleration of a light joint: the humanoid pushed
+            backwards, its soles' yaw moment at the cone's limit, spun its wrist at 10 rad/s).
+            A level's value then stays within about ``mu^2`` (relative) of its optimum.
+            Needs ``active_set=True``.  ``None`` (default): the exact lexicographic optimum.
 
     After each :meth:`compute`, :attr:`last` holds a :class:`CascadeReport`.
     """
@@ -321,9 +332,20 @@ class CascadeQP(Controller):
         time_limit_s: float | None = None,
         damping: tuple[float, float] | None = None,
         contacts: Sequence[RigidContact] = (),
+        regularization: float | None = None,
     ) -> None:
         # every argument is checked before the stack is bound to the robot
         self.damping = check_damping(damping, InvalidTaskError)
+        self.regularization = (
+            None
+            if regularization is None
+            else number_param(regularization, "regularization", low=0.0, high=1.0, low_open=True)
+        )
+        if self.regularization is not None and not active_set:
+            raise InvalidTaskError(
+                "regularization needs active_set=True (it is the exact active set's objective "
+                "on binding ticks; the QP levels have none)"
+            )
         if on_infeasible not in ("raise", "relax", "hold"):
             raise InvalidTaskError(
                 f"on_infeasible must be 'raise', 'relax' or 'hold'; got {on_infeasible!r}"
@@ -757,6 +779,7 @@ class CascadeQP(Controller):
             if (
                 self.active_set
                 and self.damping is None
+                and self.regularization is None
                 and fused.active_set(self.rank_rtol, 3 * self.robot.nv + 3) == 1
             ):
                 self._last_fused = True
@@ -781,7 +804,12 @@ class CascadeQP(Controller):
                 viol = -slack
             else:
                 found = None
-                if self._wb is not None and self.active_set and self.damping is None:
+                if (
+                    self._wb is not None
+                    and self.active_set
+                    and self.damping is None
+                    and self.regularization is None
+                ):
                     found = self._wb_active_set(B, c, breaks, C, lb, ub, qdd, reports)
                 if found is None and self.active_set:
                     found = self._exact_active_set(B, c, breaks, C, lb, ub, qdd, labels)
@@ -1172,7 +1200,8 @@ class CascadeQP(Controller):
                 self.rank_rtol,
                 damping=self.damping,
                 first_damped=1 if self._contact_level else 0,
-                regularization=getattr(self, "_regularization", None),
+                regularization=self.regularization,
+                x_ref=x_u,
             )
         except active_set.Infeasible:
             # (found before the first level is solved: it is the first level's problem)
@@ -1191,7 +1220,8 @@ class CascadeQP(Controller):
             at = np.flatnonzero(_violation(Cx, lb, ub) > -_ACTIVE_TOL)
             self._wb_S = (layout, {int(j): 1 if Cx[j] >= 0.5 * (lb[j] + ub[j]) else -1 for j in at})
         changes = sum(r.changes for r in result.levels)
-        status = f"exact active set ({changes} working-set changes)"
+        kind = "exact active set" if self.regularization is None else "regularised active set"
+        status = f"{kind} ({changes} working-set changes)"
         reports: list[LevelReport] = []
         nlev = len(breaks) - 1
         for k, name in enumerate(self._names):

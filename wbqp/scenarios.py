@@ -301,6 +301,11 @@ HUMANOID_GAINS: dict[str, Any] = {
 HUMANOID_REACH = (0.06, -0.08, 0.12)
 HUMANOID_PUSH = (0.0, -20.0, 0.0)  # N, world frame, at the right hand, t in [1.0, 1.5) s
 HUMANOID_PUSH_TIME = (1.0, 1.5)  # s
+#: The cascade's regularization on binding ticks (:class:`wbqp.CascadeQP`): pushed backwards
+#: by 30 N, the soles' yaw moment reaches the wrench cone's limit, and the strict pelvis
+#: orientation would be kept by spinning the light left wrist at 10 rad/s; 0.02 keeps every
+#: joint under 2.5 rad/s there and changes nothing on the ticks where no row binds.
+HUMANOID_REGULARIZATION = 0.02
 #: The simulated ground under each sole corner (compliant; see ``wbqp.sim.PlaneContact``).
 GROUND = {"stiffness": 4e4, "damping": 800.0, "friction": 0.9, "slip_speed": 0.02}
 #: The soles' contact velocity gain (1/s): ``J_c qdd + dJ_c v = -kd J_c v``.  The ground is
@@ -395,9 +400,11 @@ def humanoid(
         reach: ``True`` (the default reach), ``False``/``None`` (the left hand holds), or a
             3-vector: the left hand's new reference relative to its initial position (m).
 
-    The envelope the tests run (``tests/test_scenario_humanoid.py``, every tick judged):
-    horizontal pushes up to 30 N for up to 0.5 s in any direction at any time from 0.8 to
-    2 s, and reach offsets up to 12 cm that do not go more than 3 cm below the hand's start.
+    On ticks where a hard row binds the cascade is regularised (``HUMANOID_REGULARIZATION``,
+    see :class:`wbqp.CascadeQP`).  The envelope the tests run
+    (``tests/test_scenario_humanoid.py``, every tick judged): horizontal pushes up to 30 N for
+    up to 0.5 s in any direction at any time from 0.8 to 2 s, and reach offsets up to 12 cm
+    that do not go more than 3 cm below the hand's start.
     A target farther down is out of the arm's reach with the centre of mass (level 1) held at
     its height: the strict level 3 then stretches the arm to its elbow limit, a singular
     configuration, and the run is not safe (see ``damping`` in :class:`wbqp.CascadeQP`).
@@ -445,7 +452,14 @@ def humanoid(
     posture = _critical(robot, JointImpedance(K=g["posture"][0], B=0.0), g["posture"][1])
     stack = Stack([com, base], right, left, posture)
     limits = [TorqueLimits(robot), JointPositionLimits(robot, dt=dt, max_deceleration=30.0)]
-    controller = CascadeQP(robot, stack, limits, solver=solver, contacts=contacts)
+    controller = CascadeQP(
+        robot,
+        stack,
+        limits,
+        solver=solver,
+        contacts=contacts,
+        regularization=HUMANOID_REGULARIZATION,
+    )
     weight = controller._weight  # N
     q0 = robot.q0.copy()
     q0[2] -= weight / (2 * len(_CORNERS)) / GROUND["stiffness"]  # the ground's equilibrium

@@ -197,6 +197,7 @@ class StackFile:
         events: timed target changes.
         contacts: the cascade's rigid contacts (``[[contacts]]``).
         substeps: integration steps per control period.
+        regularization: the cascade's ``regularization`` on binding ticks (``None``: none).
         ground: the simulated compliant contacts (``[[sim.ground]]``, one per frame).
         pushes: the simulated unmeasured pushes (``[[sim.push]]``).
         document: the parsed file (to rebuild fresh task objects: :meth:`fresh`).
@@ -219,6 +220,7 @@ class StackFile:
     ground: list[Contact] = field(default_factory=list)
     pushes: list[Push] = field(default_factory=list)
     document: dict[str, Any] = field(default_factory=dict)
+    regularization: float | None = None
 
     def fresh(self) -> StackFile:
         """The same file built again: new task and contact objects (targets not latched)."""
@@ -240,6 +242,7 @@ class StackFile:
                 self.constraints,
                 solver=self.solver if solver is None else solver,
                 contacts=list(self.contacts),
+                regularization=self.regularization,
             )
         if self.contacts:
             raise TaskFileError(
@@ -330,6 +333,7 @@ class StackFile:
                 "solver": self.solver,
                 "integrator": self.integrator,
                 "substeps": self.substeps,
+                "regularization": self.regularization,
             },
             q0=q0,
             v0=v0,
@@ -554,6 +558,13 @@ def _build(doc: dict[str, Any], path: Path | None, text: str) -> StackFile:
     if integrator not in INTEGRATORS:
         raise ctx.fail("settings.integrator", f"expected one of {', '.join(INTEGRATORS)}")
     substeps = _integer(ctx, settings.get("substeps", 1), "settings.substeps", low=1)
+    regularization = None
+    if "regularization" in settings:
+        regularization = _number(
+            ctx, settings["regularization"], "settings.regularization", positive=True, zero=False
+        )
+        if regularization > 1.0:
+            raise ctx.fail("settings.regularization", "expected a number in (0, 1]")
     initial = _table(ctx, doc.get("initial", {}), "initial", ("q", "v", "base_offset"))
     q0 = robot.q0.copy()
     v0 = np.zeros(robot.nv)
@@ -644,6 +655,7 @@ def _build(doc: dict[str, Any], path: Path | None, text: str) -> StackFile:
         ground=ground,
         pushes=pushes,
         document=doc,
+        regularization=regularization,
     )
 
 
@@ -1162,7 +1174,8 @@ def dump_stack(
     out.kv("q0", robot.q0)
     out.header("settings")
     for k in _SETTINGS:
-        out.kv(k, s[k])
+        if s[k] is not None:
+            out.kv(k, s[k])
     if q0 is not None or v0 is not None:
         out.header("initial")
         if q0 is not None:
@@ -1217,7 +1230,7 @@ def dump_stack(
     return text
 
 
-_SETTINGS = ("dt", "duration", "solver", "integrator", "substeps")
+_SETTINGS = ("dt", "duration", "solver", "integrator", "substeps", "regularization")
 _CONSTRAINT_FORMS = (
     TorqueLimits,
     JointPositionLimits,
@@ -1231,6 +1244,7 @@ def _dump_settings(settings: Any) -> dict[str, Any]:
     s: dict[str, Any] = {"dt": 1e-3, "duration": 10.0, "solver": "proxqp"}
     s["integrator"] = "semi-implicit"
     s["substeps"] = 1
+    s["regularization"] = None
     if settings is None:
         return s
     if not isinstance(settings, Mapping):
@@ -1270,6 +1284,15 @@ def _dump_settings(settings: Any) -> dict[str, Any]:
             error=TaskFileError,
         )
     )
+    if s["regularization"] is not None:
+        s["regularization"] = number_param(
+            s["regularization"],
+            "dump_stack: settings['regularization']",
+            low=0.0,
+            high=1.0,
+            low_open=True,
+            error=TaskFileError,
+        )
     return s
 
 

@@ -123,7 +123,7 @@ class JointVelocityLimits(Constraint):
     def warn_outside(self, v: np.ndarray) -> None:
         """Warn that joints are faster than their limits (``v``: nv): once per joint, the
         first time it is."""
-        fast = np.abs(v[self.dofs]) > self.v_max
+        fast = np.abs(v[self.dofs]) > self.v_max * (1.0 + _ROUND_OFF)
         bad = [
             n for n in (self.robot.dof_names[i] for i in self.dofs[fast]) if n not in self._warned
         ]
