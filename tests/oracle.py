@@ -157,6 +157,8 @@ def level_optima(
     *,
     rank_rtol: float = 1e-9,
     widen: float = 1e-12,
+    regularization: tuple[float, np.ndarray] | None = None,
+    first_regularised: int = 0,
 ) -> list[tuple[float, float]]:
     """Each level's optimal value given the values the levels above reach at ``x``, bracketed.
 
@@ -171,7 +173,12 @@ def level_optima(
     there too.  This is well conditioned where the sequential optimum
     (:func:`lexicographic_optimum`) is not: where the levels above leave a sliver (rows nearly
     implied by their equalities), a lower level's sequential optimum moves far when the levels
-    above move by round-off."""
+    above move by round-off.
+
+    With ``regularization = (mu, x_u)``, task level ``k >= first_regularised`` minimises
+    ``||B_k y - c_k||^2 + (mu s)^2 ||N^T (y - x_u)||^2`` instead (``s`` the larger of
+    ``sigma_max(B_k N)`` and ``||B_k||_F``): strictly convex, so its ``B_k y`` is unique, and
+    the bracket is that level's own residual ``||B_k y - c_k||`` at its optimum."""
     n = B.shape[1]
     Cx = C @ x
     nlev = len(breaks) - 1
@@ -189,6 +196,14 @@ def level_optima(
         A = Bk @ N
         r = ck - Bk @ x
         eps = 1e-13 * (float(np.sum(A * A)) + 1.0)
+        A_obj, r_obj = A, r
+        if regularization is not None and first_regularised <= k < nlev:
+            mu, x_u = regularization
+            sig = np.linalg.svd(A, compute_uv=False)
+            w = mu * max(float(sig[0]) if sig.size else 0.0, float(np.linalg.norm(Bk)))
+            # ||A z - r||^2 + w^2 ||N^T (x - x_u) + z||^2: stacked least squares
+            A_obj = np.vstack([A, w * np.eye(N.shape[1])])
+            r_obj = np.concatenate([r, -w * (N.T @ (x - x_u))])
         CN = C @ N
         reach = np.linalg.norm(CN, axis=1) > 1e-12 * np.maximum(np.linalg.norm(C, axis=1), 1e-300)
         lo0 = np.where(lb > -BIG, lb - Cx, -np.inf)[reach]
@@ -198,12 +213,13 @@ def level_optima(
         for room_rel in (widen, 100 * widen, 1e4 * widen, 1e6 * widen):
             room = (room_rel * (1.0 + np.abs(Cx)))[reach]
             lo, hi = np.minimum(lo0, -room), np.maximum(hi0, room)
+            P = A_obj.T @ A_obj + eps * np.eye(N.shape[1])
             try:
-                z, dual = _qp(A.T @ A + eps * np.eye(N.shape[1]), -A.T @ r, CN[reach], lo, hi)
+                z, dual = _qp(P, -A_obj.T @ r_obj, CN[reach], lo, hi)
             except ValueError:
                 continue
             lower = float(np.linalg.norm(A @ z - r))
-            zp = _polish(A, r, CN[reach], lo0, hi0, z, dual)
+            zp = _polish(A_obj, r_obj, CN[reach], lo0, hi0, z, dual)
             Gz = CN[reach] @ zp
             tol = 1e-11 * (1.0 + np.abs(Cx[reach]))
             exact = bool(np.all(Gz <= hi0 + tol) and np.all(Gz >= lo0 - tol))

@@ -356,3 +356,83 @@ def test_talos_binding_ticks_match_the_oracle():
                 warnings.simplefilter("ignore")
                 run_case(c, tally, q, v)
     report(tally, 8)
+
+
+# -------------------------------------------------------------- regularised binding ticks
+def _unconstrained(B: np.ndarray, c: np.ndarray, breaks: np.ndarray) -> np.ndarray:
+    """The lexicographic minimum-norm solution without hard rows (numpy, in the test)."""
+    n = B.shape[1]
+    x, N = np.zeros(n), np.eye(n)
+    for k in range(len(breaks) - 1):
+        Bk, ck = B[breaks[k] : breaks[k + 1]], c[breaks[k] : breaks[k + 1]]
+        if N.shape[1] == 0:
+            break
+        A = Bk @ N
+        U, s, Vt = np.linalg.svd(A, full_matrices=True)
+        r = int(np.sum(s > 1e-9 * max(s[0] if s.size else 0.0, np.linalg.norm(Bk), 1e-300)))
+        x = x + N @ (Vt[:r].T @ ((U[:, :r].T @ (ck - Bk @ x)) / s[:r]))
+        N = N @ Vt[r:].T
+    return x
+
+
+def test_regularised_binding_ticks_solve_their_objective():
+    """``regularization=mu``: where nothing binds the answer is the plain cascade's; where a
+    row binds it meets every row, and each task level's residual is the one its regularised
+    problem gives (``||B_k y - c_k||^2 + (mu s)^2 ||P (y - x_u)||^2`` over the set where the
+    levels above keep their values, solved here by quadprog with ``x_u`` recomputed here).
+    (How far it moves a level from its exact optimum is printed, not bounded: it is the price of
+    damping the directions the binding rows leave nearly unseen, the more the farther the
+    constrained optimum lies from ``x_u``.)"""
+    robot = wbqp.robots.load("humanoid")
+    mu = 0.02
+    checked = free = 0
+    worst = worst_gap = 0.0
+    for i, scale in enumerate((0.6, 1.5)):
+        for c, q, v in humanoid_cases(robot, scale, 70 + i, 15):
+            reg = wbqp.CascadeQP(
+                robot,
+                c.stack,
+                c.constraints,
+                solver="daqp",
+                contacts=c.contacts,
+                regularization=mu,
+            )
+            try:
+                tau = reg.compute(q, v)
+                c.compute(q, v)
+            except wbqp.WBQPError:
+                continue
+            h = reg.problem()
+            x = reg.last.x
+            if not binds(reg):
+                free += 1
+                np.testing.assert_allclose(tau, c.last.tau, rtol=1e-12, atol=1e-9)
+                continue
+            assert h.violation(x).max() <= FEASIBLE_TOL
+            x_u = _unconstrained(h.B, h.c, h.breaks)
+            own = level_optima(
+                h.B,
+                h.c,
+                h.breaks,
+                h.C,
+                h.lb,
+                h.ub,
+                x,
+                regularization=(mu, x_u),
+                first_regularised=1,
+            )
+            plain = level_optima(h.B, h.c, h.breaks, h.C, h.lb, h.ub, x)
+            for k in range(1, len(h.level_names)):
+                Bk, ck = h.level(k)
+                got = float(np.linalg.norm(Bk @ x - ck))
+                size = 1.0 + float(np.linalg.norm(ck)) + float(np.linalg.norm(Bk @ x))
+                worst = max(worst, abs(got - own[k][0]) / size)
+                worst_gap = max(worst_gap, (got - plain[k][0]) / size)
+            checked += 1
+    print(
+        f"\nregularised humanoid: {checked} binding ticks checked, {free} free; worst "
+        f"difference from the regularised optimum {worst:.2g}, from the exact one "
+        f"{worst_gap:.2g} (relative)"
+    )
+    assert checked >= 15
+    assert worst <= VALUE_RTOL

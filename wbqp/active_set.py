@@ -246,6 +246,18 @@ def solve(
         levels.append(res)
         if not res.solved and failed is None:
             failed = k
+    # (a row nearly implied by the equalities and the working set moves by round-off along
+    # the faces: where that left the answer outside a row by more than round-off, the exact
+    # nearest point of the rows takes its place)
+    Cx = Cn @ x
+    over = np.maximum(Cx - ubn, lbn - Cx) / (1.0 + np.minimum(np.abs(lbn), np.abs(ubn)))
+    if over.max(initial=-np.inf) > 1e-12:
+        x, _ = nearest_feasible(
+            Cn,
+            np.where(np.isfinite(lbn), lbn, -NO_BOUND),
+            np.where(np.isfinite(ubn), ubn, NO_BOUND),
+            x,
+        )
     active = {int(idx[j]): s for j, s in W.items()}
     return HierarchyResult(x, levels, active, failed, time.perf_counter() - t0)
 

@@ -308,8 +308,11 @@ class CascadeQP(Controller):
             see, it keeps the answer from an excursion along them (a strict level would buy a
             tiny residual with a huge acceleration of a light joint: the humanoid pushed
             backwards, its soles' yaw moment at the cone's limit, spun its wrist at 10 rad/s).
-            A level's value then stays within about ``mu^2`` (relative) of its optimum.
-            Needs ``active_set=True``.  ``None`` (default): the exact lexicographic optimum.
+            As in damped least squares, a direction whose singular value on the binding face
+            is ``s`` is realised by ``s^2 / (s^2 + (mu s_max)^2)``: fully above ``10 mu
+            s_max``, damped below.  The price is a level residual above the exact optimum on
+            such ticks, the more the farther the constrained optimum lies from ``x_u``.  Needs
+            ``active_set=True``.  ``None`` (default): the exact lexicographic optimum.
 
     After each :meth:`compute`, :attr:`last` holds a :class:`CascadeReport`.
     """
