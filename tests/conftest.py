@@ -9,8 +9,12 @@ from hypothesis import HealthCheck, settings
 
 import wbqp
 
+# derandomize: hypothesis draws its examples from a fixed seed, so every run (CI's and a
+# developer's) checks the same cases; every random draw inside a test comes from a seeded
+# numpy Generator
 settings.register_profile(
     "wbqp",
+    derandomize=True,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
     print_blob=True,
@@ -24,6 +28,16 @@ def random_spd(rng: np.random.Generator, n: int, cond: float = 50.0) -> np.ndarr
     """A random SPD matrix with eigenvalues in [1, cond]."""
     Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
     return (Q * np.geomspace(1.0, cond, n)) @ Q.T
+
+
+def random_se3(rng: np.random.Generator) -> pin.SE3:
+    """A random pose from a seeded Generator (``pin.SE3.Random()`` draws from pinocchio's
+    global, unseeded RNG): a uniformly random rotation (a normalised Gaussian quaternion) and
+    a translation uniform in ``[-1, 1]^3``, as ``pin.SE3.Random()``."""
+    quat = rng.standard_normal(4)
+    quat /= np.linalg.norm(quat)
+    R = pin.Quaternion(quat[0], quat[1], quat[2], quat[3]).toRotationMatrix()
+    return pin.SE3(R, rng.uniform(-1.0, 1.0, 3))
 
 
 def random_robot(

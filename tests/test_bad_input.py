@@ -1520,4 +1520,7 @@ def test_a_failed_call_changes_nothing(arm, case):
 
 
 def test_the_sweep_is_large():
-    assert len(CASES) >= 300 and len(MUTATIONS) >= 150
+    """The README's figures: 1,060 cases (the bad calls and files, the twin-controller checks
+    and the two tests around them), 384 of them on a twin controller."""
+    assert len(CASES) + len(MUTATIONS) + 2 >= 1060, (len(CASES), len(MUTATIONS))
+    assert len(MUTATIONS) >= 384, len(MUTATIONS)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import SOLVERS, paper_stack, random_robot, random_spd, random_state
+from conftest import SOLVERS, paper_stack, random_robot, random_se3, random_spd, random_state
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -105,7 +105,12 @@ def test_random_robots_cascade_equals_platt(solver, seed, n):
         "tip0", K=30.0, B=8.0, axes="position", target=rng.uniform(-0.5, 0.5, 3)
     )
     t2 = wbqp.CartesianImpedance(
-        "tip1", K=rng.uniform(1, 40, 6), B=5.0, axes="pose", W="passive", target=pin.SE3.Random()
+        "tip1",
+        K=rng.uniform(1, 40, 6),
+        B=5.0,
+        axes="pose",
+        W="passive",
+        target=random_se3(rng),
     )
     stack = wbqp.Stack(t1, t2, wbqp.JointImpedance(K=2.0, B=1.0, target=q + 0.1))
     cascade = wbqp.CascadeQP(robot, stack, solver=solver)
@@ -359,27 +364,80 @@ def test_unconverged_solver_is_an_error_not_an_answer(arm):
     assert "level 1" in str(info.value)
 
 
-def test_a_failed_lower_level_keeps_the_levels_above_and_says_so(arm):
-    """Below level 1 a failed, uncertifiable solve keeps the solution above: feasible, exact for
-    the levels above, and flagged in the report."""
-    q, v, _ = arm_state(arm, 1)
-    free = wbqp.CascadeQP(arm, paper_stack()).compute(q, v)
-    tau_max = np.where(np.abs(free) > np.median(np.abs(free)), 0.6 * np.abs(free), 500.0)
-    c = wbqp.CascadeQP(
-        arm, paper_stack(), [wbqp.TorqueLimits(arm, tau_max=tau_max)], active_set=False
-    )
-    exact = wbqp.CascadeQP(
-        arm, paper_stack(), [wbqp.TorqueLimits(arm, tau_max=tau_max)], "daqp", active_set=False
-    )
-    exact.compute(q, v)
+@pytest.mark.parametrize(
+    "posture, seed, second",
+    [(True, 1, None), (False, 1, None), (False, 4, 0.9)],
+    ids=["posture", "minimum-norm", "minimum-norm-ldp"],
+)
+def test_a_failed_lower_level_keeps_the_levels_above_and_says_so(arm, posture, seed, second):
+    """Safe degradation.  Level 2 (POR 2) needs its backend (a torque limit it pushes
+    against, which level 1's answer leaves slack, so no vertex certificate applies), and every
+    backend below level 1 fails, its DAQP fallback too: level 2 keeps level 1's solution, is
+    reported ``"unsolved"`` (``last.degraded``), and hands its directions on.  The levels
+    below then decide them: the answer is the lexicographic optimum of the stack without
+    level 2 (the posture; or without a posture, the final minimum-norm level's exact
+    least-distance point), which the oracle (``tests/oracle.py``) checks on the tick's rows;
+    level 1 keeps the exact cascade's residual; the torque is finite and within its limits.
+    With ``second``, a second joint's limit at that fraction of level 1's torque binds level
+    1 too: the minimum-norm point of level 1's optimal set then violates it, the final
+    level's backend fails, and its exact least-distance point (Lawson-Hanson) answers."""
+    from oracle import kkt_residuals, level_optima, lexicographic_optimum
+
+    q, v, _ = arm_state(arm, seed)
+    stack = paper_stack(posture=posture)
+    tau_all = wbqp.ClosedForm(arm, paper_stack(), law="platt").compute(q, v)
+    tau_1 = wbqp.CascadeQP(arm, wbqp.Stack(stack[0].tasks[0])).compute(q, v)
+    # the joint that levels 2 and 3 push hardest beyond level 1's torque: its limit lies
+    # between the two, slack at level 1's answer, binding for level 2
+    j = int(np.argmax(np.abs(tau_all) - np.abs(tau_1)))
+    tau_max = np.full(arm.nv, 500.0)
+    tau_max[j] = 0.5 * (abs(tau_all[j]) + abs(tau_1[j]))
+    assert abs(tau_1[j]) < tau_max[j] - 0.1
+    if second is not None:
+        k = int(np.argmax(np.where(np.arange(arm.nv) == j, 0.0, np.abs(tau_1))))
+        tau_max[k] = second * abs(tau_1[k])
+    limits = [wbqp.TorqueLimits(arm, tau_max=tau_max)]
+    c = wbqp.CascadeQP(arm, paper_stack(posture=posture), limits, active_set=False)
     c._solvers = [c._solvers[0]] + [_Broken() for _ in c._solvers[1:]]
+    c._daqp_solvers = [_Broken() for _ in c._solvers]
+    exact = wbqp.CascadeQP(arm, paper_stack(posture=posture), limits, "daqp", active_set=False)
+    exact.compute(q, v)
+    assert exact.last.active and not exact.last.degraded
     tau = c.compute(q, v)
-    if not c.last.degraded:  # every lower level was certified without its backend
-        assert rel_err(tau, exact.last.tau) < 1e-6
-        return
-    assert any(r.status.startswith("unsolved") for r in c.last.levels[1:])
-    assert np.all(np.abs(tau) <= tau_max * (1 + 1e-6))
-    assert c.last.levels[0].residual == pytest.approx(exact.last.levels[0].residual, abs=1e-6)
+    last = c.last
+    assert last.degraded
+    levels = last.levels
+    assert levels[0].status == "solved"
+    assert levels[1].name == "por2:position" and levels[1].status.startswith("unsolved")
+    assert all(r.status == "solved" for r in levels[2:]), [r.status for r in levels]
+    if not posture:
+        assert levels[-1].name == "minimum norm"
+    # (with the second limit the minimum-norm level's backend answer was needed, and failed)
+    ldp = "exact least-distance point" in levels[-1].backend_status
+    assert ldp == (second is not None), levels[-1].backend_status
+    # the levels above keep their residual
+    assert levels[0].residual == pytest.approx(exact.last.levels[0].residual, abs=1e-6)
+    assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= tau_max)
+    # the levels below decided the failed level's directions: the optimum without level 2
+    h = c.problem()
+    x = last.qdd
+    assert h.violation(x).max() <= 1e-9
+    keep = [0, *range(2, len(h.level_names))]
+    B = np.vstack([h.level(k)[0] for k in keep])
+    cc = np.concatenate([h.level(k)[1] for k in keep])
+    breaks = np.cumsum([0] + [h.level(k)[0].shape[0] for k in keep])
+    seq = lexicographic_optimum(B, cc, breaks, h.C, h.lb, h.ub)
+    assert seq.ok, seq.message
+    levels_kept = [h.level(k) for k in keep] + [(np.eye(h.nx), np.zeros(h.nx))]
+    bracket = level_optima(B, cc, breaks, h.C, h.lb, h.ub, x)
+    for (Bk, ck), (lower, upper) in zip(levels_kept, bracket, strict=True):
+        got = float(np.linalg.norm(Bk @ x - ck))
+        tol = 1e-6 * (1.0 + float(np.linalg.norm(ck)) + float(np.linalg.norm(Bk @ x)))
+        assert lower - tol <= got <= upper + tol, (got, lower, upper)
+    assert abs(np.linalg.norm(levels_kept[0][0] @ x - levels_kept[0][1]) - seq.values[0]) <= 1e-6
+    assert max(kkt_residuals(B, cc, breaks, h.C, h.lb, h.ub, x)) <= 1e-6
+    # ... so the torque is bounded by that optimum's: no direction kept a failed solve's value
+    assert np.linalg.norm(x) <= np.linalg.norm(seq.x) + 1e-6 * (1.0 + np.linalg.norm(seq.x))
 
 
 class _Hasty(wbqp.solvers.QPSolver):
@@ -414,6 +472,91 @@ def test_an_unconverged_answer_is_used_only_when_certified(arm):
     assert rel_err(tau, exact.compute(q, v)) < 1e-9
 
 
+class _Outside(wbqp.solvers.QPSolver):
+    """DAQP's answer, moved ``delta`` (relative to its bound, in the level's unit rows) outside
+    the row it holds nearest its bound, and reported solved."""
+
+    name = "outside"
+
+    def __init__(self, delta):
+        super().__init__()
+        self.exact = wbqp.solvers.make_solver("daqp")
+        self.delta = delta
+        self.moved = 0
+
+    def solve(self, H, g, C, lb, ub):
+        from wbqp.solvers.base import QPResult
+
+        r = self.exact.solve(H, g, C, lb, ub)
+        x = r.x.copy()
+        if C.shape[0]:
+            Cx = C @ x
+            gap = np.minimum(ub - Cx, Cx - lb) / (1.0 + np.minimum(np.abs(ub), np.abs(lb)))
+            i = int(np.argmin(gap))
+            if gap[i] < 1e-9:  # a row at its bound: step out through it
+                side = 1.0 if ub[i] - Cx[i] <= Cx[i] - lb[i] else -1.0
+                bound = ub[i] if side > 0 else lb[i]
+                x += side * self.delta * (1.0 + abs(bound)) * C[i] / float(C[i] @ C[i])
+                self.moved += 1
+        return QPResult(x, "solved", "outside", 1, 0.0, r.dual)
+
+
+def test_an_answer_just_outside_a_row_is_moved_onto_it_and_reported(arm, monkeypatch):
+    """``last.restored``: a backend whose answers lie just outside the torque row they hold
+    (by ~1e-5 relative, once the levels are combined: beyond the QP path's 1e-6 tolerance)
+    gives a torque that meets every row, moved there by the smallest change, and says so.
+    (The level certificates would correct such an answer from its active set, and the
+    levels accept an uncertified answer only within 1e-8 of the rows: both are switched off
+    here, so the answer reaches the end of the cascade as the backend left it.)"""
+    import wbqp.cascade as cascade
+
+    monkeypatch.setattr(cascade, "_polish", lambda y, d, y0, C, lo, hi, held=None: (y, C @ y, 0))
+    monkeypatch.setattr(cascade, "_exact_level", lambda y, *a, **k: (y, False))
+    monkeypatch.setattr(cascade, "_vertex", lambda y0, C, *a, **k: (y0, False))
+    monkeypatch.setattr(cascade, "_FEASIBLE_TOL", 1e-6)
+    q, v, _ = arm_state(arm, 1)
+    free = wbqp.CascadeQP(arm, paper_stack()).compute(q, v)
+    tight = np.where(np.abs(free) > np.median(np.abs(free)), 0.5 * np.abs(free), 500.0)
+    limits = [wbqp.TorqueLimits(arm, tau_max=tight)]
+
+    def outside():
+        c = wbqp.CascadeQP(arm, paper_stack(), limits, "daqp", active_set=False, prox_iterations=1)
+        c._solvers = [_Outside(3e-9) for _ in c._solvers]
+        return c
+
+    # without the restoration the tick fails: the levels end just outside a torque row
+    with monkeypatch.context() as m:
+        m.setattr(wbqp.CascadeQP, "_restore", lambda self, *a: None)
+        with pytest.raises(wbqp.SolverError) as info:
+            outside().compute(q, v)
+    assert info.value.status == "constraint violated" and "TorqueLimits[" in str(info.value)
+    import re
+
+    before = float(re.search(r"relative violation ([0-9.e+-]+)", str(info.value)).group(1))
+    assert 1e-6 < before < 1e-4, before
+    c = outside()
+    tau = c.compute(q, v)
+    assert sum(s.moved for s in c._solvers) > 0
+    last = c.last
+    assert last.restored > 0.0
+    h = c.problem()
+    assert h.violation(last.qdd).max() <= 0.0  # every row holds after the move
+    assert np.all(np.abs(tau) <= tight)
+    s = c.state
+    np.testing.assert_allclose(tau, s.M @ last.qdd + s.eta, rtol=0, atol=1e-9 * np.abs(tau).max())
+    # the move is small (within the documented 1e-4 of the answer's size), and the answer is
+    # the unperturbed backend's (the same cascade with delta = 0) up to such a change
+    assert last.restored <= 1e-4 * (1.0 + np.linalg.norm(last.qdd))
+    plain = outside()
+    for solver in plain._solvers:
+        solver.delta = 0.0
+    plain.compute(q, v)
+    assert plain.last.restored == 0.0
+    gap = np.linalg.norm(last.qdd - plain.last.qdd)
+    assert gap <= 1e-4 * (1.0 + np.linalg.norm(plain.last.qdd)), gap
+    print(f"\nrelative violation before {before:.2g}; restored {last.restored:.3g}; gap {gap:.3g}")
+
+
 def test_unknown_solver_lists_installed():
     with pytest.raises(wbqp.UnknownSolverError) as info:
         wbqp.CascadeQP(wbqp.robots.load("bifurcated"), paper_stack(), solver="nope")
@@ -421,11 +564,10 @@ def test_unknown_solver_lists_installed():
         assert name in str(info.value)
 
 
-@pytest.mark.parametrize("solver", SOLVERS)
-@given(seed=st.integers(0, 2**31), speed=st.sampled_from([0.5, 2.0, 5.0]))
-def test_tight_limits_torque_within_limits_or_clear_error(arm, solver, seed, speed):
-    """Random states under the URDF's torque limits and joint limits: a finite torque that
-    meets every hard constraint (checked here, independently), or a WBQPError."""
+def tight_limits_case(arm, solver, seed, speed) -> str:
+    """One state under the URDF's torque limits and joint limits: returns ``"binding"`` or
+    ``"free"`` after checking the torque (finite, meeting every hard constraint, checked here
+    independently), or ``"raised"`` when ``compute`` raised a WBQPError."""
     q, v, _ = arm_state(arm, seed, 0.4, speed)
     constraints = [
         wbqp.TorqueLimits(arm),
@@ -436,13 +578,37 @@ def test_tight_limits_torque_within_limits_or_clear_error(arm, solver, seed, spe
     try:
         tau = cascade.compute(q, v)
     except wbqp.WBQPError:
-        return
+        return "raised"
     assert np.all(np.isfinite(tau))
     assert np.all(np.abs(tau) <= arm.effort_limit * (1 + 1e-6) + 1e-6)
     s = cascade.state
     qdd = np.linalg.solve(s.M, tau - s.eta)
     assert np.all(np.abs(v + 1e-3 * qdd) <= 10.0 + 1e-6)
     np.testing.assert_allclose(qdd, cascade.last.qdd, rtol=1e-6, atol=1e-6)
+    return "binding" if cascade.last.active else "free"
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@given(seed=st.integers(0, 2**31), speed=st.sampled_from([0.5, 2.0, 5.0]))
+def test_tight_limits_torque_within_limits_or_clear_error(arm, solver, seed, speed):
+    """Random states under the URDF's torque limits and joint limits: a finite torque that
+    meets every hard constraint (checked here, independently), or a WBQPError.  (How many
+    such draws really return a torque, and bind: the seeded sweep below.)"""
+    tight_limits_case(arm, solver, seed, speed)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_tight_limits_sweep_checks_enough_binding_torques(arm, solver):
+    """The property above on a fixed, seeded sweep (30 states x 3 speeds), with a floor on the
+    torques really checked, and on those where a limit bound."""
+    counts = {"binding": 0, "free": 0, "raised": 0}
+    for seed in range(30):
+        for speed in (0.5, 2.0, 5.0):
+            counts[tight_limits_case(arm, solver, 1000 * seed + 7, speed)] += 1
+    print(f"\n{solver}: {counts}")
+    # (90 torques, 47 binding, none raised when written)
+    assert counts["binding"] + counts["free"] >= 80, counts
+    assert counts["binding"] >= 30, counts
 
 
 @pytest.mark.parametrize("solver", [s for s in SOLVERS if s != "daqp"])

@@ -175,7 +175,9 @@ def test_constraint_parameters(arm):
 def test_torque_limits_need_effort_limits():
     model = pin.Model()
     jid = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "j0")
-    model.appendBodyToJoint(jid, pin.Inertia.Random(), pin.SE3.Identity())
+    # (a fixed inertia: pin.Inertia.Random() draws from pinocchio's global, unseeded RNG)
+    inertia = pin.Inertia(1.5, np.array([0.01, -0.02, 0.1]), np.diag([0.02, 0.03, 0.01]))
+    model.appendBodyToJoint(jid, inertia, pin.SE3.Identity())
     robot = wbqp.Robot(model)
     with pytest.raises(wbqp.ModelError, match="effort limit"):
         wbqp.TorqueLimits(robot)

@@ -7,12 +7,15 @@ constraints' ``inequalities``, ``wbqp.laws`` and ``pin.log3`` / ``pin.getFrameJa
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import paper_stack, random_robot, random_spd, random_state
 from hypothesis import given
 from hypothesis import strategies as st
+from oracle import kkt_residuals, level_optima, lexicographic_optimum
 
 import wbqp
 from wbqp import _kernels, laws
@@ -129,11 +132,14 @@ def tight_limits(arm, margin):
     ]
 
 
-@given(seed=st.integers(0, 2**31), margin=st.sampled_from([2.0, 8.0, 40.0]))
-def test_fused_cascade_equals_the_general_path_with_active_limits(arm, seed, margin):
-    """Through the QP path too: the fused tick hands its rows to the same constrained cascade."""
+def fused_general_case(arm, seed, margin) -> dict[str, int]:
+    """Three states of one seed through the fused and the general path under tight limits:
+    the same error, or torques that agree.  Returns the count of each outcome (``"binding"``
+    and ``"free"``: torques compared; ``"raised"``: the same error; ``"edge"``: one path
+    ended just outside a bound, the other just inside)."""
     rng = np.random.default_rng(seed)
     fused, general = twin(arm, paper_stack, tight_limits(arm, margin), solver="daqp")
+    counts = {"binding": 0, "free": 0, "raised": 0, "edge": 0}
     for _ in range(3):
         q = arm.q0 + 0.3 * rng.standard_normal(arm.nv)
         v = rng.standard_normal(arm.nv)
@@ -145,12 +151,14 @@ def test_fused_cascade_equals_the_general_path_with_active_limits(arm, seed, mar
                 out.append(type(exc))
         if isinstance(out[0], type) and isinstance(out[1], type):
             assert out[0] is out[1]
+            counts["raised"] += 1
             continue
         if isinstance(out[0], type) or isinstance(out[1], type):
             # a state at the edge: one path ends 1e-6 outside a bound (and raises), the other
             # just inside; the one that returned must itself be marginal (issue 6)
             ok = general if isinstance(out[0], type) else fused
             assert ok.last.max_violation > 1e-8
+            counts["edge"] += 1
             continue
         ta, tb = out
         # both within the constraints' tolerance, which lets the two paths' rounding trade a
@@ -164,6 +172,28 @@ def test_fused_cascade_equals_the_general_path_with_active_limits(arm, seed, mar
             gap = np.minimum((ub - Cq) / (1 + np.abs(ub)), (Cq - lb) / (1 + np.abs(lb)))
             for row in c.last.active:
                 assert gap[labels.index(row.rsplit(" ", 1)[0])] < 1e-5, row
+        counts["binding" if general.last.active else "free"] += 1
+    return counts
+
+
+@given(seed=st.integers(0, 2**31), margin=st.sampled_from([2.0, 8.0, 40.0]))
+def test_fused_cascade_equals_the_general_path_with_active_limits(arm, seed, margin):
+    """Through the QP path too: the fused tick hands its rows to the same constrained cascade.
+    (How many draws really compare two torques: the seeded sweep below.)"""
+    fused_general_case(arm, seed, margin)
+
+
+def test_fused_and_general_paths_agree_on_a_seeded_sweep_of_binding_ticks(arm):
+    """The property above on 20 seeds x 3 margins x 3 states, with a floor on the binding
+    ticks whose two torques were compared."""
+    total = {"binding": 0, "free": 0, "raised": 0, "edge": 0}
+    for seed in range(20):
+        for margin in (2.0, 8.0, 40.0):
+            for key, n in fused_general_case(arm, 500 + seed, margin).items():
+                total[key] += n
+    print(f"\n{total}")
+    assert total["binding"] >= 150, total  # (174 of 180 when written)
+    assert total["binding"] + total["free"] >= 160, total
 
 
 @given(seed=st.integers(0, 2**31))
@@ -329,81 +359,137 @@ def test_a_task_subclass_runs_on_the_general_path(arm):
     assert rel_err(c.compute(q, v), ref.compute(q, v)) > 1e-3
 
 
-def reference_level_value(A, b, Z, x_base, C, lb, ub, widen):
-    """``min ||A x - b||`` over ``x = x_base + Z z`` under ``lb <= C x <= ub``: SciPy's SLSQP
-    from the feasible ``z = 0``, in the plain reduced space (no scaled coordinates, no vertex
-    shortcut, no QP backend).  With ``widen``, bounds that ``x_base`` holds are moved out by
-    1e-9 relative, the room the cascade gives its lower levels.
+@dataclass
+class OracleTally:
+    """What :func:`assert_oracle_optimum` compared, over one test's binding ticks."""
 
-    Returns the value of the best feasible point found (SLSQP's or ``z = 0``'s)."""
-    from scipy.optimize import minimize
+    name: str
+    compared: int = 0  # binding ticks compared with the oracle
+    conclusive: int = 0  # level values the oracle pins down (bracket within the tolerance)
+    bracketed: int = 0  # level values only held inside the oracle's bracket
+    worst_value: float = 0.0
+    worst_kkt: float = 0.0
+    worst_row: float = -np.inf
+    paths: dict[str, int] = field(default_factory=dict)
 
-    AZ, r0 = A @ Z, A @ x_base - b
-    CZ, Cx = C @ Z, C @ x_base
-    lo, hi = lb - Cx, ub - Cx
-    if widen:
-        room = 1e-9 * (1 + np.abs(Cx))
-        lo, hi = np.minimum(lo, -room), np.maximum(hi, room)
-    res = minimize(
-        lambda z: 0.5 * np.sum((AZ @ z + r0) ** 2),
-        np.zeros(Z.shape[1]),
-        jac=lambda z: AZ.T @ (AZ @ z + r0),
-        constraints=[
-            {"type": "ineq", "fun": lambda z: hi - CZ @ z, "jac": lambda z: -CZ},
-            {"type": "ineq", "fun": lambda z: CZ @ z - lo, "jac": lambda z: CZ},
-        ],
-        method="SLSQP",
-        options={"ftol": 1e-15, "maxiter": 1000},
+    def line(self) -> str:
+        return (
+            f"{self.name}: {self.compared} binding ticks compared; {self.conclusive} level "
+            f"values compared, {self.bracketed} bracketed only; worst value difference "
+            f"{self.worst_value:.2g}, worst KKT residual {self.worst_kkt:.2g}, worst row "
+            f"{self.worst_row:.2g} (relative); paths {self.paths}"
+        )
+
+
+def assert_oracle_optimum(
+    c: wbqp.CascadeQP,
+    tau: np.ndarray,
+    tally: OracleTally,
+    *,
+    value_rtol: float = 1e-6,
+    kkt_rtol: float = 1e-6,
+    feasible_tol: float = 1e-9,
+    active_tol: float = 1e-7,
+) -> None:
+    """The last (binding) tick of ``c`` against the independent oracle (``tests/oracle.py``:
+    the tick's raw rows, ``c.problem()``, solved by quadprog and checked by bounded least
+    squares; no wbqp code):
+
+    - every hard row holds at the answer to ``feasible_tol`` relative to ``1 + |bound|``, and
+      the returned torque meets its torque limits exactly;
+    - each level's value lies in the oracle's bracket of its optimum given the levels above
+      (``level_optima``: a relaxed optimum below, an attained, exactly feasible value above),
+      to ``value_rtol`` of the level's size: equal to the optimum where the bracket is
+      tighter than that (counted as compared), never below the relaxed optimum nor above an
+      attained value (two-sided);
+    - the first level's value equals the sequential oracle's optimum (``lexicographic_
+      optimum``), and that oracle solved the problem;
+    - every level's KKT conditions hold with multipliers of the right signs (``lambda >= 0``
+      on each row at a bound) to ``kkt_rtol`` of the level's size."""
+    last = c.last
+    h = c.problem()
+    x = last.x if last.x is not None else last.qdd
+    assert np.all(np.isfinite(x)) and np.all(np.isfinite(tau))
+    viol = h.violation(x)
+    worst_row = float(viol.max(initial=-np.inf))
+    assert worst_row <= feasible_tol, (worst_row, h.labels[int(np.argmax(viol))])
+    tally.worst_row = max(tally.worst_row, worst_row)
+    for con in c.constraints:
+        if isinstance(con, wbqp.TorqueLimits):
+            t = tau[con.dofs]
+            assert np.all(t <= con.tau_max) and np.all(t >= con.tau_min), "torque outside limits"
+    nlev = len(h.level_names)
+    levels = [h.level(k) for k in range(nlev)] + [(np.eye(h.nx), np.zeros(h.nx))]
+    got = [float(np.linalg.norm(Bk @ x - ck)) for Bk, ck in levels]
+    bracket = level_optima(h.B, h.c, h.breaks, h.C, h.lb, h.ub, x)
+    for k, ((Bk, ck), (lower, upper)) in enumerate(zip(levels, bracket, strict=True)):
+        scale = 1.0 + float(np.linalg.norm(ck)) + float(np.linalg.norm(Bk @ x))
+        name = h.level_names[k] if k < nlev else "minimum norm"
+        tol = value_rtol * scale
+        assert lower - tol <= got[k] <= upper + tol, (name, got[k], lower, upper)
+        if upper - lower <= tol:
+            tally.conclusive += 1
+            tally.worst_value = max(tally.worst_value, abs(got[k] - 0.5 * (lower + upper)) / scale)
+        else:
+            tally.bracketed += 1
+    seq = lexicographic_optimum(h.B, h.c, h.breaks, h.C, h.lb, h.ub)
+    assert seq.ok, seq.message
+    c1 = levels[0][1]
+    assert abs(got[0] - seq.values[0]) <= value_rtol * (1.0 + float(np.linalg.norm(c1))), (
+        got[0],
+        seq.values[0],
     )
-    best = float(np.linalg.norm(r0))
-    z = res.x
-    if np.all(np.isfinite(z)) and np.all(CZ @ z <= hi + 1e-12) and np.all(CZ @ z >= lo - 1e-12):
-        best = min(best, float(np.linalg.norm(AZ @ z + r0)))
-    return best
+    kkt = kkt_residuals(h.B, h.c, h.breaks, h.C, h.lb, h.ub, x, active_tol=active_tol)
+    tally.worst_kkt = max(tally.worst_kkt, max(kkt))
+    assert max(kkt) <= kkt_rtol, kkt
+    path = last.levels[0].backend_status.split(" (")[0]
+    tally.paths[path] = tally.paths.get(path, 0) + 1
+    tally.compared += 1
 
 
 @pytest.mark.parametrize("active_set", [True, False], ids=["active-set", "qp"])
-@given(seed=st.integers(0, 2**31), margin=st.sampled_from([3.0, 8.0, 40.0]))
-def test_constrained_levels_are_lexicographically_optimal(arm, active_set, seed, margin):
-    """With limits active, no level's residual can be lowered without raising a level above:
-    each level's value equals an independent reference QP's over the optimal set above it.
+def test_constrained_levels_are_lexicographically_optimal(arm, active_set):
+    """With limits active, no level's residual can be lowered without raising a level above,
+    nor is any lower than the optimum: the fused tick's answer (its compiled or exact active
+    set, or with ``active_set=False`` the QPs on its rows) against the independent oracle
+    (:func:`assert_oracle_optimum`), over 40 seeded states per torque margin.
 
-    (A regression test: the vertex shortcut once certified a point whose cone was closed by a
-    row with no reach into the level's space, 1e-4 above the optimum at level 3.)"""
-    rng = np.random.default_rng(seed)
-    c = wbqp.CascadeQP(
-        arm, paper_stack(), tight_limits(arm, margin), solver="daqp", active_set=active_set
-    )
-    q = arm.q0 + 0.3 * rng.standard_normal(arm.nv)
-    v = 0.5 * rng.standard_normal(arm.nv)
-    try:
-        c.compute(q, v)
-    except wbqp.WBQPError:
-        return  # nothing to compare (the limits cannot be met here: issue 6's ground)
-    if not c.last.active:
-        return
-    assert ("compiled active set" in c.last.levels[0].backend_status) <= active_set
-    f = c._fused
-    qdd = c.last.qdd
-    C, lb, ub, _ = c._inequalities(c.tau_ext)
-    nv = arm.nv
-    Z, base = np.eye(nv), np.zeros(nv)
-    for k in range(len(c.stack)):
-        A, b = f.Bw[f.breaks[k] : f.breaks[k + 1]], f.cw[f.breaks[k] : f.breaks[k + 1]]
-        # exact bounds (no widening): the reference's set is inside the cascade's, so the check
-        # is one-sided and fails only when the cascade is genuinely worse
-        best = reference_level_value(A, b, Z, base, C, lb, ub, widen=False)
-        got = float(np.linalg.norm(A @ qdd - b))
-        # relative to the level's scale (the backends' tolerances are relative)
-        scale = 1.0 + best + np.linalg.norm(b) + np.linalg.norm(A @ qdd)
-        assert got <= best + 1e-7 * scale, (k, got, best, scale)
-        # the next level lives where this level's rows keep the cascade's values
-        _, s, Vt = np.linalg.svd(A @ Z)
-        r = int(np.sum(s > 1e-9 * max(s.max(initial=0.0), 1.0)))
-        Z = Z @ Vt[r:].T
-        base = qdd
-        if Z.shape[1] == 0:
-            break
+    The QPs meet the rows to their documented tolerance (1e-6 relative; the torque itself
+    exactly): their rows are checked to that, rows within 1e-5 count as held in their KKT
+    check, and their values are compared to 1e-5.  (A regression test: the vertex shortcut
+    once certified a point whose cone was closed by a row with no reach into the level's
+    space, 1e-4 above the optimum at level 3.)"""
+    tally = OracleTally(f"arm, fused rows [{'active set' if active_set else 'QPs, daqp'}]")
+    tol = {} if active_set else {"value_rtol": 1e-5, "feasible_tol": 1e-6, "active_tol": 1e-5}
+    rng = np.random.default_rng(2024)
+    raised = free = 0
+    for margin in (3.0, 8.0, 40.0):
+        c = wbqp.CascadeQP(
+            arm, paper_stack(), tight_limits(arm, margin), solver="daqp", active_set=active_set
+        )
+        assert c._fused is not None
+        for _ in range(40):
+            q = arm.q0 + 0.3 * rng.standard_normal(arm.nv)
+            v = 0.5 * rng.standard_normal(arm.nv)
+            try:
+                tau = c.compute(q, v)
+            except wbqp.WBQPError:
+                raised += 1
+                continue
+            if not c.last.active:
+                free += 1
+                continue
+            status = c.last.levels[0].backend_status
+            # the QPs ran only where they were asked to
+            assert (status.startswith(("compiled active set", "exact active set"))) == active_set
+            assert_oracle_optimum(c, tau, tally, **tol)
+    print(f"\n{tally.line()}; {free} free, {raised} raised")
+    assert tally.compared >= 90, tally.line()  # (108 of 120 when written)
+    if active_set:  # both active sets answered some of them
+        assert tally.paths.get("compiled active set, certified", 0) >= 20, tally.paths
+        assert tally.paths.get("exact active set", 0) >= 20, tally.paths
+    # the oracle pins most level values down (the rest are held inside its bracket)
+    assert tally.conclusive >= 0.75 * (tally.conclusive + tally.bracketed), tally.line()
 
 
 def test_the_kernel_cache_check_looks_where_numba_writes(tmp_path, monkeypatch):

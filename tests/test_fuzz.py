@@ -8,9 +8,8 @@ never another exception.
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
-from conftest import random_robot, random_spd
+from conftest import random_robot, random_se3, random_spd
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -36,7 +35,7 @@ def random_setup(seed: int, n: int, branches: int):
             axes=axes,
             inertia="passive" if rng.uniform() < 0.6 else random_spd(rng, m, 20.0),
             W=[None, "passive", random_spd(rng, m, 1e3)][rng.integers(3)],
-            target=None if rng.uniform() < 0.5 else pin.SE3.Random(),
+            target=None if rng.uniform() < 0.5 else random_se3(rng),
         )
 
     levels: list = []
@@ -72,18 +71,76 @@ def random_setup(seed: int, n: int, branches: int):
 
 
 def check_answer(c: wbqp.CascadeQP, tau: np.ndarray) -> None:
+    """The torque is finite, is ``M qdd + eta - tau_ext`` at the reported ``qdd`` (up to the
+    reported ``last.clipped``, the change that put it exactly inside its limits), meets every
+    torque limit exactly, and ``qdd`` meets every hard row to 1e-6 (relative)."""
     assert np.all(np.isfinite(tau))
     last = c.last
     assert last is not None and np.all(np.isfinite(last.qdd))
     st_ = c.state
-    np.testing.assert_allclose(
-        tau, st_.M @ last.qdd + st_.eta - c.tau_ext, rtol=1e-9, atol=1e-9 * (1 + np.abs(tau).max())
-    )
+    gap = np.abs(tau - (st_.M @ last.qdd + st_.eta - c.tau_ext))
+    assert gap.max() <= last.clipped + 1e-9 * (1 + np.abs(tau).max()), (gap.max(), last.clipped)
+    for con in c.constraints:
+        if isinstance(con, wbqp.TorqueLimits):
+            t = tau[con.dofs]
+            assert np.all(t <= con.tau_max) and np.all(t >= con.tau_min)
     C, lb, ub, _ = c._inequalities(c.tau_ext)
     if C.shape[0]:
         Cq = C @ last.qdd
         viol = np.maximum((Cq - ub) / (1 + np.abs(ub)), (lb - Cq) / (1 + np.abs(lb)))
         assert viol.max() <= 1e-6
+
+
+def assert_infeasible(c: wbqp.CascadeQP, exc: wbqp.InfeasibleError) -> None:
+    """An InfeasibleError is right: the tick's hard rows have no common point (SciPy's LP on
+    ``c.problem()``'s rows, no wbqp code), unless the error says the infeasibility is marginal
+    (a least violation below the LP's tolerance)."""
+    from scipy.optimize import linprog
+
+    h = c.problem()
+    up, low = h.ub < 1e299, h.lb > -1e299
+    res = linprog(
+        np.zeros(h.nx),
+        A_ub=np.vstack([h.C[up], -h.C[low]]),
+        b_ub=np.concatenate([h.ub[up], -h.lb[low]]),
+        bounds=[(None, None)] * h.nx,
+    )
+    assert res.status == 2 or "marginally" in str(exc), (res.status, str(exc))
+
+
+def fuzz_ticks(
+    seed: int, n: int, branches: int, compiled: bool, solver: str = "daqp", ticks: int = 2
+) -> list[tuple[str, float, float]]:
+    """One random setup, ``ticks`` ticks at its state (the second runs warm: targets latched,
+    active set reused).  Each tick's torque is checked (:func:`check_answer`), each
+    InfeasibleError too (:func:`assert_infeasible`); any other exception than a WBQPError
+    fails.  Returns per tick ``(outcome, last.restored, last.clipped)``, the outcome
+    ``"torque"`` (``"torque, binding"`` when a row bound) or the error's class name."""
+    robot, stack, constraints, q, v, wrenches = random_setup(seed, n, branches)
+    c = wbqp.CascadeQP(robot, stack, constraints, solver=solver, compiled=compiled)
+    out = []
+    for _ in range(ticks):
+        try:
+            tau = c.compute(q, v, wrenches)
+        except wbqp.InfeasibleError as exc:
+            assert_infeasible(c, exc)
+            out.append(("InfeasibleError", 0.0, 0.0))
+            continue
+        except wbqp.WBQPError as exc:
+            out.append((type(exc).__name__, 0.0, 0.0))
+            continue
+        check_answer(c, tau)
+        last = c.last
+        out.append(("torque, binding" if last.active else "torque", last.restored, last.clipped))
+    return out
+
+
+def census_case(k: int) -> tuple[int, int, int, bool]:
+    """The ``k``-th case of a seeded sweep: ``(seed, n, branches, compiled)``, drawn from a
+    Generator seeded with ``k`` (bench/fuzz_census.py uses the same cases)."""
+    rng = np.random.default_rng(k)
+    n, branches, compiled = int(rng.integers(3, 31)), int(rng.integers(1, 4)), bool(rng.integers(2))
+    return 10_000 + k, n, branches, compiled
 
 
 @settings(max_examples=150)
@@ -94,29 +151,39 @@ def check_answer(c: wbqp.CascadeQP, tau: np.ndarray) -> None:
     compiled=st.booleans(),
 )
 def test_compute_returns_a_valid_torque_or_a_wbqp_error(seed, n, branches, compiled):
-    robot, stack, constraints, q, v, wrenches = random_setup(seed, n, branches)
-    c = wbqp.CascadeQP(robot, stack, constraints, solver="daqp", compiled=compiled)
-    for _ in range(2):  # the second tick runs warm (targets latched, active set reused)
-        try:
-            tau = c.compute(q, v, wrenches)
-        except wbqp.WBQPError:
-            continue
-        check_answer(c, tau)
+    """(How many such draws really return a torque: the seeded sweep below.)"""
+    fuzz_ticks(seed, n, branches, compiled)
 
 
-@settings(max_examples=60)
-@given(seed=st.integers(0, 2**31), n=st.integers(3, 20))
-def test_closed_forms_return_finite_torques_or_a_wbqp_error(seed, n):
+def test_a_seeded_fuzz_sweep_checks_enough_torques():
+    """The property above on 300 fixed cases (600 ticks), with floors on the torques really
+    checked and on those where a hard row bound; every InfeasibleError is confirmed by an LP,
+    and no SolverError occurs (the README's census: 0)."""
+    counts: dict[str, int] = {}
+    for k in range(300):
+        for outcome, _, _ in fuzz_ticks(*census_case(k)):
+            counts[outcome] = counts.get(outcome, 0) + 1
+    print(f"\n{counts}")
+    torques = counts.get("torque", 0) + counts.get("torque, binding", 0)
+    # (520 torques, 462 of them binding, 80 InfeasibleError when written)
+    assert torques >= 450, counts
+    assert counts.get("torque, binding", 0) >= 400, counts
+    assert counts.get("SolverError", 0) == 0, counts
+    assert torques + counts.get("InfeasibleError", 0) == 600, counts
+
+
+def closed_forms_case(seed: int, n: int) -> tuple[int, int]:
+    """Every law on one random tree with two tips: ``(torques checked, WBQPErrors)``."""
     rng = np.random.default_rng(seed)
     robot = random_robot(seed, n_joints=n, n_branches=2, frames=2)
     frames = [f for f in ("tip0", "tip1") if f in robot.frames]
-    if len(frames) < 2:
-        return
+    assert len(frames) == 2, (seed, n)  # (two branches: two tips, from 2 joints on)
     t1 = wbqp.CartesianImpedance(frames[0], K=rng.uniform(0, 100), B=rng.uniform(0, 30))
     t2 = wbqp.CartesianImpedance(
         frames[1], K=rng.uniform(0, 100), B=rng.uniform(0, 30), axes="position", W="passive"
     )
     q, v = rng.uniform(-3, 3, robot.nq), rng.uniform(-3, 3, robot.nv)
+    checked = raised = 0
     for law in wbqp.LAWS:
         cf = wbqp.ClosedForm(
             robot,
@@ -130,5 +197,25 @@ def test_closed_forms_return_finite_torques_or_a_wbqp_error(seed, n):
         try:
             tau = cf.compute(q, v, {frames[0]: rng.normal(0, 5, 6)})
         except wbqp.WBQPError:
+            raised += 1
             continue
         assert np.all(np.isfinite(tau))
+        checked += 1
+    return checked, raised
+
+
+@settings(max_examples=60)
+@given(seed=st.integers(0, 2**31), n=st.integers(3, 20))
+def test_closed_forms_return_finite_torques_or_a_wbqp_error(seed, n):
+    closed_forms_case(seed, n)
+
+
+def test_a_seeded_closed_form_sweep_checks_enough_torques():
+    """The property above on 100 fixed trees (400 law evaluations), with a floor."""
+    checked = raised = 0
+    for k in range(100):
+        rng = np.random.default_rng(k)
+        a, b = closed_forms_case(20_000 + k, int(rng.integers(3, 21)))
+        checked, raised = checked + a, raised + b
+    print(f"\n{checked} finite torques, {raised} WBQPErrors")
+    assert checked >= 360, (checked, raised)  # (400 of 400 when written)

@@ -110,25 +110,73 @@ def test_relax_lets_the_joint_rows_give_way_first_and_keeps_the_torque_limits(ar
     assert ok.last.relaxed == {} and ok.last.error is None
 
 
-def test_relax_lets_torque_rows_give_way_only_when_the_joint_rows_cannot(arm):
-    # acceleration limits alone are feasible (qdd = 0); a torque range that excludes the
-    # gravity torque at rest together with a zero-acceleration box: only the torque rows can move
+def torque_rows_alone_feasible(c: wbqp.CascadeQP) -> bool:
+    """Whether the torque rows alone (``tau_min <= M qdd + eta <= tau_max`` of every
+    TorqueLimits of ``c``, at its last state) have a common point: SciPy's LP, no wbqp code."""
+    from scipy.optimize import linprog
+
+    s = c.state
+    rows = [
+        (con.tau_min, con.tau_max) for con in c.constraints if isinstance(con, wbqp.TorqueLimits)
+    ]
+    A = np.vstack([np.vstack([s.M, -s.M]) for _ in rows])
+    b = np.concatenate([np.r_[hi - s.eta, -(lo - s.eta)] for lo, hi in rows])
+    res = linprog(np.zeros(len(s.eta)), A_ub=A, b_ub=b, bounds=[(None, None)] * len(s.eta))
+    assert res.status in (0, 2), res.message
+    return res.status == 0
+
+
+@pytest.mark.parametrize("compiled", [True, False], ids=["fused", "numpy"])
+def test_relax_lets_torque_rows_give_way_only_when_the_joint_rows_cannot(arm, compiled):
+    """The order of ``on_infeasible="relax"``: the joint rows give way first; the torque rows
+    only when no relaxation of the joint rows can make room, i.e. when the torque rows alone
+    have no common point (checked here by an LP).
+
+    - A torque range above gravity on every joint (``tau_min = g + 1``) with ``qdd`` boxed
+      at 1e-6: infeasible, but the torque rows alone are not, so only acceleration rows give
+      way, and the torque meets every torque limit exactly.
+    - A second torque range on the elbow, 2-3 N m above the first's top: the torque rows
+      conflict among themselves, so the elbow's torque rows give way (no other joint's), by
+      what is reported."""
     import pinocchio as pin
 
     g = pin.computeGeneralizedGravity(arm.model, arm.model.createData(), arm.q0)
-    tau_min = g + 1.0  # every joint must push 1 N m above gravity...
-    limits = [
-        wbqp.TorqueLimits(
-            arm, tau_max=np.abs(g) + 50.0, tau_min=np.minimum(tau_min, np.abs(g) + 49)
-        ),
-        wbqp.JointAccelerationLimits(arm, a_max=1e-6),  # ...and not accelerate
-    ]
-    c = wbqp.CascadeQP(arm, paper_stack(), limits, on_infeasible="relax")
-    c.compute(arm.q0, np.zeros(arm.nv))
-    assert c.last.relaxed  # something gave way
-    assert any(k.startswith("TorqueLimits[") for k in c.last.relaxed) or any(
-        k.startswith("JointAccelerationLimits[") for k in c.last.relaxed
+    top = np.abs(g) + 50.0
+    above = wbqp.TorqueLimits(arm, tau_max=top, tau_min=np.minimum(g + 1.0, top - 1.0))
+    box = wbqp.JointAccelerationLimits(arm, a_max=1e-6)
+    c = wbqp.CascadeQP(arm, paper_stack(), [above, box], on_infeasible="relax", compiled=compiled)
+    tau = c.compute(arm.q0, np.zeros(arm.nv))
+    assert torque_rows_alone_feasible(c)
+    relaxed = c.last.relaxed
+    assert relaxed and "InfeasibleError" in c.last.error
+    assert all(k.startswith("JointAccelerationLimits[") for k in relaxed), relaxed
+    assert np.all(tau <= above.tau_max) and np.all(tau >= above.tau_min)  # held, exactly
+    qdd = c.last.qdd
+    for i, name in enumerate(arm.dof_names):  # the boxes moved by what was reported
+        over = max(abs(qdd[i]) - 1e-6, 0.0)
+        assert over <= relaxed.get(f"JointAccelerationLimits[{name}]", 0.0) + 1e-9
+
+    j = arm.dof_names.index("elbow")
+    lo2, hi2 = -top - 100.0, top + 100.0
+    lo2[j], hi2[j] = top[j] + 2.0, top[j] + 3.0  # above the first range's top: disjoint
+    second = wbqp.TorqueLimits(arm, tau_max=hi2, tau_min=lo2)
+    wide = wbqp.TorqueLimits(arm, tau_max=top)
+    c = wbqp.CascadeQP(
+        arm, paper_stack(), [wide, second, box], on_infeasible="relax", compiled=compiled
     )
+    tau = c.compute(arm.q0, np.zeros(arm.nv))
+    assert not torque_rows_alone_feasible(c)
+    relaxed = c.last.relaxed
+    torque_rows = [k for k in relaxed if k.startswith("TorqueLimits[")]
+    assert torque_rows == ["TorqueLimits[elbow]"], relaxed
+    others = np.arange(arm.nv) != j  # every other joint's torque rows held, exactly
+    assert np.all(tau[others] <= np.minimum(top, hi2)[others])
+    assert np.all(tau[others] >= np.maximum(-top, lo2)[others])
+    # each of the elbow's rows moved by at most the room reported (both constraints label
+    # their rows "TorqueLimits[elbow]")
+    room = relaxed["TorqueLimits[elbow]"]
+    assert room > 0.0
+    assert tau[j] - top[j] <= room + 1e-6 and lo2[j] - tau[j] <= room + 1e-6
 
 
 def test_hold_returns_the_last_valid_torque_for_n_ticks_then_raises(arm):

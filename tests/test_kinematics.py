@@ -169,3 +169,47 @@ def test_joint_impedance_rows(arm):
     r = post.rows(st_, {})
     np.testing.assert_allclose(r.a, 3.0 * (q_ref - q) - 0.5 * v, atol=1e-12)
     np.testing.assert_array_equal(r.J, np.eye(arm.nv))
+
+
+@pytest.mark.parametrize(
+    "frame, axes",
+    [("por1", "pose"), ("por2", "position"), ("palm", "orientation"), ("elbow", "pose")],
+)
+def test_a_passive_weight_is_the_task_s_operational_space_inertia(arm, frame, axes):
+    """``W="passive"`` is ``Lambda = (J M^-1 J^T)^-1``, damped as documented
+    (``(J M^-1 J^T + 1e-9 tr(.) I)^-1``, docs/reference/cartesian_impedance.md), recomputed at
+    each state: against pinocchio's ``crba`` and ``getFrameJacobian`` (LOCAL_WORLD_ALIGNED) at
+    seeded configurations.  ``elbow``'s pose (rank 3 of 6: only the shoulder moves it) checks
+    the damping, where the exact inverse does not exist."""
+    model, data = arm.model, arm.model.createData()
+    rows = {"pose": slice(0, 6), "position": slice(0, 3), "orientation": slice(3, 6)}[axes]
+    task = wbqp.CartesianImpedance(frame, K=10.0, B=2.0, axes=axes, W="passive")
+    task.bind(arm)
+    state = ModelState(arm)
+    rng = np.random.default_rng(29)
+    for _ in range(6):
+        q = arm.q0 + rng.uniform(-0.8, 0.8, arm.nv)
+        v = rng.uniform(-1.0, 1.0, arm.nv)
+        state.update(q, v)
+        W = task.rows(state, {}).W
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        fid = model.getFrameId(frame)
+        J = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[rows]
+        S = J @ np.linalg.solve(M, J.T)
+        m = S.shape[0]
+        ref = np.linalg.inv(S + 1e-9 * np.trace(S) * np.eye(m))
+        assert W.shape == (m, m)
+        # (the inverse's condition, up to tr(S) / 1e-9 tr(S), bounds the round-off)
+        s = np.linalg.svd(S, compute_uv=False)
+        cond = min(s[0] / max(s[-1], 1e-300), 1e9)
+        assert np.abs(W - ref).max() <= 1e-12 * cond * np.abs(ref).max()
+        assert (s[-1] <= 1e-6 * s[0]) == (frame == "elbow")  # the singular case is elbow's
+        if s[-1] > 1e-6 * s[0]:  # full rank: the damping changes Lambda by ~1e-9 cond
+            Lam = np.linalg.inv(S)
+            assert np.abs(W - Lam).max() <= 2e-9 * m * cond * np.abs(Lam).max()
+        else:  # the damped directions: W's largest eigenvalue is 1 / (1e-9 tr(S))
+            lam = np.linalg.eigvalsh(W)[-1]
+            assert lam == pytest.approx(1.0 / (1e-9 * np.trace(S)), rel=1e-3)

@@ -89,24 +89,30 @@ def test_nearest_point_is_the_in_plane_projection(arm, nearest):
     assert np.linalg.norm(lib - nearest) < 1e-4  # the library's SLSQP agrees
 
 
-@pytest.mark.parametrize(
-    "key",
-    [
-        ("platt", "passive"),
-        ("cascade", "passive"),
-        ("platt_zero_force", "passive"),
-        ("sentis_khatib", None),
-        ("platt", None),
-    ],
-)
+# The README's table ("The paper's scenario"), pinned: each law's largest POR 1 position and
+# orientation errors (m, rad) over the 10 s, as measured (the README prints them in mm and
+# rad, 0.000 mm and 0.0000 rad for the dual-priority laws); the bounds are under twice these.
+POR1_MEASURED = {
+    ("platt", "passive"): (7.39e-8, 3.11e-8),
+    ("cascade", "passive"): (7.39e-8, 3.11e-8),
+    ("platt_zero_force", "passive"): (7.39e-8, 3.11e-8),
+    ("sentis_khatib", None): (6.05e-8, 1.92e-8),
+    ("platt", None): (5.86e-8, 2.49e-8),
+}
+
+
+@pytest.mark.parametrize("key", list(POR1_MEASURED))
 def test_dual_priority_laws_hold_por1(logs, key):
     pos, rot = por1_errors(logs[key])
-    assert pos < 1e-3 and rot < 0.01, (pos, rot)
+    pos_0, rot_0 = POR1_MEASURED[key]
+    assert pos < 1.9 * pos_0 and rot < 1.9 * rot_0, (pos, rot)
 
 
 def test_single_priority_lets_por1_move(logs):
-    pos, _ = por1_errors(logs[("single_priority", None)])
-    assert pos > 0.01
+    """The README's row: 12.107 mm and 0.0062 rad (pinned within 1 %, and the printed digits)."""
+    pos, rot = por1_errors(logs[("single_priority", None)])
+    assert pos == pytest.approx(12.107e-3, rel=0.01), pos
+    assert rot == pytest.approx(0.0062, abs=0.00005), rot
 
 
 def test_single_priority_gets_closer_out_of_plane_and_alike_in_plane(logs):
@@ -121,14 +127,17 @@ def test_single_priority_gets_closer_out_of_plane_and_alike_in_plane(logs):
 
 
 def test_euclidean_weight_rests_at_the_nearest_allowed_point(logs, nearest):
-    """Fig. 4(c): with W = Lambda2 the paper's law and the cascade rest within 1 mm of the nearest
-    allowed point; Sentis-Khatib rests measurably farther from it."""
+    """Fig. 4(c): with W = Lambda2 the paper's law and the cascade rest at the nearest allowed
+    point (the README prints 0.013 mm: 1.31e-5 m measured, bound under twice that);
+    Sentis-Khatib rests measurably farther from it (the README's 1.524 mm, and the single-
+    priority law's 12.817 mm, pinned within 1 %)."""
     d = {k: np.linalg.norm(log.positions["por2"][-1] - nearest) for k, log in logs.items()}
-    assert d[("platt", "passive")] < 1e-3
-    assert d[("cascade", "passive")] < 1e-3
-    assert d[("platt_zero_force", "passive")] < 1e-3
+    assert d[("platt", "passive")] < 2.6e-5
+    assert d[("cascade", "passive")] < 2.6e-5
+    assert d[("platt_zero_force", "passive")] < 2.6e-5
     assert d[("sentis_khatib", None)] > 5 * d[("platt", "passive")]
-    assert d[("sentis_khatib", None)] > 5e-4
+    assert d[("sentis_khatib", None)] == pytest.approx(1.524e-3, rel=0.01)
+    assert d[("single_priority", None)] == pytest.approx(12.817e-3, rel=0.01)
 
 
 def rest_residual(arm, log, W):

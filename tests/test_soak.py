@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 import tracemalloc
 
 import numpy as np
@@ -19,7 +18,6 @@ def test_regrasp_for_100k_ticks_stays_finite_bounded_and_on_task():
     sim = Simulator(robot, ctrl, dt=sc.dt, log_frames=[])
     q, v = robot.q0.copy(), np.zeros(robot.nv)
     n = 100_000
-    times = np.empty(n)
     por1_err = []
     binding = 0
     mem = {}
@@ -28,9 +26,7 @@ def test_regrasp_for_100k_ticks_stays_finite_bounded_and_on_task():
         for i in range(n):
             if i == 10_000:
                 mem["early"] = tracemalloc.get_traced_memory()[0]
-            t0 = time.perf_counter()
             tau = ctrl.compute(q, v)
-            times[i] = time.perf_counter() - t0
             assert np.all(np.isfinite(tau))
             if i % 500 == 0:
                 e = sc.por1.error(ctrl.state.frame("por1").pose)
@@ -42,12 +38,15 @@ def test_regrasp_for_100k_ticks_stays_finite_bounded_and_on_task():
     finally:
         tracemalloc.stop()
     assert np.all(np.isfinite(q)) and np.all(np.isfinite(v))
+    growth = mem["late"] - mem["early"]
+    print(
+        f"\nbinding on {binding} of {n} ticks; memory {growth / 1e3:+.1f} kB from tick 10,000 "
+        f"to {n:,}; POR 1 within {max(por1_err):.3g} m"
+    )
     assert binding > 0.5 * n  # the constrained path ran on most ticks
-    # memory: no growth from tick 10,000 to tick 100,000 beyond a few kB of noise
-    assert mem["late"] - mem["early"] < 64_000, mem
-    # POR 1 held throughout (the first priority)
-    assert max(por1_err) < 1e-6  # m
-    # the time per tick does not drift upward: the last 10,000 ticks' median against the
-    # second 10,000's (after warm-up), side by side in one run; generous for a noisy machine
-    early, late = np.median(times[10_000:20_000]), np.median(times[-10_000:])
-    assert late < 1.5 * early, (early, late)
+    # memory: no growth from tick 10,000 to tick 100,000 (the README prints +5.7 kB; the
+    # bound is twice that)
+    assert growth < 11_400, mem  # (+5.8 kB when measured)
+    # POR 1 held throughout (the first priority; the README prints 7e-8 m)
+    assert max(por1_err) < 1.3e-7  # m (6.5e-8 when measured)
+    # (the time per tick is the benchmark's to measure, not a test's: bench/)

@@ -94,12 +94,69 @@ def test_browser_draws_the_robot(replay):
 
 
 def test_live_player_keeps_only_the_newest_frame(arm):
+    """The player never makes the control loop wait and never queues: while a frame is being
+    drawn, the frames pushed meanwhile replace one another, and only the newest is shown
+    next.  (The viewer's ``show`` is held on its first frame until the loop has pushed all
+    200: a player that queued every frame would then show 200, one that blocked ``push``
+    would stall the loop.)"""
+    import threading
+
     with Viewer(arm) as viewer:
+        drawing, release = threading.Event(), threading.Event()
+        shown: list[np.ndarray] = []
+        real_show = viewer.show
+
+        def slow_show(q):
+            drawing.set()
+            release.wait()
+            real_show(q)
+            shown.append(np.array(q))
+
+        viewer.show = slow_show  # type: ignore[method-assign]
         player = LivePlayer(viewer, fps=1000.0)
-        for k in range(200):
-            player.push(k * 1e-3, arm.q0 + 1e-3 * k)
+        frames = [arm.q0 + 1e-3 * k for k in range(200)]
+        player.push(0.0, frames[0])
+        assert drawing.wait(timeout=10)  # the first frame is being drawn
+        safety = threading.Timer(5.0, release.set)  # (a push that blocks is let go after 5 s)
+        safety.start()
+        for k in range(1, 200):
+            player.push(k * 1e-3, frames[k])
+        loop_waited = release.is_set()  # the drawing still held: no push waited for it
+        release.set()
+        safety.cancel()
         player.close()
-        assert 1 <= player.frames_shown <= 200
+        assert not loop_waited
+        assert player.frames_shown == len(shown) == 2, len(shown)
+        np.testing.assert_array_equal(shown[0], frames[0])
+        np.testing.assert_array_equal(shown[-1], frames[-1])  # the newest, not the next one
+
+
+def test_live_player_shows_at_most_fps_frames_a_second(arm):
+    """Pushed at 1 kHz for 0.3 s, a 20 fps player shows about 6 frames (at most one per
+    period, plus the last), and the last one it shows is the newest."""
+    import time
+
+    with Viewer(arm) as viewer:
+        shown: list[np.ndarray] = []
+        real_show = viewer.show
+
+        def show(q):
+            real_show(q)
+            shown.append(np.array(q))
+
+        viewer.show = show  # type: ignore[method-assign]
+        player = LivePlayer(viewer, fps=20.0)
+        start, k = time.perf_counter(), 0
+        while time.perf_counter() - start < 0.3:
+            player.push(k * 1e-3, arm.q0 + 1e-4 * k)
+            k += 1
+            time.sleep(1e-3)
+        elapsed = time.perf_counter() - start
+        last = arm.q0 + 1e-4 * (k - 1)
+        player.close()
+        assert k >= 30  # (the loop did push, at up to 1 kHz)
+        assert 2 <= len(shown) <= int(elapsed * 20.0) + 2, (len(shown), elapsed)
+        np.testing.assert_array_equal(shown[-1], last)
 
 
 def test_viewer_needs_a_urdf():

@@ -766,25 +766,56 @@ def test_damping_never_touches_the_contact_level(damping):
 
 def test_relax_keeps_the_contacts_friction_rows():
     """With ``on_infeasible="relax"`` joint rows may give way, a contact's friction or
-    unilateral rows may not (they are physics)."""
+    unilateral rows may not (they are physics).
+
+    - The left elbow 1 cm from its upper limit at 3 rad/s: its position row asks for a
+      100 rad/s^2 deceleration, its acceleration row allows 10: the joint rows conflict,
+      they give way (the elbow's only), and the torque holds both soles in their cones.
+    - A hip joint moving at 1 rad/s with every acceleration capped at 1e-3 rad/s^2: no
+      motion keeps the soles still; the tick must not break a contact (an InfeasibleError,
+      or a torque that holds them)."""
     robot = humanoid()
     tasks = standing_tasks(robot)
     contacts = soles()
     stack = wbqp.Stack([tasks["com"], tasks["base"]], tasks["posture"])
-    limits = [wbqp.TorqueLimits(robot), wbqp.JointAccelerationLimits(robot, 1e-3)]
+    j = robot.dof_names.index("left_elbow")
+    jq = robot.model.joints[robot.model.getJointId("left_elbow")].idx_q
+    limits = [
+        wbqp.TorqueLimits(robot),
+        wbqp.JointPositionLimits(robot, dt=1e-3, max_deceleration=100.0),
+        wbqp.JointAccelerationLimits(robot, 10.0),
+    ]
     ctrl = wbqp.CascadeQP(
         robot, stack, limits, solver="daqp", contacts=contacts, on_infeasible="relax"
+    )
+    q, v = robot.q0.copy(), np.zeros(robot.nv)
+    q[jq] = robot.upper_position_limit[j] - 0.01
+    v[j] = 3.0
+    tau = ctrl.compute(q, v)
+    relaxed = ctrl.last.relaxed
+    assert "InfeasibleError" in ctrl.last.error
+    assert set(relaxed) <= {
+        "JointPositionLimits[left_elbow]",
+        "JointAccelerationLimits[left_elbow]",
+    }
+    assert relaxed and all(room > 0.0 for room in relaxed.values()), relaxed
+    check_motion(robot, ctrl, contacts, q, v, tau)
+    check_cones(robot, ctrl, contacts, q, v)
+
+    limits = [wbqp.TorqueLimits(robot), wbqp.JointAccelerationLimits(robot, 1e-3)]
+    ctrl = wbqp.CascadeQP(
+        robot, stack, limits, solver="daqp", contacts=soles(), on_infeasible="relax"
     )
     q, v = robot.q0.copy(), np.zeros(robot.nv)
     v[8] = 1.0  # a hip joint moving: it cannot be stopped at 1e-3 rad/s^2 with v = 0 elsewhere
     try:
         tau = ctrl.compute(q, v)
-    except wbqp.InfeasibleError:
-        return  # relaxing the joint rows was not enough: an error, never a broken contact
-    relaxed = ctrl.last.relaxed
-    assert not any(k.startswith(("left_sole", "right_sole")) for k in relaxed)
-    check_motion(robot, ctrl, contacts, q, v, tau)
-    check_cones(robot, ctrl, contacts, q, v)
+    except wbqp.InfeasibleError as exc:
+        assert "contacts cannot be held" in str(exc)  # an error, never a broken contact
+    else:
+        assert not any(k.startswith(("left_sole", "right_sole")) for k in ctrl.last.relaxed)
+        check_motion(robot, ctrl, ctrl.contacts, q, v, tau)
+        check_cones(robot, ctrl, ctrl.contacts, q, v)
 
 
 def test_contact_ramps_start_where_they_are_and_move_once_per_tick_in_a_switch():

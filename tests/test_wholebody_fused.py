@@ -386,31 +386,42 @@ def test_a_failed_tick_keeps_the_last_normal_forces_for_the_ramps():
 
 
 def test_closed_form_on_a_floating_base_runs_on_the_general_path():
-    """The closed form's fused kernel is the fixed base's: a floating base (whose posture
-    rows are the actuated coordinates only) runs the numpy laws on both settings."""
+    """The closed form's fused kernel is the fixed base's: a floating base runs the numpy
+    laws on both settings, and gives Eq. 18: ``tau = M qdd + eta`` with ``qdd`` the
+    hierarchical minimum-norm least squares of the two levels' rows (Eq. 15, ``W = I``, no
+    free term), computed here with numpy pseudo-inverses and pinocchio's ``M`` and ``eta``.
+
+    (Two levels: with a posture level ClosedForm cannot run on a floating base, its posture
+    rows being the 24 actuated coordinates while Eq. 15's free term needs all 30: every tick
+    raises an InvalidStateError; reported, not asserted here.)"""
     robot = humanoid()
+    model, data = robot.model, robot.model.createData()
 
     def make(compiled):
         levels = wbqp.Stack(
             [wbqp.CartesianImpedance("right_hand", K=100.0, B=20.0, axes="position")],
             [wbqp.CartesianImpedance("left_hand", K=100.0, B=20.0, axes="position")],
-            [wbqp.JointImpedance(K=10.0, B=2.0, target=robot.q0)],
         )
         return wbqp.ClosedForm(robot, levels, law="platt", compiled=compiled)
 
-    fast, ref = make(True), make(False)
-    assert fast._fused is None
-    q, v = near_q0(robot, np.random.default_rng(3), 0.01, 0.02)
-    outcomes = []
-    for c in (fast, ref):
-        try:
-            outcomes.append(c.compute(q, v))
-        except wbqp.WBQPError as exc:
-            outcomes.append(type(exc))
-    if isinstance(outcomes[1], type):
-        assert outcomes[0] is outcomes[1]
-    else:
-        np.testing.assert_allclose(outcomes[0], outcomes[1], rtol=1e-12, atol=1e-12)
+    rng = np.random.default_rng(3)
+    for compiled in (True, False):
+        c = make(compiled)
+        assert c._fused is None
+        c.compute(robot.q0, np.zeros(robot.nv))  # latch the targets
+        for _ in range(3):
+            q, v = near_q0(robot, rng, 0.02, 0.2)
+            tau = c.compute(q, v)
+            r1, r2 = c.level_rows({})
+            J1p = np.linalg.pinv(r1.J)
+            N1 = np.eye(robot.nv) - J1p @ r1.J
+            qdd = J1p @ r1.a + np.linalg.pinv(r2.J @ N1) @ (r2.a - r2.J @ J1p @ r1.a)
+            M = pin.crba(model, data, q)
+            M = np.triu(M) + np.triu(M, 1).T
+            eta = pin.nonLinearEffects(model, data, q, v)
+            ref = M @ qdd + eta
+            np.testing.assert_allclose(tau, ref, rtol=0, atol=1e-9 * (1.0 + np.abs(ref).max()))
+            assert np.abs(r1.J @ qdd - r1.a).max() <= 1e-9 * (1.0 + np.abs(r1.a).max())
 
 
 def test_an_overflowing_contact_row_is_an_error_not_a_nan_torque():
@@ -445,10 +456,24 @@ def test_constraint_limits_are_fixed_at_construction(make, field):
 
 
 def test_a_constraint_does_not_freeze_the_callers_array():
+    """A constraint keeps a read-only copy of the limits it is given: the caller's array
+    stays writable, and writing it later changes neither the constraint nor its rows."""
     robot = humanoid()
     tau_max = np.full(len(robot.actuated), 50.0)
-    wbqp.TorqueLimits(robot, tau_max=tau_max, tau_min=-tau_max)
+    tau_min = -tau_max
+    limits = wbqp.TorqueLimits(robot, tau_max=tau_max, tau_min=tau_min)
+    assert tau_max.flags.writeable and tau_min.flags.writeable
     tau_max[0] = 10.0  # still the caller's to change
+    tau_min[1] = -5.0
+    assert limits.tau_max[0] == 50.0 and limits.tau_min[1] == -50.0
+    assert not limits.tau_max.flags.writeable and not limits.tau_min.flags.writeable
+    state = wbqp.model_state.ModelState(robot)
+    state.update(robot.q0, np.zeros(robot.nv))
+    rows = limits.inequalities(state, np.zeros(robot.nv))
+    # the rows bound M qdd + eta - tau_ext on the actuated joints by the constraint's limits
+    h = state.eta[robot.actuated]
+    np.testing.assert_allclose(rows.ub, 50.0 - h, rtol=0, atol=1e-12 * (1 + np.abs(h).max()))
+    np.testing.assert_allclose(rows.lb, -50.0 - h, rtol=0, atol=1e-12 * (1 + np.abs(h).max()))
 
 
 # ------------------------------------------------------- the whole body's active set
@@ -461,6 +486,8 @@ def test_binding_ticks_are_certified_by_the_active_set_and_equal_the_qps():
     cascade), fed the same states, gives the same torques."""
     runs = [wbqp.scenarios.humanoid(duration=0.5, reach=False, push=False) for _ in range(2)]
     fast, ref = runs[0].controller, runs[1].controller
+    for controller in (fast, ref):
+        controller.regularization = None  # the exact optimum, which the QPs also find
     ref.active_set = False
     shift = np.array([0.0, 0.03, 0.0])
 
@@ -494,38 +521,37 @@ def test_binding_ticks_are_certified_by_the_active_set_and_equal_the_qps():
 
 
 def test_active_set_answers_are_lexicographically_optimal():
-    """An independent check of the certificate: each level's residual at the certified
-    answer equals SciPy's SLSQP optimum of that level over the hard rows and the levels
-    above's optimal set (the reduced problem in the null space of the levels above)."""
-    from test_fused import reference_level_value
+    """An independent check of the certificates: at each binding tick's answer (the whole
+    body's warm-started active set, or the exact hierarchical active set), over the tick's
+    raw rows (``c.problem()``: the contact level, then the stack), every hard row holds to
+    1e-9, each level's value lies in the oracle's bracket of its optimum given the levels
+    above (equal to it where the bracket is tight), the first level's equals the sequential
+    oracle's, and every level's KKT conditions hold with multipliers of the right signs
+    (``test_fused.assert_oracle_optimum``; ``tests/oracle.py``, quadprog and bounded least
+    squares, no wbqp code).  30 seeded states under torque limits that bind at q0."""
+    from test_fused import OracleTally, assert_oracle_optimum
 
     robot = humanoid()
     tau_max = tight_torque_limits(robot)
     c = build("plain", robot, 0, tau_max=tau_max)
     rng = np.random.default_rng(3)
-    checked = 0
-    for _ in range(6):
+    tally = OracleTally("humanoid, plain stack, tight torque limits")
+    free = 0
+    for _ in range(30):
         q, v = near_q0(robot, rng, dq=0.01, dv=0.05)
-        c.compute(q, v)
-        if not c.last.levels[0].backend_status.startswith("active set"):
+        tau = c.compute(q, v)
+        if not c.last.active:
+            free += 1
             continue
-        checked += 1
-        x = c.last.x
-        B, cc, breaks = c._B, c._c, c._breaks
-        C, lb, ub, _ = c._inequalities(c.tau_ext)
-        Z, base = np.eye(x.size), np.zeros(x.size)
-        for k in range(len(breaks) - 1):
-            A, b = B[breaks[k] : breaks[k + 1]], cc[breaks[k] : breaks[k + 1]]
-            best = reference_level_value(A, b, Z, base, C, lb, ub, widen=False)
-            got = float(np.linalg.norm(A @ x - b))
-            scale = 1.0 + best + np.linalg.norm(b) + np.linalg.norm(A @ x)
-            assert got <= best + 1e-7 * scale, (k, got, best)
-            _, s, Vt = np.linalg.svd(A @ Z)
-            r = int(np.sum(s > 1e-9 * max(s.max(initial=0.0), 1.0)))
-            Z, base = Z @ Vt[r:].T, x
-            if Z.shape[1] == 0:
-                break
-    assert checked >= 3
+        assert c.last.levels[0].backend_status.startswith(("active set", "exact active set"))
+        assert c.last.uncertified == []
+        assert_oracle_optimum(c, tau, tally)
+    print(f"\n{tally.line()}; {free} free")
+    assert tally.compared >= 20, tally.line()  # (26 of 30 when written)
+    # both active sets were checked: the whole body's (6 when written) and the exact one (20)
+    assert tally.paths.get("active set, certified", 0) >= 3, tally.paths
+    assert tally.paths.get("exact active set", 0) >= 10, tally.paths
+    assert tally.conclusive >= 0.8 * (tally.conclusive + tally.bracketed), tally.line()
 
 
 @pytest.mark.parametrize(
