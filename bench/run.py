@@ -6,7 +6,7 @@
 Every row replays the same recorded states (a closed-loop run of the scenario with the
 paper's law), so each controller is timed on identical inputs: warm-up first, then
 ``--ticks`` calls with garbage collection disabled; the table gives the median and the
-99th percentile.  Rows:
+99th percentile and the worst tick.  Rows:
 
 - wbqp: ``ClosedForm`` platt; ``CascadeQP`` with 2 levels, 3 levels (posture), and 3 levels
   plus torque, joint position and velocity limits, for each native solver; the last once
@@ -44,8 +44,8 @@ from wbqp._timing import time_calls  # noqa: E402
 from wbqp.sim import Simulator  # noqa: E402
 
 Row = dict[str, object]
-#: per robot: (ticks with a binding limit, of which certified by the active set, ticks)
-ACTIVITY: dict[str, tuple[int, int, int]] = {}
+#: per trajectory: (ticks with a binding row, who answered them, ticks)
+ACTIVITY: dict[str, tuple[int, dict[str, int], int]] = {}
 #: further lines for the results' header
 NOTES: list[str] = []
 
@@ -87,19 +87,40 @@ def count_binding(
     Q: np.ndarray,
     V: np.ndarray,
 ) -> np.ndarray:
-    """How often a limit binds along a trajectory, and how often the compiled active set
-    certified the answer (the other binding ticks ran the QPs).  Returns the binding ticks."""
-    probe = wbqp.CascadeQP(robot, stack, constraints)
+    """How often a limit binds along a trajectory, and which path answered those ticks (the
+    compiled active set, the exact active set, or the QPs).  Returns the binding ticks."""
+    return probe_binding(label, wbqp.CascadeQP(robot, stack, constraints), Q, V)
+
+
+def answered_by(last: wbqp.CascadeReport) -> str:
+    """Which path answered a binding tick: its first level's backend status, without detail."""
+    return last.levels[0].backend_status.split(" (")[0]
+
+
+def probe_binding(label: str, probe: wbqp.CascadeQP, Q: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """Run ``probe`` along the states; record (in ``ACTIVITY`` and ``NOTES``) how many ticks
+    bind, who answered them, and how many ended degraded or uncertified.  Returns the binding
+    ticks."""
     binding: list[int] = []
-    certified = 0
+    paths: dict[str, int] = {}
+    degraded = uncertified = 0
     for i, (q, v) in enumerate(zip(Q, V, strict=True)):
         probe.compute(q, v)
         last = probe.last
         if last is not None and last.active:
             binding.append(i)
-            certified += "compiled active set" in last.levels[0].backend_status
-    ACTIVITY[label] = (len(binding), certified, len(Q))
-    print(f"  {label}: a limit binds on {len(binding)} of {len(Q)} ticks; certified {certified}")
+            path = answered_by(last)
+            paths[path] = paths.get(path, 0) + 1
+            degraded += last.degraded
+            uncertified += bool(last.uncertified) and not last.degraded
+    ACTIVITY[label] = (len(binding), paths, len(Q))
+    if binding:
+        NOTES.append(
+            f"{label}: of the {len(binding)} binding ticks, {degraded} end with a lower level "
+            f"unsolved (`last.degraded`) and {uncertified} more with a level solved but not "
+            "certified optimal (`last.uncertified`)."
+        )
+    print(f"  {label}: a row binds on {len(binding)} of {len(Q)} ticks; answered by {paths}")
     return np.array(binding, dtype=int)
 
 
@@ -144,9 +165,11 @@ def summarise(robot: str, label: str, group: str, ts: np.ndarray) -> Row:
         "group": group,
         "median": float(np.median(ts)),
         "p99": float(np.percentile(ts, 99)),
+        "worst": float(ts.max()),
     }
     print(
-        f"  {robot:<13} {label:<44} median {row['median']:9.1f} us   p99 {row['p99']:9.1f} us",
+        f"  {robot:<13} {label:<44} median {row['median']:9.1f} us   p99 {row['p99']:9.1f} us"
+        f"   worst {row['worst']:9.1f} us",
         flush=True,
     )
     return row
@@ -267,14 +290,24 @@ def bench_robot(
     return rows
 
 
+#: the humanoid's binding trajectory: a 30 N push on the right hand along -x (backward) for
+#: 0.5 s, at the edge of the scenario's tested envelope (its soles' rows bind for ~0.3 s)
+HUMANOID_BINDING_PUSH = (1.0, 1.5, [-30.0, 0.0, 0.0])
+
+
 def bench_humanoid(ticks: int, warmup: int, solvers: list[str]) -> list[Row]:
     """The humanoid standing on both feet (``wbqp.scenarios.humanoid``): contacts, then 3 or
-    4 levels, torque and joint position limits; timed along the scenario's own recorded
-    trajectory (the reach and the push included)."""
-    sc = wbqp.scenarios.humanoid(duration=(ticks + warmup) * 1e-3)
+    4 levels, torque and joint position limits, regularised on binding ticks as the scenario
+    ships; timed along the scenario's own recorded trajectory (the reach and the push
+    included, where no row binds), and on the binding ticks of a second run, under a 30 N
+    backward push (``HUMANOID_BINDING_PUSH``)."""
+    duration = (ticks + warmup) * 1e-3
+    sc = wbqp.scenarios.humanoid(duration=duration)
     log = sc.run()
     Q, V = log.q, log.v
     N = len(Q)
+    pushed = wbqp.scenarios.humanoid(duration=duration, push=HUMANOID_BINDING_PUSH).run()
+    Qb, Vb = pushed.q, pushed.v
     rows: list[Row] = []
 
     def fresh(levels: int, solver: str, **kw: object) -> wbqp.CascadeQP:
@@ -283,29 +316,16 @@ def bench_humanoid(ticks: int, warmup: int, solvers: list[str]) -> list[Row]:
         left.set_target(sc.tasks["left_hand"].target)  # the reach's end
         stack = wbqp.Stack(*[lvl.tasks for lvl in s.stack.levels[:levels]])
         c = s.controller
+        settings: dict[str, object] = {"regularization": c.regularization, **kw}
+        if not settings.get("active_set", True):
+            settings["regularization"] = None  # (the QPs solve the unregularised levels)
         return wbqp.CascadeQP(
-            s.robot, stack, c.constraints, solver=solver, contacts=s.contacts, **kw
+            s.robot, stack, c.constraints, solver=solver, contacts=s.contacts, **settings
         )  # type: ignore[arg-type]
 
-    probe = fresh(4, "daqp")
-    binding: list[int] = []
-    degraded = uncertified = certified = 0
-    for i in range(N):
-        probe.compute(Q[i], V[i])
-        last = probe.last
-        if last.active:
-            binding.append(i)
-            certified += last.levels[0].backend_status.startswith("active set")
-            degraded += last.degraded
-            uncertified += bool(last.uncertified) and not last.degraded
-    label = "humanoid, contacts + 4 levels + limits"
-    ACTIVITY[label] = (len(binding), certified, N)
-    NOTES.append(
-        f"{label}: of the {len(binding)} binding ticks (daqp), {degraded} end with a lower "
-        f"level unsolved (`last.degraded`) and {uncertified} more with a level solved but not "
-        "certified optimal (`last.uncertified`)."
-    )
-    bind = np.array(binding, dtype=int)
+    probe_binding("humanoid, contacts + 4 levels + limits", fresh(4, "daqp"), Q, V)
+    label = "humanoid, 30 N backward push, contacts + 4 levels + limits"
+    bind = probe_binding(label, fresh(4, "daqp"), Qb, Vb)
     for solver in solvers:
         for levels in (3, 4):
             c = fresh(levels, solver)
@@ -313,15 +333,18 @@ def bench_humanoid(ticks: int, warmup: int, solvers: list[str]) -> list[Row]:
             label = f"CascadeQP contacts + {levels} levels + limits [{solver}]"
             rows.append(summarise("humanoid", label, "wbqp-limits", ts))
     if bind.size:  # the binding ticks alone (up to milliseconds each: fewer calls)
-        for solver in [*solvers, "daqp, QPs only"]:
-            name = solver.split(",")[0]
-            c = fresh(4, name, active_set="QPs only" not in solver)
+        variants = [(s, {}) for s in solvers] + [
+            ("daqp, unregularised", {"regularization": None}),
+            ("daqp, QPs only", {"active_set": False}),
+        ]
+        for name, kw in variants:
+            c = fresh(4, name.split(",")[0], **kw)
             ts = time_calls(
-                lambda i, c=c: c.compute(Q[bind[i % bind.size]], V[bind[i % bind.size]]),
-                max(20, ticks // 10),
-                min(warmup, 20),
+                lambda i, c=c: c.compute(Qb[bind[i % bind.size]], Vb[bind[i % bind.size]]),
+                max(300, ticks // 5),
+                min(warmup, 30),
             )
-            label = f"CascadeQP contacts + 4 levels + limits [{solver}], binding ticks only"
+            label = f"CascadeQP contacts + 4 levels + limits [{name}], 30 N push, binding ticks"
             rows.append(summarise("humanoid", label, "wbqp-qp", ts))
     try:  # the peer on the same robot and trajectory (see bench/peer_placo.py)
         from peer_placo import PlacoHumanoidPeer
@@ -431,19 +454,24 @@ def write(path: Path, rows: list[Row], peer_note: str, ticks: int) -> None:
         "Written by `python bench/run.py`; compare ratios within this file only.",
         "",
         *[
-            f"- {label}: a limit binds on {b} of {n} ticks of the trajectory; the "
-            f"active-set step certified {c} of them (the others ran the QPs)."
-            for label, (b, c, n) in ACTIVITY.items()
+            f"- {label}: a row binds on {b} of {n} ticks of the trajectory"
+            + (
+                "; answered by: " + ", ".join(f"{path} {k}" for path, k in paths.items())
+                if paths
+                else ""
+            )
+            + "."
+            for label, (b, paths, n) in ACTIVITY.items()
         ],
         *[f"- {note}" for note in NOTES],
         "",
-        "| robot | controller | median (us) | p99 (us) | p99 / median |",
-        "|---|---|---:|---:|---:|",
+        "| robot | controller | median (us) | p99 (us) | worst (us) | p99 / median |",
+        "|---|---|---:|---:|---:|---:|",
     ]
     for r in rows:
         lines.append(
             f"| {r['robot']} | {r['controller']} | {r['median']:.1f} | {r['p99']:.1f} | "
-            f"{r['p99'] / r['median']:.2f} |"
+            f"{r['worst']:.1f} | {r['p99'] / r['median']:.2f} |"
         )
     lines += ["", "## Ratios (same run)", ""]
 
