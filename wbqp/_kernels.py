@@ -950,6 +950,29 @@ def symmetrize_upper(U: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit(cache=True)
+def clip_torque(
+    tau: np.ndarray, dofs: np.ndarray, lo: np.ndarray, hi: np.ndarray, rtol: float
+) -> float:
+    """Put ``tau[dofs[i]]`` exactly on ``[lo[i], hi[i]]`` where it lies outside by no more
+    than ``rtol (1 + max(|lo[i]|, |hi[i]|))`` (in place); a larger excess is left as it is.
+    Returns the largest change made (0 when none)."""
+    change = 0.0
+    for i in range(dofs.size):
+        j = dofs[i]
+        t = tau[j]
+        if t > hi[i]:
+            over, bound = t - hi[i], hi[i]
+        elif t < lo[i]:
+            over, bound = lo[i] - t, lo[i]
+        else:
+            continue
+        if over <= rtol * (1.0 + max(abs(hi[i]), abs(lo[i]))):
+            tau[j] = bound
+            change = max(change, over)
+    return change
+
+
+@njit(cache=True)
 def copy_state(q: np.ndarray, v: np.ndarray, q_out: np.ndarray, v_out: np.ndarray) -> bool:
     """``q_out, v_out = q, v``; ``False`` (nothing copied) if an entry is not finite."""
     for i in range(q.shape[0]):

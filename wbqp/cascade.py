@@ -48,6 +48,7 @@ from ._kernels import (
     F_CXA,
     F_LB,
     F_UB,
+    clip_torque,
     level_null_bases,
     lexicographic_ls,
     lexicographic_ls_basis,
@@ -607,20 +608,9 @@ class CascadeQP(Controller):
         ``last.clipped``.  A larger excess (a torque row that ``on_infeasible="relax"`` let give
         way) is left as it is: it is reported in ``last.relaxed``."""
         for con in self._torque_limits:
-            d = con.dofs
-            t = tau[d]
-            hi, lo = con.tau_max, con.tau_min
-            over = np.maximum(t - hi, lo - t)
-            if over.max(initial=0.0) <= 0.0:
-                continue
-            tol = _VIOLATION_TOL * (1.0 + np.maximum(np.abs(hi), np.abs(lo)))
-            fix = (over > 0.0) & (over <= tol)
-            if fix.any():
-                clipped = np.clip(t, lo, hi)
-                change = float(np.abs(clipped - t)[fix].max())
-                t[fix] = clipped[fix]
-                tau[d] = t
-                self._clipped = max(self._clipped, change)
+            change = clip_torque(tau, con.dofs, con.tau_min, con.tau_max, _VIOLATION_TOL)
+            if change > self._clipped:
+                self._clipped = change
         if self._clipped:
             last = self._last
             if last is not None:
