@@ -8,7 +8,9 @@ reused) and each tick's outcome is checked as the test checks it (a finite torqu
 every hard row, from the constraints' own rows; an ``InfeasibleError`` confirmed by an LP).
 Counted per backend, over the ticks:
 
-- torques (and how many of them had a binding row), ``InfeasibleError``, ``SolverError``,
+- torques (and how many of them had a binding row, and of those how many the QP backends
+  answered: with the default ``active_set=True`` only ticks the active sets could not
+  finish), ``InfeasibleError``, ``SolverError``,
   any other ``WBQPError``, and checks that failed (a bug: reported, should be 0);
 - ``restored``: ticks whose levels ended just outside a row and whose answer was moved onto
   it (``last.restored > 0``), with the largest move;
@@ -35,7 +37,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT))
 
-from test_fuzz import assert_infeasible, census_case, check_answer, random_setup  # noqa: E402
+from test_fuzz import (  # noqa: E402
+    ACTIVE_SETS,
+    assert_infeasible,
+    census_case,
+    check_answer,
+    random_setup,
+)
 
 import wbqp  # noqa: E402
 
@@ -43,6 +51,7 @@ FIELDS = (
     "ticks",
     "torques",
     "binding",
+    "by the QPs",
     "InfeasibleError",
     "SolverError",
     "other WBQPError",
@@ -92,6 +101,9 @@ def census(
                 traceback.print_exc(limit=1)
             last = c.last
             counts["binding"] += bool(last.active)
+            status = last.levels[0].backend_status if last.levels else ""
+            if last.active and not status.startswith(ACTIVE_SETS):
+                counts["by the QPs"] += 1
             if last.restored > 0.0:
                 counts["restored"] += 1
                 worst_restored = max(worst_restored, last.restored)

@@ -580,7 +580,7 @@ def tight_limits_case(arm, solver, seed, speed) -> str:
     except wbqp.WBQPError:
         return "raised"
     assert np.all(np.isfinite(tau))
-    assert np.all(np.abs(tau) <= arm.effort_limit * (1 + 1e-6) + 1e-6)
+    assert np.all(np.abs(tau) <= arm.effort_limit)  # exactly: the returned torque itself
     s = cascade.state
     qdd = np.linalg.solve(s.M, tau - s.eta)
     assert np.all(np.abs(v + 1e-3 * qdd) <= 10.0 + 1e-6)

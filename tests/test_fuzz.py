@@ -108,6 +108,11 @@ def assert_infeasible(c: wbqp.CascadeQP, exc: wbqp.InfeasibleError) -> None:
     assert res.status == 2 or "marginally" in str(exc), (res.status, str(exc))
 
 
+#: the statuses of a binding tick answered by an active set (the compiled one, the whole
+#: body's, the exact one); any other status is a QP backend's
+ACTIVE_SETS = ("compiled active set", "active set,", "exact active set", "regularised active set")
+
+
 def fuzz_ticks(
     seed: int, n: int, branches: int, compiled: bool, solver: str = "daqp", ticks: int = 2
 ) -> list[tuple[str, float, float]]:
@@ -115,7 +120,8 @@ def fuzz_ticks(
     active set reused).  Each tick's torque is checked (:func:`check_answer`), each
     InfeasibleError too (:func:`assert_infeasible`); any other exception than a WBQPError
     fails.  Returns per tick ``(outcome, last.restored, last.clipped)``, the outcome
-    ``"torque"`` (``"torque, binding"`` when a row bound) or the error's class name."""
+    ``"torque"`` (``"torque, binding"`` when a row bound and an active set answered,
+    ``"torque, QPs"`` when the QP backends did) or the error's class name."""
     robot, stack, constraints, q, v, wrenches = random_setup(seed, n, branches)
     c = wbqp.CascadeQP(robot, stack, constraints, solver=solver, compiled=compiled)
     out = []
@@ -131,7 +137,11 @@ def fuzz_ticks(
             continue
         check_answer(c, tau)
         last = c.last
-        out.append(("torque, binding" if last.active else "torque", last.restored, last.clipped))
+        outcome = "torque"
+        if last.active:
+            status = last.levels[0].backend_status
+            outcome = "torque, binding" if status.startswith(ACTIVE_SETS) else "torque, QPs"
+        out.append((outcome, last.restored, last.clipped))
     return out
 
 
@@ -164,7 +174,10 @@ def test_a_seeded_fuzz_sweep_checks_enough_torques():
         for outcome, _, _ in fuzz_ticks(*census_case(k)):
             counts[outcome] = counts.get(outcome, 0) + 1
     print(f"\n{counts}")
-    torques = counts.get("torque", 0) + counts.get("torque, binding", 0)
+    torques = sum(counts.get(k, 0) for k in ("torque", "torque, binding", "torque, QPs"))
+    # every binding tick is answered by the active sets (the QPs are the fallback of a level
+    # that exhausts its working-set changes: none here)
+    assert counts.get("torque, QPs", 0) == 0, counts
     # (520 torques, 462 of them binding, 80 InfeasibleError when written)
     assert torques >= 450, counts
     assert counts.get("torque, binding", 0) >= 400, counts

@@ -50,7 +50,9 @@ from ._linalg import cutoff, fro
 
 #: A missing side of a hard row (the cascade stores it as a huge finite bound).
 NO_BOUND = 1e300
-#: Working-set changes per level before the level counts as unsolved.
+#: Working-set changes per level before the level counts as unsolved: this many, plus four
+#: per hard row (each row may enter and leave the working set more than once on a level; the
+#: fuzz census's hardest case, 27 joints and 54 rows, needs 204 at its first level).
 MAX_CHANGES = 200
 #: A unit row whose part in the free space is below this counts as dependent on the rows that
 #: fix it (the equalities and the working set).
@@ -176,7 +178,7 @@ def solve(
     first_damped: int = 0,
     regularization: float | None = None,
     x_ref: np.ndarray | None = None,
-    max_changes: int = MAX_CHANGES,
+    max_changes: int | None = None,
 ) -> HierarchyResult:
     """The lexicographic optimum of the levels ``B[breaks[k]:breaks[k+1]]`` under the hard rows.
 
@@ -189,7 +191,8 @@ def solve(
         damping: ``(eps, lam)``: the levels from ``first_damped`` on are damped near their
             singular directions as the unconstrained kernels damp them (see :func:`_level`).
         first_damped: the first level that may be damped (the contact level never is).
-        max_changes: working-set changes allowed per level.
+        max_changes: working-set changes allowed per level (default ``MAX_CHANGES`` plus four
+            per hard row).
 
     Raises:
         Infeasible: the hard rows have no common point.
@@ -212,6 +215,7 @@ def solve(
         np.where(np.isfinite(ubn), ubn, NO_BOUND),
         x_start,
     )
+    cap = MAX_CHANGES + 4 * Cn.shape[0] if max_changes is None else max_changes
     W: dict[int, int] = dict(held)  # working set: row (of Cn) -> side
     E = np.zeros((0, n))  # orthonormal rows: directions fixed by the levels above
     nlev = len(breaks) - 1
@@ -237,7 +241,7 @@ def solve(
             lbn,
             ubn,
             rtol,
-            max_changes,
+            cap,
             k == nlev,
             damping if damped else None,
             regularization if damped else None,

@@ -180,8 +180,9 @@ class CascadeReport:
             the 1e-6 relative tolerance of the QP path); 0 when it was not.  With contacts the
             move is of ``x = (qdd, f)``, and the norm mixes rad/s^2 (m/s^2) and N (N m).
         clipped: the largest change (N m or N) made to ``tau`` to put it exactly inside its
-            torque limits, when the solution met them only to the solvers' tolerance (at most
-            1e-6 relative); 0 when ``tau`` met them as computed.  The returned torque always
+            torque limits, when the solution met them only to the solvers' tolerance (1e-6
+            relative to the torque row's bound ``tau_max - eta + tau_ext``); 0 when ``tau``
+            met them as computed.  The returned torque always
             satisfies ``tau_min <= tau <= tau_max`` exactly, unless ``relaxed`` names a torque
             row.
     """
@@ -588,7 +589,7 @@ class CascadeQP(Controller):
             if self.on_infeasible == "hold":
                 return self._hold(exc)
             tau = self._relax(exc)
-            self._exact_torque(tau)
+            self._exact_torque(tau, _VIOLATION_TOL)
             if self._contact_level:
                 self._split_forces()
             return tau
@@ -601,14 +602,18 @@ class CascadeQP(Controller):
             self._split_forces()
         return tau
 
-    def _exact_torque(self, tau: np.ndarray) -> None:
-        """Put ``tau`` exactly inside its torque limits (in place) where it lies outside by no
-        more than the solvers' tolerance (the hard rows hold to 1e-6 relative: round-off and
-        the backends' tolerances, seen in the torque's own units), and remember the change for
-        ``last.clipped``.  A larger excess (a torque row that ``on_infeasible="relax"`` let give
-        way) is left as it is: it is reported in ``last.relaxed``."""
+    def _exact_torque(self, tau: np.ndarray, rtol: float = np.inf) -> None:
+        """Put ``tau`` exactly inside its torque limits (in place), and remember the change for
+        ``last.clipped``.
+
+        On a solved tick every hard row has been checked already (to 1e-6 relative to the
+        row's own bound, ``tau_max - eta + tau_ext``): what is left outside is the solvers'
+        tolerance, however it reads in N m, and it is clipped whatever its size (``rtol`` is
+        infinite).  After ``on_infeasible="relax"`` only an excess within ``rtol`` of the
+        limit (``rtol (1 + |limit|)``) is clipped: a torque row that was let give way keeps
+        its excess, which ``last.relaxed`` reports."""
         for con in self._torque_limits:
-            change = clip_torque(tau, con.dofs, con.tau_min, con.tau_max, _VIOLATION_TOL)
+            change = clip_torque(tau, con.dofs, con.tau_min, con.tau_max, rtol)
             if change > self._clipped:
                 self._clipped = change
         if self._clipped:
