@@ -10,8 +10,10 @@ paper's law), so each controller is timed on identical inputs: warm-up first, th
 
 - wbqp: ``ClosedForm`` platt; ``CascadeQP`` with 2 levels, 3 levels (posture), and 3 levels
   plus torque, joint position and velocity limits, for each native solver; the last once
-  more with the compiled active-set shortcut off (``active_set=False``: the QPs on every
-  tick where a limit binds);
+  more with the active sets off (``active_set=False``: the QPs on every tick where a limit
+  binds); the humanoid (contacts, 3 or 4 levels, limits) along its scenario, and on the
+  binding ticks of a run under a 30 N backward push (as shipped, regularised; unregularised;
+  QPs only);
 - the peer: PlaCo's ``DynamicsSolver`` on the same robot and targets (``bench/peer_placo.py``;
   skipped with a note when placo is not installed: ``pip install placo``);
 - a naive cascade: ``qpsolvers.solve_qp`` per level in the full ``qdd`` space, with fresh

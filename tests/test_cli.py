@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -149,6 +150,7 @@ def test_demo_scripts_run(tmp_path, script, args):
 def test_live_demo_prints_the_url_and_stops_on_ctrl_c(scenario):
     """The main job: serves the viewer on 127.0.0.1, plays, keeps serving until SIGINT."""
     import signal
+    import threading
     import time
 
     proc = subprocess.Popen(
@@ -158,7 +160,13 @@ def test_live_demo_prints_the_url_and_stops_on_ctrl_c(scenario):
         text=True,
         cwd=ROOT,
         env=ENV,
+        start_new_session=True,  # (its meshcat server too is stopped below, whatever happens)
     )
+    # stderr is drained all along (warnings, the meshcat server's own lines): a full pipe
+    # would block the demo, not the test's doing
+    err_lines: list[str] = []
+    drain = threading.Thread(target=lambda: err_lines.extend(proc.stderr), daemon=True)
+    drain.start()
     try:
         lines = []
         deadline = time.time() + 120
@@ -168,12 +176,17 @@ def test_live_demo_prints_the_url_and_stops_on_ctrl_c(scenario):
             if "still serving" in line or (not line and proc.poll() is not None):
                 break
         text = "".join(lines)
-        err = "" if proc.poll() is None else proc.stderr.read()
-        assert "meshcat viewer: http://127.0.0.1:" in text, err
-        assert "still serving" in text, err
+        assert "meshcat viewer: http://127.0.0.1:" in text, "".join(err_lines)
+        assert "still serving" in text, "".join(err_lines)
         assert proc.poll() is None  # it keeps serving
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=30) == 0
+        try:
+            code = proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            code = None
+        assert code == 0, "".join(err_lines)[-4000:]
     finally:
         if proc.poll() is None:
             proc.kill()
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)  # the demo's meshcat server, if it was left

@@ -186,6 +186,9 @@ class Viewer:
     def close(self) -> None:
         """Stop the meshcat server this viewer started."""
         window = getattr(self.meshcat, "window", None)
+        socket = getattr(window, "zmq_socket", None)
+        if socket is not None and not socket.closed:
+            socket.close(linger=0)  # (nothing left queued to hold the process at its exit)
         proc = getattr(window, "server_proc", None)
         if proc is not None:
             proc.terminate()
