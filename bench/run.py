@@ -341,6 +341,7 @@ def bench_humanoid(ticks: int, warmup: int, solvers: list[str]) -> list[Row]:
         ]
         for name, kw in variants:
             c = fresh(4, name.split(",")[0], **kw)
+            c.compute(Qb[0], Vb[0])  # its targets latched where the run started, as the probe's
             ts = time_calls(
                 lambda i, c=c: c.compute(Qb[bind[i % bind.size]], Vb[bind[i % bind.size]]),
                 max(300, ticks // 5),
