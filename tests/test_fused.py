@@ -7,15 +7,13 @@ constraints' ``inequalities``, ``wbqp.laws`` and ``pin.log3`` / ``pin.getFrameJa
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import paper_stack, random_robot, random_spd, random_state
 from hypothesis import given
 from hypothesis import strategies as st
-from oracle import kkt_residuals, level_optima, lexicographic_optimum
+from oracle_check import Tally, check
 
 import wbqp
 from wbqp import _kernels, laws
@@ -359,107 +357,19 @@ def test_a_task_subclass_runs_on_the_general_path(arm):
     assert rel_err(c.compute(q, v), ref.compute(q, v)) > 1e-3
 
 
-@dataclass
-class OracleTally:
-    """What :func:`assert_oracle_optimum` compared, over one test's binding ticks."""
-
-    name: str
-    compared: int = 0  # binding ticks compared with the oracle
-    conclusive: int = 0  # level values the oracle pins down (bracket within the tolerance)
-    bracketed: int = 0  # level values only held inside the oracle's bracket
-    worst_value: float = 0.0
-    worst_kkt: float = 0.0
-    worst_row: float = -np.inf
-    paths: dict[str, int] = field(default_factory=dict)
-
-    def line(self) -> str:
-        return (
-            f"{self.name}: {self.compared} binding ticks compared; {self.conclusive} level "
-            f"values compared, {self.bracketed} bracketed only; worst value difference "
-            f"{self.worst_value:.2g}, worst KKT residual {self.worst_kkt:.2g}, worst row "
-            f"{self.worst_row:.2g} (relative); paths {self.paths}"
-        )
-
-
-def assert_oracle_optimum(
-    c: wbqp.CascadeQP,
-    tau: np.ndarray,
-    tally: OracleTally,
-    *,
-    value_rtol: float = 1e-6,
-    kkt_rtol: float = 1e-6,
-    feasible_tol: float = 1e-9,
-    active_tol: float = 1e-7,
-) -> None:
-    """The last (binding) tick of ``c`` against the independent oracle (``tests/oracle.py``:
-    the tick's raw rows, ``c.problem()``, solved by quadprog and checked by bounded least
-    squares; no wbqp code):
-
-    - every hard row holds at the answer to ``feasible_tol`` relative to ``1 + |bound|``, and
-      the returned torque meets its torque limits exactly;
-    - each level's value lies in the oracle's bracket of its optimum given the levels above
-      (``level_optima``: a relaxed optimum below, an attained, exactly feasible value above),
-      to ``value_rtol`` of the level's size: equal to the optimum where the bracket is
-      tighter than that (counted as compared), never below the relaxed optimum nor above an
-      attained value (two-sided);
-    - the first level's value equals the sequential oracle's optimum (``lexicographic_
-      optimum``), and that oracle solved the problem;
-    - every level's KKT conditions hold with multipliers of the right signs (``lambda >= 0``
-      on each row at a bound) to ``kkt_rtol`` of the level's size."""
-    last = c.last
-    h = c.problem()
-    x = last.x if last.x is not None else last.qdd
-    assert np.all(np.isfinite(x)) and np.all(np.isfinite(tau))
-    viol = h.violation(x)
-    worst_row = float(viol.max(initial=-np.inf))
-    assert worst_row <= feasible_tol, (worst_row, h.labels[int(np.argmax(viol))])
-    tally.worst_row = max(tally.worst_row, worst_row)
-    for con in c.constraints:
-        if isinstance(con, wbqp.TorqueLimits):
-            t = tau[con.dofs]
-            assert np.all(t <= con.tau_max) and np.all(t >= con.tau_min), "torque outside limits"
-    nlev = len(h.level_names)
-    levels = [h.level(k) for k in range(nlev)] + [(np.eye(h.nx), np.zeros(h.nx))]
-    got = [float(np.linalg.norm(Bk @ x - ck)) for Bk, ck in levels]
-    bracket = level_optima(h.B, h.c, h.breaks, h.C, h.lb, h.ub, x)
-    for k, ((Bk, ck), (lower, upper)) in enumerate(zip(levels, bracket, strict=True)):
-        scale = 1.0 + float(np.linalg.norm(ck)) + float(np.linalg.norm(Bk @ x))
-        name = h.level_names[k] if k < nlev else "minimum norm"
-        tol = value_rtol * scale
-        assert lower - tol <= got[k] <= upper + tol, (name, got[k], lower, upper)
-        if upper - lower <= tol:
-            tally.conclusive += 1
-            tally.worst_value = max(tally.worst_value, abs(got[k] - 0.5 * (lower + upper)) / scale)
-        else:
-            tally.bracketed += 1
-    seq = lexicographic_optimum(h.B, h.c, h.breaks, h.C, h.lb, h.ub)
-    assert seq.ok, seq.message
-    c1 = levels[0][1]
-    assert abs(got[0] - seq.values[0]) <= value_rtol * (1.0 + float(np.linalg.norm(c1))), (
-        got[0],
-        seq.values[0],
-    )
-    kkt = kkt_residuals(h.B, h.c, h.breaks, h.C, h.lb, h.ub, x, active_tol=active_tol)
-    tally.worst_kkt = max(tally.worst_kkt, max(kkt))
-    assert max(kkt) <= kkt_rtol, kkt
-    path = last.levels[0].backend_status.split(" (")[0]
-    tally.paths[path] = tally.paths.get(path, 0) + 1
-    tally.compared += 1
-
-
 @pytest.mark.parametrize("active_set", [True, False], ids=["active-set", "qp"])
 def test_constrained_levels_are_lexicographically_optimal(arm, active_set):
     """With limits active, no level's residual can be lowered without raising a level above,
     nor is any lower than the optimum: the fused tick's answer (its compiled or exact active
     set, or with ``active_set=False`` the QPs on its rows) against the independent oracle
-    (:func:`assert_oracle_optimum`), over 40 seeded states per torque margin.
+    (``tests/oracle_check.py``), over 40 seeded states per torque margin.
 
     The QPs meet the rows to their documented tolerance (1e-6 relative; the torque itself
     exactly): their rows are checked to that, rows within 1e-5 count as held in their KKT
     check, and their values are compared to 1e-5.  (A regression test: the vertex shortcut
     once certified a point whose cone was closed by a row with no reach into the level's
     space, 1e-4 above the optimum at level 3.)"""
-    tally = OracleTally(f"arm, fused rows [{'active set' if active_set else 'QPs, daqp'}]")
+    tally = Tally(f"arm, fused rows [{'active set' if active_set else 'QPs, daqp'}]")
     tol = {} if active_set else {"value_rtol": 1e-5, "feasible_tol": 1e-6, "active_tol": 1e-5}
     rng = np.random.default_rng(2024)
     raised = free = 0
@@ -482,14 +392,14 @@ def test_constrained_levels_are_lexicographically_optimal(arm, active_set):
             status = c.last.levels[0].backend_status
             # the QPs ran only where they were asked to
             assert (status.startswith(("compiled active set", "exact active set"))) == active_set
-            assert_oracle_optimum(c, tau, tally, **tol)
+            check(c, tally, tau, **tol)
     print(f"\n{tally.line()}; {free} free, {raised} raised")
     assert tally.compared >= 90, tally.line()  # (108 of 120 when written)
     if active_set:  # both active sets answered some of them
         assert tally.paths.get("compiled active set, certified", 0) >= 20, tally.paths
         assert tally.paths.get("exact active set", 0) >= 20, tally.paths
     # the oracle pins most level values down (the rest are held inside its bracket)
-    assert tally.conclusive >= 0.75 * (tally.conclusive + tally.bracketed), tally.line()
+    assert tally.conclusive >= 0.75 * (tally.conclusive + tally.inconclusive), tally.line()
 
 
 def test_the_kernel_cache_check_looks_where_numba_writes(tmp_path, monkeypatch):

@@ -527,15 +527,15 @@ def test_active_set_answers_are_lexicographically_optimal():
     1e-9, each level's value lies in the oracle's bracket of its optimum given the levels
     above (equal to it where the bracket is tight), the first level's equals the sequential
     oracle's, and every level's KKT conditions hold with multipliers of the right signs
-    (``test_fused.assert_oracle_optimum``; ``tests/oracle.py``, quadprog and bounded least
+    (``tests/oracle_check.py``; ``tests/oracle.py``, quadprog and bounded least
     squares, no wbqp code).  30 seeded states under torque limits that bind at q0."""
-    from test_fused import OracleTally, assert_oracle_optimum
+    from oracle_check import Tally, check
 
     robot = humanoid()
     tau_max = tight_torque_limits(robot)
     c = build("plain", robot, 0, tau_max=tau_max)
     rng = np.random.default_rng(3)
-    tally = OracleTally("humanoid, plain stack, tight torque limits")
+    tally = Tally("humanoid, plain stack, tight torque limits")
     free = 0
     for _ in range(30):
         q, v = near_q0(robot, rng, dq=0.01, dv=0.05)
@@ -545,13 +545,13 @@ def test_active_set_answers_are_lexicographically_optimal():
             continue
         assert c.last.levels[0].backend_status.startswith(("active set", "exact active set"))
         assert c.last.uncertified == []
-        assert_oracle_optimum(c, tau, tally)
+        check(c, tally, tau)
     print(f"\n{tally.line()}; {free} free")
     assert tally.compared >= 20, tally.line()  # (26 of 30 when written)
     # both active sets were checked: the whole body's (6 when written) and the exact one (20)
     assert tally.paths.get("active set, certified", 0) >= 3, tally.paths
     assert tally.paths.get("exact active set", 0) >= 10, tally.paths
-    assert tally.conclusive >= 0.8 * (tally.conclusive + tally.bracketed), tally.line()
+    assert tally.conclusive >= 0.8 * (tally.conclusive + tally.inconclusive), tally.line()
 
 
 @pytest.mark.parametrize(
