@@ -403,7 +403,7 @@ def test_constrained_levels_are_lexicographically_optimal(arm, active_set):
 
 
 def test_the_kernel_cache_check_looks_where_numba_writes(tmp_path, monkeypatch):
-    from wbqp import _tick
+    from wbqp import warmup as _tick
 
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     assert not _tick.kernels_cached()  # an empty cache: the CLI prints its notice

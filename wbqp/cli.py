@@ -469,7 +469,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _prepare_kernels() -> None:
     """Compile the tick kernels before anything runs in real time (once per install)."""
-    from ._tick import kernels_cached, warm_up
+    from .warmup import kernels_cached, warm_up
 
     if not kernels_cached():
         print(
