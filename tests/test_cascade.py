@@ -682,3 +682,34 @@ def test_screened_rows_give_the_all_rows_answer(arm, solver):
         assert rel_err(c.last.qdd, qdd_all) < 1e-6, seed
         checked += 1
     assert checked >= 3
+
+
+def test_the_report_names_the_path_each_tick_took(arm):
+    """``last.path``: the compiled kernel, the numpy path, the compiled or exact active set,
+    the QPs, the whole body's kernel, each where it answers (see ``CascadeReport``)."""
+    from wbqp.cascade import PATHS
+
+    v = np.zeros(arm.nv)
+    g = np.abs(pin.computeGeneralizedGravity(arm.model, arm.model.createData(), arm.q0))
+    j = int(np.argmax(g))
+    tau_max = np.full(arm.nv, 1e3)
+    tau_max[j] = 0.9 * g[j]  # gravity alone exceeds it: the row binds at rest
+    binding = [wbqp.TorqueLimits(arm, tau_max=tau_max)]
+
+    def path(**kw):
+        c = wbqp.CascadeQP(arm, paper_stack(), **kw)
+        c.compute(arm.q0, v)
+        assert c.last.path in PATHS
+        return c.last.path
+
+    assert path() == "compiled kernel"
+    assert path(constraints=[wbqp.TorqueLimits(arm)]) == "compiled kernel"
+    assert path(compiled=False) == "numpy"
+    assert path(constraints=binding) in ("compiled active set", "exact active set")
+    assert path(constraints=binding, compiled=False) == "exact active set"
+    assert path(constraints=binding, active_set=False) == "qp"
+    assert path(constraints=binding, regularization=0.1) == "regularised active set"
+    body = wbqp.robots.load("humanoid")
+    sc = wbqp.scenarios.humanoid(duration=0.0, robot=body)
+    sc.controller.compute(body.q0, np.zeros(body.nv))
+    assert sc.controller.last.path == "whole-body kernel"

@@ -350,6 +350,8 @@ def test_a_task_subclass_runs_on_the_general_path(arm):
     t1 = Softer("por1", K=45, B=25)
     c = wbqp.CascadeQP(arm, wbqp.Stack(t1))
     assert c._fused is None
+    c.compute(arm.q0, np.zeros(arm.nv))
+    assert c.last.path == "numpy"  # (and the report says so)
     c.compute(arm.q0 + 0.1, np.ones(arm.nv))
     ref = wbqp.CascadeQP(arm, wbqp.Stack(wbqp.CartesianImpedance("por1", K=45, B=25)))
     ref.compute(arm.q0 + 0.1, np.ones(arm.nv))  # latch the same target

@@ -149,6 +149,7 @@ def test_relax_lets_torque_rows_give_way_only_when_the_joint_rows_cannot(arm, co
     assert torque_rows_alone_feasible(c)
     relaxed = c.last.relaxed
     assert relaxed and "InfeasibleError" in c.last.error
+    assert c.last.path == "relaxed"
     assert all(k.startswith("JointAccelerationLimits[") for k in relaxed), relaxed
     assert np.all(tau <= above.tau_max) and np.all(tau >= above.tau_min)  # held, exactly
     qdd = c.last.qdd
@@ -194,6 +195,7 @@ def test_hold_returns_the_last_valid_torque_for_n_ticks_then_raises(arm):
     for k in (1, 2, 3):
         tau = c.compute(q, v)
         assert np.array_equal(tau, tau0) and c.last.held == k and "Infeasible" in c.last.error
+        assert c.last.path == "held"
     with pytest.raises(wbqp.InfeasibleError):
         c.compute(q, v)
 

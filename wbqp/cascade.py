@@ -81,6 +81,19 @@ from .tasks.wholebody import ContactForces
 NEAR_SINGULAR = 1e-3
 _ACTIVE_TOL = 1e-7
 _VIOLATION_TOL = 1e-6
+#: The values of ``CascadeReport.path``.
+PATHS = (
+    "compiled kernel",
+    "whole-body kernel",
+    "numpy",
+    "compiled active set",
+    "whole-body active set",
+    "exact active set",
+    "regularised active set",
+    "qp",
+    "held",
+    "relaxed",
+)
 #: How far (relative to ``1 + ||qdd||``) the end of the cascade may be moved onto the hard
 #: rows when the levels' backends left it just outside them.
 _RESTORE_RTOL = 1e-4
@@ -185,6 +198,15 @@ class CascadeReport:
             met them as computed.  The returned torque always
             satisfies ``tau_min <= tau <= tau_max`` exactly, unless ``relaxed`` names a torque
             row.
+        path: which path computed the tick (one of ``PATHS``): ``"compiled kernel"`` (the arm's
+            fused tick, no row binding), ``"whole-body kernel"`` (the fused tick of a floating
+            base or contacts, no row binding), ``"numpy"`` (the general path, for stacks or
+            constraints without a kernel, ``compiled=False`` or measured loads on a floating
+            base; no row binding), ``"compiled active set"`` (a binding tick certified in
+            the fused kernel), ``"whole-body active set"`` (a binding tick certified from the
+            last tick's rows over ``(qdd, f)``), ``"exact active set"`` and ``"regularised
+            active set"`` (``wbqp.active_set``), ``"qp"`` (the QP backends), ``"held"`` and
+            ``"relaxed"`` (the ``on_infeasible`` policies).
     """
 
     levels: list[LevelReport]
@@ -199,6 +221,7 @@ class CascadeReport:
     forces: dict[str, np.ndarray] = field(default_factory=dict)
     x: np.ndarray | None = None
     clipped: float = 0.0
+    path: str = ""
 
     @property
     def degraded(self) -> bool:
@@ -428,6 +451,7 @@ class CascadeQP(Controller):
         self._last: CascadeReport | None = None
         self._sigma_pending: tuple[np.ndarray, np.ndarray, list[LevelReport]] | None = None
         self._last_fused = False
+        self._path = "numpy"  # (CascadeReport.path of the last tick)
         self._fused = (
             FusedTick(robot, stack, constraints, self.state)
             if compiled and not self._contact_level and supported(stack, constraints, robot)
@@ -519,6 +543,8 @@ class CascadeQP(Controller):
         if self._clip_tau is not None and self._last is not None:
             self._last.tau, self._last.clipped = self._clip_tau, self._clipped
             self._clip_tau = None
+        if self._last is not None and not self._last.path:
+            self._last.path = self._path
         return self._last
 
     def problem(self) -> Hierarchy:
@@ -645,6 +671,7 @@ class CascadeQP(Controller):
         report = CascadeReport([], np.full(nv, np.nan), self._last_valid.copy(), [], np.nan)
         report.held, report.error = self._held, f"{type(exc).__name__}: {exc}"
         self._last, self._last_fused = report, False
+        self._path = "held"
         return self._last_valid.copy()
 
     def _relax(self, exc: Exception) -> np.ndarray:
@@ -693,6 +720,7 @@ class CascadeQP(Controller):
         report.relaxed = {labels[i]: float(room[i]) for i in np.flatnonzero(gives)}
         report.error = f"{type(exc).__name__}: {exc}"
         self._last, self._last_fused = report, False
+        self._path = "relaxed"
         self._held = 0
         return tau
 
@@ -733,6 +761,7 @@ class CascadeQP(Controller):
         self._deadline = None if limit is None else time.perf_counter() + limit
         self._last, self._last_fused, self._last_active = None, False, False
         self._last_wb = False
+        self._path = "numpy"
         fused, wb = self._fused, self._wb
         if wb is not None and not wrenches:
             # the whole body's fused tick; when a row binds, the QPs below take its rows
@@ -748,6 +777,7 @@ class CascadeQP(Controller):
             held = wb.wout[2] <= _CONTACT_TOL * wb.wout[3]
             if held and wb.wout[0] > _ACTIVE_TOL:
                 self._last_wb = True
+                self._path = "whole-body kernel"
                 self._normal[:] = wb.normal  # (the ramps' last normal forces)
                 return wb.tau.copy()
             B, c, breaks = self._B, self._c, self._breaks
@@ -770,6 +800,7 @@ class CascadeQP(Controller):
             # feasible set), and no QP is needed; otherwise the levels are solved as QPs.
             if fused.out[0] > _ACTIVE_TOL:
                 self._last_fused = True
+                self._path = "compiled kernel"
                 return fused.tau.copy()
             # Some row binds: first the compiled active-set answer (warm-started with the last
             # tick's rows), used only when every level's optimality conditions certify it.
@@ -782,6 +813,7 @@ class CascadeQP(Controller):
             ):
                 self._last_fused = True
                 self._last_active = True
+                self._path = "compiled active set"
                 return fused.tau.copy()
             B, c, breaks = fused.Bw, fused.cw, fused.breaks
             self._rows = (B, c, breaks, tau_ext)
@@ -797,6 +829,8 @@ class CascadeQP(Controller):
         if C.shape[0]:
             slack = -_violation(C @ qdd, lb, ub)
             if np.all(slack > _ACTIVE_TOL):  # no row active: nothing can bind
+                if fused is not None:
+                    self._path = "compiled kernel" if wb is None else "whole-body kernel"
                 for rep in reports:
                     rep.backend_status = "unconstrained optimum meets every constraint"
                 viol = -slack
@@ -809,8 +843,16 @@ class CascadeQP(Controller):
                     and self.regularization is None
                 ):
                     found = self._wb_active_set(B, c, breaks, C, lb, ub, qdd, reports)
+                    if found is not None:
+                        self._path = "whole-body active set"
                 if found is None and self.active_set:
                     found = self._exact_active_set(B, c, breaks, C, lb, ub, qdd, labels)
+                    if found is not None:
+                        self._path = (
+                            "exact active set"
+                            if self.regularization is None
+                            else "regularised active set"
+                        )
                 if found is not None:
                     qdd, reports = found
                     viol = _violation(C @ qdd, lb, ub)
@@ -818,6 +860,7 @@ class CascadeQP(Controller):
                     for rep in reports:  # (every level's answer is the final one)
                         rep.active = list(rows_at)
                 else:
+                    self._path = "qp"
                     qdd, reports, viol = self._screened(B, c, breaks, C, lb, ub, labels, slack)
                     if self._wb is not None:  # the next tick's active set starts here
                         Cq = C @ qdd
