@@ -161,6 +161,9 @@ def test_live_demo_prints_the_url_and_stops_on_ctrl_c(scenario):
         cwd=ROOT,
         env=ENV,
         start_new_session=True,  # (its meshcat server too is stopped below, whatever happens)
+        # a shell without job control starts background jobs with SIGINT ignored, and Python
+        # then installs no KeyboardInterrupt handler: give the demo the default disposition
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     # stderr is drained all along (warnings, the meshcat server's own lines): a full pipe
     # would block the demo, not the test's doing

@@ -10,6 +10,9 @@ import wbqp
 from wbqp.model_state import ModelState
 from wbqp.scenarios import TARGET2, regrasp, tight_torque_limits
 
+#: (the scenario's 10 s runs, one per law: CI runs them, the edit loop leaves them out)
+pytestmark = pytest.mark.slow
+
 DURATION = 10.0  # s: the arm comes to rest at the paper's gains
 
 

@@ -5,9 +5,12 @@ from __future__ import annotations
 import tracemalloc
 
 import numpy as np
+import pytest
 
 import wbqp
 from wbqp.sim import Simulator
+
+pytestmark = pytest.mark.slow  # (100,000 ticks: CI runs it, the edit loop leaves it out)
 
 
 def test_regrasp_for_100k_ticks_stays_finite_bounded_and_on_task():

@@ -860,6 +860,7 @@ def test_contact_ramps_start_where_they_are_and_move_once_per_tick_in_a_switch()
     assert not ca[1].active
 
 
+@pytest.mark.slow
 def test_the_humanoid_stays_balanced_for_the_demo_s_whole_run():
     """``wbqp demo humanoid`` runs 10 s.  With the soles' contact velocity gain at 0 the
     stance drifted on the compliant ground into an oscillation that grew until, 4.3 s in,
