@@ -133,6 +133,7 @@ def test_bad_arguments_fail_with_a_message():
         ("compare_laws.py", ["--headless", "--steps", "200", "--laws", "platt,cascade"]),
         ("torque_limits.py", ["--headless", "--steps", "200"]),
         ("quickstart.py", ["--steps", "1"]),
+        ("relative_position.py", ["--duration", "0.2"]),
     ],
 )
 def test_demo_scripts_run(tmp_path, script, args):

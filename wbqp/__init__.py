@@ -31,6 +31,7 @@ from .errors import (
     WBQPError,
     WBQPWarning,
 )
+from .model_state import FrameQuantities, ModelState
 from .problem import Hierarchy
 from .robot import Robot
 from .solvers import available_solvers
@@ -54,6 +55,7 @@ __all__ = [
     "Constraint",
     "ContactForces",
     "Controller",
+    "FrameQuantities",
     "Hierarchy",
     "Inequalities",
     "InfeasibleError",
@@ -67,6 +69,7 @@ __all__ = [
     "Level",
     "LevelReport",
     "ModelError",
+    "ModelState",
     "PointContact",
     "RigidContact",
     "Robot",

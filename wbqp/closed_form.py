@@ -14,15 +14,22 @@ from .controllers import Controller, Wrenches
 from .errors import InvalidStackError
 from .robot import Robot
 from .stack import LevelRows, Stack
-from .tasks.cartesian import CartesianImpedance
+from .tasks.base import Task
 from .tasks.joint import JointImpedance
+from .tasks.wholebody import ContactForces
 
 Law = Literal["platt", "platt_zero_force", "sentis_khatib", "single_priority"]
 LAWS: tuple[str, ...] = ("platt", "platt_zero_force", "sentis_khatib", "single_priority")
 
 
 class ClosedForm(Controller):
-    """A closed-form law on a stack of two Cartesian levels and an optional posture level.
+    """A closed-form law on a stack of two operational-space levels and an optional posture
+    level.
+
+    The laws are written on the tasks' rows (``J``, ``a``, ``W``; ``f_star`` and the drift
+    for the passive laws), so levels 1 and 2 take any :class:`wbqp.Task` whose rows are an
+    impedance: the shipped ``CartesianImpedance``, ``CenterOfMass`` or a user's subclass of
+    ``Task`` (which runs on the numpy path).
 
     Laws (``tau_a = u + eta`` in every case):
 
@@ -38,8 +45,9 @@ class ClosedForm(Controller):
 
     Args:
         robot: the robot.
-        stack: level 1 and level 2 hold Cartesian tasks (several per level are stacked);
-            an optional level 3 holds one :class:`JointImpedance`.
+        stack: level 1 and level 2 hold operational-space tasks (several per level are
+            stacked; not a ``JointImpedance`` or ``ContactForces``); an optional level 3 holds
+            one :class:`JointImpedance`.
         law: one of :data:`LAWS`.
         rank_rtol: relative rank threshold of the pseudo-inverses.
         damping: ``(eps, lam)``: damped least-squares inverses for singular values below
@@ -83,12 +91,15 @@ class ClosedForm(Controller):
             )
         for i in (0, 1):
             for t in stack[i].tasks:
-                if not isinstance(t, CartesianImpedance):
+                if isinstance(t, JointImpedance | ContactForces) or not isinstance(t, Task):
                     raise InvalidStackError(
-                        f"ClosedForm: level {i + 1} must hold CartesianImpedance tasks; "
-                        f"{t.name!r} is a {type(t).__name__}"
+                        f"ClosedForm: level {i + 1} must hold operational-space tasks (a "
+                        "CartesianImpedance, or any wbqp.Task whose rows are an impedance: "
+                        f"its own subclass included); {t.name!r} is a {type(t).__name__}"
                     )
-                if law in ("platt_zero_force", "single_priority") and not t.passive:
+                if law in ("platt_zero_force", "single_priority") and not getattr(
+                    t, "passive", True
+                ):
                     raise InvalidStackError(
                         f"law {law!r} realises passive inertias only; task {t.name!r} has a "
                         "desired inertia (use law='platt' or inertia='passive')"
@@ -136,6 +147,14 @@ class ClosedForm(Controller):
         w6, tau_ext = self._begin(q, v, wrenches if self.uses_force_feedback else None)
         rows = self.level_rows(w6)
         l1, l2 = rows[0], rows[1]
+        if self.law in ("platt_zero_force", "single_priority"):
+            for i, level in enumerate((l1, l2)):
+                for task, r in zip(self.stack[i].tasks, level.tasks, strict=True):
+                    if not r.passive:
+                        raise InvalidStackError(
+                            f"law {self.law!r} realises passive inertias only; the rows of "
+                            f"task {task.name!r} have a desired inertia (passive=False)"
+                        )
         beta = rows[2].a if len(rows) == 3 else None
         M, eta = self.state.M, self.state.eta
         W1 = None if np.array_equal(l1.W, np.eye(l1.W.shape[0])) else l1.W
