@@ -25,7 +25,7 @@ from .tasks.base import Task
 _TRAIL_COLORS = (0x1F77B4, 0xFF7F0E, 0x2CA02C, 0xD62728)
 
 
-def _meshcat():
+def _meshcat() -> tuple[Any, Any, Any]:
     try:
         import meshcat
         import meshcat.geometry as g
