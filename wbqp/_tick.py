@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from . import _kernels as K
+from . import _kernels as kernels
 from .constraints.base import Constraint
 from .constraints.joint_limits import (
     JointAccelerationLimits,
@@ -142,17 +142,17 @@ class FusedTick:
                 torque = c
             elif isinstance(c, JointVelocityLimits):
                 self.box += [
-                    (K.BOX_VELOCITY, int(d), 0, c.v_max[i], c.max_deceleration[i], 0.0, c.dt)
+                    (kernels.BOX_VELOCITY, int(d), 0, c.v_max[i], c.max_deceleration[i], 0.0, c.dt)
                     for i, d in enumerate(c.dofs)
                 ]
             elif isinstance(c, JointPositionLimits):
                 self.box += [
-                    (K.BOX_POSITION, int(iv), int(iq), lo, hi, A, c.dt)
+                    (kernels.BOX_POSITION, int(iv), int(iq), lo, hi, A, c.dt)
                     for iv, iq, lo, hi, A in zip(c._iv, c._iq, c.q_min, c.q_max, c._A, strict=True)
                 ]
             elif isinstance(c, JointAccelerationLimits):
                 self.box += [
-                    (K.BOX_ACCELERATION, i, 0, c.a_max[i], 0.0, 0.0, 1.0) for i in range(nv)
+                    (kernels.BOX_ACCELERATION, i, 0, c.a_max[i], 0.0, 0.0, 1.0) for i in range(nv)
                 ]
         nb = len(self.box)
         self.position_limits = [c for c in constraints if isinstance(c, JointPositionLimits)]
@@ -167,72 +167,72 @@ class FusedTick:
             if not isinstance(c, TorqueLimits):
                 self.labels += list(c._labels)  # type: ignore[attr-defined]
         shapes: dict[int, tuple[int, ...]] = {
-            K.F_M: (nv, nv),
-            K.F_LM: (nv, nv),
-            K.F_ETA: (nv,),
-            K.F_JF: (nf, 6, nv),
-            K.F_FH: (nf, 4, 4),
-            K.F_FD: (nf, 6),
-            K.F_FMASK: (nf, nv),
-            K.F_K: (nt, mm, mm),
-            K.F_B: (nt, mm, mm),
-            K.F_OI: (nt, mm, mm),
-            K.F_FW: (nt, mm, mm),
-            K.F_TP: (nt, 3),
-            K.F_TR: (nt, 3, 3),
-            K.F_QREF: (nt, nq),
-            K.F_J: (mt, nv),
-            K.F_A: (mt,),
-            K.F_BW: (mt, nv),
-            K.F_CW: (mt,),
-            K.F_ERR: (mt,),
-            K.F_FORCE: (mt,),
-            K.F_TEXT: (nv,),
-            K.F_X: (nv,),
-            K.F_P: (nv, nv),
-            K.F_AW: (ml, nv),
-            K.F_WT: (nv, ml),
-            K.F_V: (ml, ml),
-            K.F_S: (ml,),
-            K.F_SM: (mm, mm),
-            K.F_XM: (nv, mm),
-            K.F_T1: (max(mm, nv),),
-            K.F_T2: (max(mm, nv),),
-            K.F_T3: (max(mm, nv),),
-            K.F_RES: (nlev + 1,),
-            K.F_TMIN: (nv,),
-            K.F_TMAX: (nv,),
-            K.F_BOXF: (nb, 4),
-            K.F_TAU: (nv,),
-            K.F_OUT: (4,),
-            K.F_P1: (nv, ml),
-            K.F_P2: (nv, ml),
-            K.F_N1: (nv, nv),
-            K.F_N2: (nv, nv),
-            K.F_AN: (ml, nv),
-            K.F_T4: (nv,),
-            K.F_T5: (nv,),
-            K.F_RF: (mm, mm),
-            K.F_SMALL: (12,),
-            K.F_LB: (nr,),
-            K.F_UB: (nr,),
-            K.F_CXA: (nr,),
-            K.F_PS: (nlev + 1, nv, nv),
-            K.F_AUGB: (nv + mt, nv),
-            K.F_AUGC: (nv + mt,),
-            K.F_G: (nv,),
-            K.F_QG: (nv,),
-            K.F_QC: (nv, nv),
-            K.F_W2: (nv, nv),
-            K.F_V2: (nv, nv),
-            K.F_S2: (nv,),
-            K.F_WS: (nv,),
-            K.F_AWA: (ma, nv),
-            K.F_WTA: (nv, ma),
-            K.F_VA: (ma, ma),
-            K.F_SA: (ma,),
+            kernels.F_M: (nv, nv),
+            kernels.F_LM: (nv, nv),
+            kernels.F_ETA: (nv,),
+            kernels.F_JF: (nf, 6, nv),
+            kernels.F_FH: (nf, 4, 4),
+            kernels.F_FD: (nf, 6),
+            kernels.F_FMASK: (nf, nv),
+            kernels.F_K: (nt, mm, mm),
+            kernels.F_B: (nt, mm, mm),
+            kernels.F_OI: (nt, mm, mm),
+            kernels.F_FW: (nt, mm, mm),
+            kernels.F_TP: (nt, 3),
+            kernels.F_TR: (nt, 3, 3),
+            kernels.F_QREF: (nt, nq),
+            kernels.F_J: (mt, nv),
+            kernels.F_A: (mt,),
+            kernels.F_BW: (mt, nv),
+            kernels.F_CW: (mt,),
+            kernels.F_ERR: (mt,),
+            kernels.F_FORCE: (mt,),
+            kernels.F_TEXT: (nv,),
+            kernels.F_X: (nv,),
+            kernels.F_P: (nv, nv),
+            kernels.F_AW: (ml, nv),
+            kernels.F_WT: (nv, ml),
+            kernels.F_V: (ml, ml),
+            kernels.F_S: (ml,),
+            kernels.F_SM: (mm, mm),
+            kernels.F_XM: (nv, mm),
+            kernels.F_T1: (max(mm, nv),),
+            kernels.F_T2: (max(mm, nv),),
+            kernels.F_T3: (max(mm, nv),),
+            kernels.F_RES: (nlev + 1,),
+            kernels.F_TMIN: (nv,),
+            kernels.F_TMAX: (nv,),
+            kernels.F_BOXF: (nb, 4),
+            kernels.F_TAU: (nv,),
+            kernels.F_OUT: (4,),
+            kernels.F_P1: (nv, ml),
+            kernels.F_P2: (nv, ml),
+            kernels.F_N1: (nv, nv),
+            kernels.F_N2: (nv, nv),
+            kernels.F_AN: (ml, nv),
+            kernels.F_T4: (nv,),
+            kernels.F_T5: (nv,),
+            kernels.F_RF: (mm, mm),
+            kernels.F_SMALL: (12,),
+            kernels.F_LB: (nr,),
+            kernels.F_UB: (nr,),
+            kernels.F_CXA: (nr,),
+            kernels.F_PS: (nlev + 1, nv, nv),
+            kernels.F_AUGB: (nv + mt, nv),
+            kernels.F_AUGC: (nv + mt,),
+            kernels.F_G: (nv,),
+            kernels.F_QG: (nv,),
+            kernels.F_QC: (nv, nv),
+            kernels.F_W2: (nv, nv),
+            kernels.F_V2: (nv, nv),
+            kernels.F_S2: (nv,),
+            kernels.F_WS: (nv,),
+            kernels.F_AWA: (ma, nv),
+            kernels.F_WTA: (nv, ma),
+            kernels.F_VA: (ma, ma),
+            kernels.F_SA: (ma,),
         }
-        sizes = [int(np.prod(shapes[k])) for k in range(K.N_FLOAT_FIELDS)]
+        sizes = [int(np.prod(shapes[k])) for k in range(kernels.N_FLOAT_FIELDS)]
         self.lay = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
         self.fb = np.zeros(int(sum(sizes)) + 1)
 
@@ -243,59 +243,72 @@ class FusedTick:
         self.view = view
         # integer workspace: header, then the task table, breaks, rank, freedom, identity, box
         int_parts = {
-            K.I_TASKS: nt * K.TASK_COLS,
-            K.I_BREAKS: nlev + 1,
-            K.I_RANK: nlev,
-            K.I_FREEDOM: nlev,
-            K.I_IDENT: nlev,
-            K.I_BOXI: nb * 3,
-            K.I_ACT: nv,
-            K.I_SIDE: nv,
-            K.I_ABRK: nlev + 2,
-            K.I_ARANK: nlev + 1,
-            K.I_AFREE: nlev + 1,
-            K.I_AIDENT: nlev + 1,
+            kernels.I_TASKS: nt * kernels.TASK_COLS,
+            kernels.I_BREAKS: nlev + 1,
+            kernels.I_RANK: nlev,
+            kernels.I_FREEDOM: nlev,
+            kernels.I_IDENT: nlev,
+            kernels.I_BOXI: nb * 3,
+            kernels.I_ACT: nv,
+            kernels.I_SIDE: nv,
+            kernels.I_ABRK: nlev + 2,
+            kernels.I_ARANK: nlev + 1,
+            kernels.I_AFREE: nlev + 1,
+            kernels.I_AIDENT: nlev + 1,
         }
-        total = K.N_INT_HEADER + sum(int_parts.values())
+        total = kernels.N_INT_HEADER + sum(int_parts.values())
         self.ib = np.zeros(total + 1, dtype=np.int64)
-        o = K.N_INT_HEADER
+        o = kernels.N_INT_HEADER
         for k, n in int_parts.items():
             self.ib[k] = o
             o += n
         ib = self.ib
-        ib[K.I_NV], ib[K.I_NQ], ib[K.I_NF], ib[K.I_NT] = nv, nq, nf, nt
-        ib[K.I_MM], ib[K.I_NLEV], ib[K.I_MT], ib[K.I_ML] = mm, nlev, mt, ml
-        ib[K.I_TORQUE], ib[K.I_NB], ib[K.I_QVEC] = torque is not None, nb, nq == nv
-        ib[K.I_NFK] = len(self.frame_ids)
+        ib[kernels.I_NV], ib[kernels.I_NQ], ib[kernels.I_NF], ib[kernels.I_NT] = nv, nq, nf, nt
+        ib[kernels.I_MM], ib[kernels.I_NLEV], ib[kernels.I_MT], ib[kernels.I_ML] = mm, nlev, mt, ml
+        ib[kernels.I_TORQUE], ib[kernels.I_NB], ib[kernels.I_QVEC] = (
+            torque is not None,
+            nb,
+            nq == nv,
+        )
+        ib[kernels.I_NFK] = len(self.frame_ids)
 
         def iview(k: int, shape: tuple[int, ...]) -> np.ndarray:
             o = int(ib[k])
             return ib[o : o + int(np.prod(shape))].reshape(shape)
 
-        self.table = iview(K.I_TASKS, (nt, K.TASK_COLS))
-        self.breaks = iview(K.I_BREAKS, (nlev + 1,))
-        self.rank = iview(K.I_RANK, (nlev,))
-        self.freedom = iview(K.I_FREEDOM, (nlev,))
-        self.act = iview(K.I_ACT, (nv,))
-        self.side = iview(K.I_SIDE, (nv,))
-        ident = iview(K.I_IDENT, (nlev,))
+        self.table = iview(kernels.I_TASKS, (nt, kernels.TASK_COLS))
+        self.breaks = iview(kernels.I_BREAKS, (nlev + 1,))
+        self.rank = iview(kernels.I_RANK, (nlev,))
+        self.freedom = iview(kernels.I_FREEDOM, (nlev,))
+        self.act = iview(kernels.I_ACT, (nv,))
+        self.side = iview(kernels.I_SIDE, (nv,))
+        ident = iview(kernels.I_IDENT, (nlev,))
         self.breaks[:] = np.concatenate([[0], np.cumsum(level_dims)])
         # named views
-        self.M, self.eta = view(K.F_M), view(K.F_ETA)
-        self.J, self.a, self.Bw, self.cw = view(K.F_J), view(K.F_A), view(K.F_BW), view(K.F_CW)
-        self.err, self.force, self.tau_ext = view(K.F_ERR), view(K.F_FORCE), view(K.F_TEXT)
-        self.qdd, self.tau, self.out, self.res = (
-            view(K.F_X),
-            view(K.F_TAU),
-            view(K.F_OUT),
-            view(K.F_RES),
+        self.M, self.eta = view(kernels.F_M), view(kernels.F_ETA)
+        self.J, self.a, self.Bw, self.cw = (
+            view(kernels.F_J),
+            view(kernels.F_A),
+            view(kernels.F_BW),
+            view(kernels.F_CW),
         )
-        self.fH, self.fD = view(K.F_FH), view(K.F_FD)
+        self.err, self.force, self.tau_ext = (
+            view(kernels.F_ERR),
+            view(kernels.F_FORCE),
+            view(kernels.F_TEXT),
+        )
+        self.qdd, self.tau, self.out, self.res = (
+            view(kernels.F_X),
+            view(kernels.F_TAU),
+            view(kernels.F_OUT),
+            view(kernels.F_RES),
+        )
+        self.fH, self.fD = view(kernels.F_FH), view(kernels.F_FD)
         if self.com_slot >= 0:
             self.fH[self.com_slot] = np.eye(4)  # (a point: its rotation stays the identity)
-        self.Jf = view(K.F_JF)
+        self.Jf = view(kernels.F_JF)
         # frame supports: joint columns that move each frame
-        fmask = view(K.F_FMASK)
+        fmask = view(kernels.F_FMASK)
         for s, fid in enumerate(self.frame_ids):
             parent = model.frames[fid].parentJoint
             for j in model.supports[parent]:
@@ -305,12 +318,12 @@ class FusedTick:
                 fmask[s, jm.idx_v : jm.idx_v + jm.nv] = 1.0
         # constraints
         if torque is not None:
-            tmin, tmax = view(K.F_TMIN), view(K.F_TMAX)
+            tmin, tmax = view(kernels.F_TMIN), view(kernels.F_TMAX)
             tmin[:], tmax[:] = -np.inf, np.inf
             tmin[torque.dofs], tmax[torque.dofs] = torque.tau_min, torque.tau_max
         if nb:
-            bi = iview(K.I_BOXI, (nb, 3))
-            bf = view(K.F_BOXF)
+            bi = iview(kernels.I_BOXI, (nb, 3))
+            bf = view(kernels.F_BOXF)
             for r, (kind, iv, iq, p0, p1, p2, dt) in enumerate(self.box):
                 bi[r] = (kind, iv, iq)
                 bf[r] = (p0, p1, p2, dt)
@@ -320,16 +333,16 @@ class FusedTick:
         self._row0: list[int] = []
         for t, task in enumerate(self.tasks):
             tab = self.table[t]
-            tab[K.T_ROW0], tab[K.T_DIM] = row, task.dim
+            tab[kernels.T_ROW0], tab[kernels.T_DIM] = row, task.dim
             if isinstance(task, CartesianImpedance):
-                tab[K.T_KIND] = K.KIND_CARTESIAN
+                tab[kernels.T_KIND] = kernels.KIND_CARTESIAN
                 com = isinstance(task, CenterOfMass)
-                tab[K.T_SLOT] = self.com_slot if com else slot[task.frame]
-                tab[K.T_SEL0] = _SEL0[task.axes]
+                tab[kernels.T_SLOT] = self.com_slot if com else slot[task.frame]
+                tab[kernels.T_SEL0] = _SEL0[task.axes]
             else:
-                tab[K.T_KIND] = K.KIND_JOINT
-                tab[K.T_ERRGIVEN] = nq != nv
-                tab[K.T_COL0] = 0 if task._sel is None else int(task._sel[0])
+                tab[kernels.T_KIND] = kernels.KIND_JOINT
+                tab[kernels.T_ERRGIVEN] = nq != nv
+                tab[kernels.T_COL0] = 0 if task._sel is None else int(task._sel[0])
             self._row0.append(row)
             row += task.dim
         for k, lvl in enumerate(stack):
@@ -350,37 +363,37 @@ class FusedTick:
         m = task.dim
         tab = self.table[t]
         for field, value in (
-            (K.F_K, task.K),
-            (K.F_B, task.B),
+            (kernels.F_K, task.K),
+            (kernels.F_B, task.B),
         ):
             self.view(field)[t, :m, :m] = value
         if isinstance(task, CartesianImpedance):
-            tab[K.T_PINERT] = task.passive
+            tab[kernels.T_PINERT] = task.passive
             if not task.passive:
-                self.view(K.F_OI)[t, :m, :m] = task._omega_inv
+                self.view(kernels.F_OI)[t, :m, :m] = task._omega_inv
             W = task.W
             if isinstance(W, str):
-                tab[K.T_WKIND] = K.W_PASSIVE
+                tab[kernels.T_WKIND] = kernels.W_PASSIVE
             elif np.array_equal(W, np.eye(m)):
-                tab[K.T_WKIND] = K.W_IDENTITY
+                tab[kernels.T_WKIND] = kernels.W_IDENTITY
             else:
-                tab[K.T_WKIND] = K.W_FIXED
-                self.view(K.F_FW)[t, :m, :m] = _weight_factor(W)
+                tab[kernels.T_WKIND] = kernels.W_FIXED
+                self.view(kernels.F_FW)[t, :m, :m] = _weight_factor(W)
             target = task._target
             if target is not None:
-                self.view(K.F_TP)[t] = target.translation
-                self.view(K.F_TR)[t] = target.rotation
+                self.view(kernels.F_TP)[t] = target.translation
+                self.view(kernels.F_TR)[t] = target.rotation
         else:
-            tab[K.T_PINERT] = task._omega_inv is None
+            tab[kernels.T_PINERT] = task._omega_inv is None
             if task._omega_inv is not None:
-                self.view(K.F_OI)[t, :m, :m] = task._omega_inv
+                self.view(kernels.F_OI)[t, :m, :m] = task._omega_inv
             if np.array_equal(task.W, np.eye(m)):
-                tab[K.T_WKIND] = K.W_IDENTITY
+                tab[kernels.T_WKIND] = kernels.W_IDENTITY
             else:
-                tab[K.T_WKIND] = K.W_FIXED
-                self.view(K.F_FW)[t, :m, :m] = _weight_factor(task.W)
+                tab[kernels.T_WKIND] = kernels.W_FIXED
+                self.view(kernels.F_FW)[t, :m, :m] = _weight_factor(task.W)
             if task._target is not None:
-                self.view(K.F_QREF)[t] = task._target
+                self.view(kernels.F_QREF)[t] = task._target
         self._versions[t] = task._version
 
     # -- the tick -----------------------------------------------------------------------------
@@ -390,7 +403,7 @@ class FusedTick:
         kernel then symmetrises ``M`` and copies ``eta``).  ``False`` if ``q`` or ``v`` has a
         non-finite entry (nothing computed)."""
         st = self.state
-        if not K.copy_state(q, v, st.q, st.v):
+        if not kernels.copy_state(q, v, st.q, st.v):
             return False
         q, v = st.q, st.v
         model, data = st.model, st.data
@@ -453,13 +466,15 @@ class FusedTick:
         d = st.data
         J = self._J()
         return int(
-            K.tick_cascade(self.fb, self.lay, self.ib, st.q, st.v, J, d.M, d.nle, rtol, deps, dlam)
+            kernels.tick_cascade(
+                self.fb, self.lay, self.ib, st.q, st.v, J, d.M, d.nle, rtol, deps, dlam
+            )
         )
 
     def platt(self, rtol: float, has_beta: bool) -> int:
         st, d = self.state, self.state.data
         return int(
-            K.tick_platt(
+            kernels.tick_platt(
                 self.fb, self.lay, self.ib, st.q, st.v, self._J(), d.M, d.nle, rtol, has_beta
             )
         )
@@ -468,7 +483,7 @@ class FusedTick:
         """After :meth:`cascade` found an active row: 1 with a certified active-set answer,
         else the kernel's code (<= 0; see :func:`wbqp._kernels.tick_active_set`)."""
         st = self.state
-        return int(K.tick_active_set(self.fb, self.lay, self.ib, st.q, st.v, rtol, max_iter))
+        return int(kernels.tick_active_set(self.fb, self.lay, self.ib, st.q, st.v, rtol, max_iter))
 
     def warn_outside(self) -> None:
         """After a tick whose kernel flagged a state outside a limit: each constraint warns
@@ -545,7 +560,7 @@ class WholeBodyTick(FusedTick):
         st = self.state
         d = st.data
         return int(
-            K.tick_wholebody(
+            kernels.tick_wholebody(
                 self.fb,
                 self.lay,
                 self.ib,

@@ -48,12 +48,12 @@ from ._kernels import (
     F_CXA,
     F_LB,
     F_UB,
+    I_ITER,
     clip_torque,
     level_null_bases,
     lexicographic_ls,
     lexicographic_ls_basis,
 )
-from ._kernels import I_ITER as K_ITER
 from ._linalg import RANK_RTOL, check_damping, cutoff, damped_gain, fro, sqrtm_spd
 from ._params import number_param
 from ._tick import FusedTick, WholeBodyTick, supported
@@ -524,7 +524,7 @@ class CascadeQP(Controller):
             if self._last_active:
                 active = self._active(f.view(F_CXA), f.view(F_LB), f.view(F_UB), f.labels)
                 status = (
-                    f"compiled active set, certified ({int(f.ib[K_ITER])} solves, "
+                    f"compiled active set, certified ({int(f.ib[I_ITER])} solves, "
                     f"{len(active)} rows)"
                 )
                 worst = self._fused_violation(f)
