@@ -15,6 +15,13 @@ def fro(A: np.ndarray) -> float:
     return float(np.sqrt(np.vdot(A, A)))
 
 
+def relative_violation(Cx: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    """Each row's violation of ``lb <= Cx <= ub``, each side relative to ``1 + |bound|``
+    (positive: violated; negative: the relative slack of the nearer side).  The one
+    definition behind ``last.max_violation``, ``Hierarchy.violation`` and the checks."""
+    return np.maximum((Cx - ub) / (1.0 + np.abs(ub)), (lb - Cx) / (1.0 + np.abs(lb)))
+
+
 def cutoff(s_max: float, rtol: float, ref: float | None) -> float:
     """Singular values at or below this count as zero.
 

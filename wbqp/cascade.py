@@ -54,7 +54,15 @@ from ._kernels import (
     lexicographic_ls,
     lexicographic_ls_basis,
 )
-from ._linalg import RANK_RTOL, check_damping, cutoff, damped_gain, fro, sqrtm_spd
+from ._linalg import (
+    RANK_RTOL,
+    check_damping,
+    cutoff,
+    damped_gain,
+    fro,
+    relative_violation,
+    sqrtm_spd,
+)
 from ._params import number_param
 from ._tick import FusedTick, WholeBodyTick, supported
 from .constraints.base import Constraint
@@ -256,7 +264,7 @@ def _sigma_ratios(
 
 def _violation(Cq: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
     """Relative violation of each row (negative: the slack); a missing side is a huge bound."""
-    return -np.minimum((ub - Cq) / (1.0 + np.abs(ub)), (Cq - lb) / (1.0 + np.abs(lb)))
+    return relative_violation(Cq, lb, ub)
 
 
 def _factor_flag(
@@ -2049,7 +2057,7 @@ def _exact_level(
             act[idx[int(np.argmax(wrong))]] = False
             continue
         Cc = C @ cand
-        over = np.maximum((Cc - hi) / (1.0 + np.abs(hi)), (lo - Cc) / (1.0 + np.abs(lo)))
+        over = relative_violation(Cc, lo, hi)
         if over.max(initial=-np.inf) <= 1e-10:
             return cand, True
         j = int(np.argmax(over))

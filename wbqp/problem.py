@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._linalg import relative_violation
+
 #: A missing side of a hard row is stored as this bound (so relative slacks stay numbers).
 NO_BOUND = 1e300
 
@@ -58,10 +60,7 @@ class Hierarchy:
 
     def violation(self, x: np.ndarray) -> np.ndarray:
         """Each hard row's violation at ``x`` relative to ``1 + |bound|`` (<= 0: met)."""
-        Cx = self.C @ x
-        return np.maximum(
-            (Cx - self.ub) / (1.0 + np.abs(self.ub)), (self.lb - Cx) / (1.0 + np.abs(self.lb))
-        )
+        return relative_violation(self.C @ x, self.lb, self.ub)
 
 
 __all__ = ["NO_BOUND", "Hierarchy"]
