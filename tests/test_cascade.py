@@ -513,7 +513,7 @@ def test_an_answer_just_outside_a_row_is_moved_onto_it_and_reported(arm, monkeyp
     monkeypatch.setattr(cascade, "_polish", lambda y, d, y0, C, lo, hi, held=None: (y, C @ y, 0))
     monkeypatch.setattr(cascade, "_exact_level", lambda y, *a, **k: (y, False))
     monkeypatch.setattr(cascade, "_vertex", lambda y0, C, *a, **k: (y0, False))
-    monkeypatch.setattr(cascade, "_FEASIBLE_TOL", 1e-6)
+    monkeypatch.setattr(wbqp.certify, "_FEASIBLE_TOL", 1e-6)
     q, v, _ = arm_state(arm, 1)
     free = wbqp.CascadeQP(arm, paper_stack()).compute(q, v)
     tight = np.where(np.abs(free) > np.median(np.abs(free)), 0.5 * np.abs(free), 500.0)
@@ -687,7 +687,7 @@ def test_screened_rows_give_the_all_rows_answer(arm, solver):
 def test_the_report_names_the_path_each_tick_took(arm):
     """``last.path``: the compiled kernel, the numpy path, the compiled or exact active set,
     the QPs, the whole body's kernel, each where it answers (see ``CascadeReport``)."""
-    from wbqp.cascade import PATHS
+    from wbqp.reports import PATHS
 
     v = np.zeros(arm.nv)
     g = np.abs(pin.computeGeneralizedGravity(arm.model, arm.model.createData(), arm.q0))

@@ -6,7 +6,7 @@ every control tick with :class:`CascadeQP`; the paper's closed-form laws ship as
 """
 
 from . import laws, robots, scenarios, sim, taskfile
-from .cascade import CascadeQP, CascadeReport, LevelReport
+from .cascade import CascadeQP
 from .closed_form import LAWS, ClosedForm
 from .constraints import (
     Constraint,
@@ -33,6 +33,7 @@ from .errors import (
 )
 from .model_state import FrameQuantities, ModelState
 from .problem import Hierarchy
+from .reports import CascadeReport, LevelReport
 from .robot import Robot
 from .solvers import available_solvers
 from .stack import Level, Stack

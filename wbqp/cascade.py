@@ -19,7 +19,7 @@ sigma_max^2`` (default 1e-6) only breaks the tie among them; under active inequa
 the free directions are re-centred where the last solve put them (proximal-point
 steps) until the level's rows stop moving, so the tie-breaker does not bias the level.
 Each backend answer is polished on its active set into an exact KKT point when it can
-be (see :func:`_polish`).  Lower levels may exceed a bound that the levels above hold
+be (see :func:`wbqp.certify._polish`).  Lower levels may exceed a bound that the levels above hold
 exactly by ``_WIDEN`` = 1e-9 (relative): the room the backends need to see a sliver as
 feasible.  What the
 stack leaves free at the end goes to a final minimum-norm level (``min ||qdd||^2``).
@@ -36,12 +36,10 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from typing import Any, cast
 
 import numpy as np
 from scipy.linalg.lapack import dpotrf
-from scipy.optimize import nnls
 
 from . import active_set
 from ._kernels import (
@@ -65,6 +63,7 @@ from ._linalg import (
 )
 from ._params import number_param
 from ._tick import FusedTick, WholeBodyTick, supported
+from .certify import _exact_level, _inside, _nnls, _polish, _vertex
 from .constraints.base import Constraint
 from .constraints.torque import TorqueLimits
 from .contacts.base import RigidContact
@@ -77,6 +76,7 @@ from .errors import (
     SolverError,
 )
 from .problem import Hierarchy
+from .reports import CascadeReport, LevelReport, _sigma_ratios
 from .robot import Robot
 from .solvers import available_solvers, make_solver
 from .solvers.base import INFEASIBLE, QPSolver
@@ -85,29 +85,11 @@ from .stack import Stack
 from .tasks.joint import JointImpedance
 from .tasks.wholebody import ContactForces
 
-#: A level whose kept singular values span more than this ratio is flagged near-singular.
-NEAR_SINGULAR = 1e-3
 _ACTIVE_TOL = 1e-7
 _VIOLATION_TOL = 1e-6
-#: The values of ``CascadeReport.path``.
-PATHS = (
-    "compiled kernel",
-    "whole-body kernel",
-    "numpy",
-    "compiled active set",
-    "whole-body active set",
-    "exact active set",
-    "regularised active set",
-    "qp",
-    "held",
-    "relaxed",
-)
 #: How far (relative to ``1 + ||qdd||``) the end of the cascade may be moved onto the hard
 #: rows when the levels' backends left it just outside them.
 _RESTORE_RTOL = 1e-4
-#: ``_exact_level``: active-set corrections per call, calls per level (its proximal steps
-#: converge to the same optimum without it; these bound the work of a hard tick).
-_EXACT_CORRECTIONS = 12
 #: The contact level's rows must hold to this (relative to 1 + its largest right-hand side).
 _CONTACT_TOL = 1e-6
 _EXACT_TRIES = 3
@@ -123,143 +105,6 @@ _AS_ITERATIONS = 10
 _AS_COLD_ITERATIONS = 4
 #: A row whose bound lies this close to y = 0 (unit-sized level problem) passes through it.
 _HELD = 1e-8
-#: An uncertified backend answer must meet every row to this (relative, unit-row) tolerance.
-_FEASIBLE_TOL = 1e-8
-
-
-@dataclass
-class LevelReport:
-    """What one level did at the last tick.
-
-    Attributes:
-        level: 1-based priority.
-        name: the level's name.
-        rows: number of task rows.
-        freedom: size of the level's variable ``z`` (the null space left by the levels above).
-        rank: rank of the level's rows within that freedom.
-        residual: ``|| W^(1/2) (J qdd - a) ||`` at the returned ``qdd``.
-        status: ``"solved"``, ``"no freedom"`` (nothing left to choose), or
-            ``"unsolved (...)"`` when the backend failed below level 1 and the level kept the
-            solution of the levels above (feasible, and exact for them).
-        backend_status: the solver's own status.
-        iterations: solver iterations (over every screening round of the tick).
-        time_s: solver wall time (s; over every screening round of the tick).
-        active: labels of the constraint rows active at this level's solution.
-        sigma_ratio: the smallest singular value the level keeps over its largest (of its
-            weighted rows in the space the levels above leave): 1 for well-conditioned rows,
-            towards 0 near a singular configuration (``near_singular`` below 1e-3).
-        certified: whether the level's answer is proven optimal (its KKT conditions hold on
-            the active rows found, or no row binds).  ``False`` when the QP's proximal steps
-            stopped (converged or at their cap) without a certificate: the answer meets
-            every row and is the backend's best, but may sit above the level's optimum.
-    """
-
-    level: int
-    name: str
-    rows: int
-    freedom: int
-    rank: int
-    residual: float
-    status: str
-    backend_status: str = ""
-    iterations: int = 0
-    time_s: float = 0.0
-    active: list[str] = field(default_factory=list)
-    sigma_ratio: float = 1.0
-    certified: bool = True
-
-    @property
-    def near_singular(self) -> bool:
-        """Whether the level's rows are nearly singular in the space the levels above leave
-        (``sigma_ratio`` below :data:`NEAR_SINGULAR`): its accelerations grow like
-        ``1 / sigma`` there."""
-        return self.sigma_ratio < NEAR_SINGULAR
-
-
-@dataclass
-class CascadeReport:
-    """The last tick of a :class:`CascadeQP`.
-
-    Attributes:
-        levels: one report per level.
-        qdd: the commanded joint acceleration.
-        tau: the returned actuator torque.
-        active: constraint rows active at the final solution.
-        max_violation: largest hard-constraint violation at the final solution (<= 0 when met).
-        relaxed: with ``on_infeasible="relax"``, the rows that had to give way and by how much
-            (in the row's units: N m for torque rows, rad/s^2 for the joint rows); empty when
-            the constraints held as given.
-        held: with ``on_infeasible="hold"``, how many ticks in a row returned the last valid
-            torque (0: this tick's torque is this tick's solution).
-        error: the error the policy handled (``None`` when there was none).
-        forces: with contacts, each contact's force (world-aligned, at its frame: ``[force;
-            moment]`` for a surface contact, a force for a point contact; N, N m).
-        x: with contacts, the whole decision vector ``(qdd, f_1, ..., f_k)`` (the
-            constraint rows act on it); ``None`` without.
-        restored: how far (2-norm, in the units of ``qdd``) the cascade's answer was moved onto
-            the hard rows because its levels' backends left it just outside them (more than
-            the 1e-6 relative tolerance of the QP path); 0 when it was not.  With contacts the
-            move is of ``x = (qdd, f)``, and the norm mixes rad/s^2 (m/s^2) and N (N m).
-        clipped: the largest change (N m or N) made to ``tau`` to put it exactly inside its
-            torque limits, when the solution met them only to the solvers' tolerance (1e-6
-            relative to the torque row's bound ``tau_max - eta + tau_ext``); 0 when ``tau``
-            met them as computed.  The returned torque always
-            satisfies ``tau_min <= tau <= tau_max`` exactly, unless ``relaxed`` names a torque
-            row.
-        path: which path computed the tick (one of ``PATHS``): ``"compiled kernel"`` (the arm's
-            fused tick, no row binding), ``"whole-body kernel"`` (the fused tick of a floating
-            base or contacts, no row binding), ``"numpy"`` (the general path, for stacks or
-            constraints without a kernel, ``compiled=False`` or measured loads on a floating
-            base; no row binding), ``"compiled active set"`` (a binding tick certified in
-            the fused kernel), ``"whole-body active set"`` (a binding tick certified from the
-            last tick's rows over ``(qdd, f)``), ``"exact active set"`` and ``"regularised
-            active set"`` (``wbqp.active_set``), ``"qp"`` (the QP backends), ``"held"`` and
-            ``"relaxed"`` (the ``on_infeasible`` policies).
-    """
-
-    levels: list[LevelReport]
-    qdd: np.ndarray
-    tau: np.ndarray
-    active: list[str]
-    max_violation: float
-    relaxed: dict[str, float] = field(default_factory=dict)
-    held: int = 0
-    error: str | None = None
-    restored: float = 0.0
-    forces: dict[str, np.ndarray] = field(default_factory=dict)
-    x: np.ndarray | None = None
-    clipped: float = 0.0
-    path: str = ""
-
-    @property
-    def degraded(self) -> bool:
-        """Whether a level below the first kept the solution above it (backend failure)."""
-        return any(r.status.startswith("unsolved") for r in self.levels)
-
-    @property
-    def uncertified(self) -> list[str]:
-        """The levels whose answers are not proven optimal (``LevelReport.certified``)."""
-        return [r.name for r in self.levels if not r.certified]
-
-
-def _sigma_ratios(
-    B: np.ndarray, breaks: np.ndarray, rtol: float, reports: list[LevelReport]
-) -> None:
-    """Fill each task level's ``sigma_ratio``: kept singular values of ``B_k Z_k`` (``Z_k`` an
-    orthonormal basis of what the levels above leave), smallest over largest."""
-    n = B.shape[1]
-    Z = np.eye(n)
-    for k in range(len(breaks) - 1):
-        if k >= len(reports) or Z.shape[1] == 0:
-            break
-        Bk = B[breaks[k] : breaks[k + 1]]
-        A = Bk @ Z
-        _, s, Vt = np.linalg.svd(A, full_matrices=True)
-        tol = cutoff(s[0] if s.size else 0.0, rtol, fro(Bk))
-        kept = s[s > tol]
-        if kept.size:
-            reports[k].sigma_ratio = float(kept[-1] / kept[0])
-        Z = Z @ Vt[kept.size :].T
 
 
 def _violation(Cq: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
@@ -1899,173 +1744,6 @@ def _contact_list(contacts: Any, robot: Any) -> list[RigidContact]:
     if dup or len({id(c) for c in out}) != len(out):
         raise InvalidTaskError(f"contacts must be distinct, with distinct names; repeated: {dup}")
     return out
-
-
-def _nnls(A: np.ndarray, b: np.ndarray) -> np.ndarray | None:
-    """SciPy's NNLS, or ``None`` when it stops at its iteration cap (no certificate then)."""
-    try:
-        return nnls(A, b)[0]
-    except RuntimeError:
-        return None
-
-
-def _inside(res: Any, Cy_y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
-    """Whether an uncertified backend answer is solved and inside the unit rows."""
-    return bool(
-        res.ok
-        and np.all(Cy_y <= hi + _FEASIBLE_TOL * (1.0 + np.abs(hi)))
-        and np.all(Cy_y >= lo - _FEASIBLE_TOL * (1.0 + np.abs(lo)))
-    )
-
-
-def _vertex(
-    y0: np.ndarray, C: np.ndarray, lo: np.ndarray, hi: np.ndarray, held: np.ndarray
-) -> tuple[np.ndarray, bool]:
-    """The optimum near ``y = 0`` when the rows ``held`` by the levels above pass through it.
-
-    The feasible directions at ``y = 0`` form the cone ``{d : As d <= 0}`` of the held rows
-    (outward normals ``As``); the least-distance step is ``y0``'s projection onto it,
-    ``d = y0 - As^T lam`` with ``lam = NNLS(As^T, y0)`` (Moreau).  If ``d`` is negligible the
-    levels above left no room and ``y = 0`` is the optimum; if ``d`` meets every row it is
-    the optimum.  Returns ``(y, certified)``.
-    """
-    if not held.any():
-        return y0, False
-    A = C[held]
-    up = (np.abs(hi) <= np.abs(lo))[held]
-    As = np.where(up, 1.0, -1.0)[:, None] * A
-    lam = _nnls(As.T, y0)
-    if lam is None:
-        return y0, False
-    d = y0 - As.T @ lam
-    if np.linalg.norm(d) <= 1e-9 * (1.0 + np.linalg.norm(y0)):
-        return np.zeros_like(y0), True
-    Cd = C @ d
-    if np.all(Cd <= hi + 1e-10 * (1.0 + np.abs(hi))) and np.all(
-        Cd >= lo - 1e-10 * (1.0 + np.abs(lo))
-    ):
-        return d, True
-    return y0, False
-
-
-def _polish(
-    y: np.ndarray,
-    dual: np.ndarray | None,
-    y0: np.ndarray,
-    C: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    held: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray, bool]:
-    """Exact solution of ``min 1/2 ||y - y0||^2, lo <= C y <= hi`` on a guessed active set.
-
-    The rows that the guess ``y`` holds at a bound (nonzero multiplier in ``dual``, within a
-    small distance, or ``held`` by the levels above) are taken as the active set, each at
-    its nearer bound, and the least-distance problem on them is solved exactly: a point
-    of their affine set, then the projection onto their polyhedral cone (NNLS).  If the
-    result is feasible and its multipliers have the right signs, it satisfies the KKT
-    conditions: it is the exact optimum, and the third value is ``True``.  Otherwise the
-    guess is returned unchanged with ``False``.  This makes iterative backends (ProxQP,
-    OSQP) as exact as an active-set one when their active set is right, and certifies
-    (or not) an answer whatever the backend's status says.
-    """
-    Cy = C @ y
-    near = (Cy >= hi - 1e-7) | (Cy <= lo + 1e-7)
-    candidates = [near]
-    if held is not None and held.any():
-        candidates.append(near | held)
-    if dual is not None and dual.shape == lo.shape and np.all(np.isfinite(dual)):
-        candidates.insert(0, np.abs(dual) > 1e-9 * max(1.0, float(np.abs(dual).max(initial=0.0))))
-    for act in candidates:
-        if not act.any():
-            cand = y0
-        else:
-            up = (np.abs(hi - Cy) <= np.abs(Cy - lo))[act]
-            A = C[act]
-            bA = np.where(up, hi[act], lo[act])
-            # A point on the active rows' affine set, nearest y0 ...
-            yp = y0 + np.linalg.lstsq(A, bA - A @ y0, rcond=1e-12)[0]
-            if np.abs(A @ yp - bA).max() > 1e-9 * (1.0 + np.abs(bA).max()):
-                continue  # the guessed rows cannot all be held at once
-            # ... then project y0 onto the polyhedral cone of those rows at yp (outward
-            # normals As, multipliers >= 0 by NNLS): exact even when the rows are dependent.
-            As = np.where(up, 1.0, -1.0)[:, None] * A
-            lam = _nnls(As.T, y0 - yp)
-            if lam is None:
-                continue  # (NNLS did not converge: no certificate from this guess)
-            cand = y0 - As.T @ lam
-        Cc = C @ cand
-        if (
-            np.all(np.isfinite(cand))
-            and np.all(Cc <= hi + 1e-10 * (1.0 + np.abs(hi)))
-            and np.all(Cc >= lo - 1e-10 * (1.0 + np.abs(lo)))
-        ):
-            return cand, Cc, True
-    return y, Cy, False
-
-
-def _exact_level(
-    y: np.ndarray,
-    y0: np.ndarray,
-    C: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    rank: int,
-    held: np.ndarray,
-) -> tuple[np.ndarray, bool]:
-    """The level's own optimum, without the tie-breaker, on the active set of ``y``.
-
-    In scaled coordinates the level's problem is ``min 1/2 ||y_r - y0_r||^2`` over
-    ``lo <= C y <= hi``, with the ``n - rank`` free coordinates ``y_f`` unweighted (the
-    QPs weight them by 1 only to stay strictly convex, and the proximal steps remove that
-    weight's bias in the limit).  On the rows active at ``y`` (or held by the levels above),
-    each at its nearer bound, this solves the KKT system
-    ``[G A^T; A 0] [y; lam] = [g; b_A]`` with ``G = diag(I_r, 0)``, ``g = [y0_r; 0]``
-    (least squares, for dependent rows) and certifies the result when it is consistent,
-    feasible, and the multipliers have the signs of an optimum (``lam >= 0`` on upper
-    bounds, ``<= 0`` on lower ones): then it is the exact level optimum (KKT conditions of a
-    convex problem).  Returns ``(y, certified)``; ``y`` unchanged when not certified.
-    """
-    n = y.shape[0]
-    Cy = C @ y
-    act = (Cy >= hi - 1e-7) | (Cy <= lo + 1e-7) | held
-    up_all = np.abs(hi - Cy) <= np.abs(Cy - lo)
-    g = np.concatenate([y0[:rank], np.zeros(n - rank)])
-    # A few active-set corrections from this guess: drop the row whose multiplier has the
-    # wrong sign, or add the most violated row, until the KKT conditions hold (a bounded
-    # number: each is a dense least-squares solve, and a tick has a time budget).
-    for _ in range(min(2 * C.shape[0] + 2, _EXACT_CORRECTIONS)):
-        idx = np.flatnonzero(act)
-        m = idx.size
-        up = up_all[idx]
-        A = C[idx]
-        bA = np.where(up, hi[idx], lo[idx])
-        K = np.zeros((n + m, n + m))
-        K[np.arange(rank), np.arange(rank)] = 1.0
-        K[:n, n:] = A.T
-        K[n:, :n] = A
-        rhs = np.concatenate([g, bA])
-        sol = np.linalg.lstsq(K, rhs, rcond=1e-12)[0]
-        if not np.all(np.isfinite(sol)) or np.abs(K @ sol - rhs).max() > 1e-9 * (
-            1.0 + np.abs(rhs).max()
-        ):
-            return y, False
-        cand, lam = sol[:n], sol[n:]
-        wrong = np.where(up, -lam, lam)
-        tol = 1e-9 * max(1.0, float(np.abs(lam).max(initial=0.0)))
-        if m and wrong.max() > tol:
-            act[idx[int(np.argmax(wrong))]] = False
-            continue
-        Cc = C @ cand
-        over = relative_violation(Cc, lo, hi)
-        if over.max(initial=-np.inf) <= 1e-10:
-            return cand, True
-        j = int(np.argmax(over))
-        if act[j]:
-            return y, False
-        act[j] = True
-        up_all[j] = Cc[j] > hi[j]
-    return y, False
 
 
 def least_violation(
