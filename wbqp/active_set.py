@@ -47,9 +47,8 @@ from scipy.linalg import solve_triangular
 from scipy.optimize import nnls
 
 from ._linalg import cutoff, fro
+from .problem import NO_BOUND  # (a missing side of a hard row, as a huge finite bound)
 
-#: A missing side of a hard row (the cascade stores it as a huge finite bound).
-NO_BOUND = 1e300
 #: Working-set changes per level before the level counts as unsolved: this many, plus four
 #: per hard row (each row may enter and leave the working set more than once on a level; the
 #: fuzz census's hardest case, 27 joints and 54 rows, needs 204 at its first level).

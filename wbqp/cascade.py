@@ -75,7 +75,8 @@ from .errors import (
     InvalidTaskError,
     SolverError,
 )
-from .problem import Hierarchy
+from .infeasibility import least_violation
+from .problem import NO_BOUND, Hierarchy
 from .reports import CascadeReport, LevelReport, _sigma_ratios
 from .robot import Robot
 from .solvers import available_solvers, make_solver
@@ -93,7 +94,7 @@ _RESTORE_RTOL = 1e-4
 #: The contact level's rows must hold to this (relative to 1 + its largest right-hand side).
 _CONTACT_TOL = 1e-6
 _EXACT_TRIES = 3
-_NO_BOUND = 1e300
+_NO_BOUND = NO_BOUND  # (a missing side of a hard row, as a huge finite bound)
 #: Rows whose relative slack at the unconstrained solution is below this enter the QPs.
 _SCREEN = 1e-3
 _SCREEN_ROUNDS = 8
@@ -1744,62 +1745,3 @@ def _contact_list(contacts: Any, robot: Any) -> list[RigidContact]:
     if dup or len({id(c) for c in out}) != len(out):
         raise InvalidTaskError(f"contacts must be distinct, with distinct names; repeated: {dup}")
     return out
-
-
-def least_violation(
-    C: np.ndarray, lb: np.ndarray, ub: np.ndarray, hard: np.ndarray | None = None
-) -> tuple[float, np.ndarray]:
-    """Least violation of ``lb <= C x <= ub``: ``min ||s||^2`` s.t. ``lb - s <= C x <= ub + s``.
-
-    Rows marked in ``hard`` may not give way (``s = 0`` there).  Returns the violation
-    ``sum(s)`` and the slack per row (the rows that must give way); ``inf`` when even that
-    fails (the hard rows alone conflict).  The rows are normalised first (the slack is
-    measured per unit row and scaled back), and DAQP, an exact active-set method, is tried
-    before ProxQP.
-    """
-    m, n = C.shape
-    if m == 0:
-        return 0.0, np.zeros(0)
-    norms = np.linalg.norm(C, axis=1)
-    norms = np.where(norms > 0.0, norms, 1.0)
-    Cn = C / norms[:, None]
-    # a missing side (stored as a huge bound) is no bound
-    lb = np.where(lb <= -_NO_BOUND, -np.inf, lb)
-    ub = np.where(ub >= _NO_BOUND, np.inf, ub)
-    lbn, ubn = lb / norms, ub / norms
-    finite = np.concatenate([lbn[np.isfinite(lbn)], ubn[np.isfinite(ubn)]])
-    unit = max(1.0, float(np.abs(finite).max(initial=0.0)))
-    lbn, ubn = lbn / unit, ubn / unit
-    big = 1e20
-    lbf = np.where(np.isfinite(lbn), lbn, -big)
-    ubf = np.where(np.isfinite(ubn), ubn, big)
-    I = np.eye(m)
-    G = np.block([[Cn, -I], [Cn, I], [np.zeros((m, n)), I]])
-    s_max = np.full(m, big) if hard is None else np.where(hard, 0.0, big)
-    lo = np.concatenate([np.full(m, -big), lbf, np.zeros(m)])
-    hi = np.concatenate([ubf, np.full(m, big), s_max])
-    H = np.diag(np.concatenate([np.full(n, 1e-9), np.ones(m)]))
-    g = np.zeros(n + m)
-    tol = 1e-7 * (1.0 + np.minimum(np.abs(lbf), np.abs(ubf)))
-    for make in _least_violation_solvers():
-        res = make().solve(H, g, G, lo, hi)
-        if not (res.ok and np.all(np.isfinite(res.x))):
-            continue
-        s = np.clip(res.x[n:], 0.0, None)
-        if hard is not None:
-            s[hard] = 0.0
-        # the rows must hold with that slack (a failed or inaccurate solve is no relaxation)
-        Cx = Cn @ res.x[:n]
-        if np.any(Cx > ubf + s + tol) or np.any(Cx < lbf - s - tol):
-            continue
-        s = s * unit * norms
-        return float(s.sum()), s
-    return float("inf"), np.full(m, np.inf)
-
-
-def _least_violation_solvers() -> list:
-    makers: list = []
-    if "daqp" in available_solvers():
-        makers.append(lambda: make_solver("daqp", eps_abs=1e-10))
-    makers.append(lambda: ProxQPSolver(eps_abs=1e-9))
-    return makers
