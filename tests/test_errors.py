@@ -201,3 +201,25 @@ def test_bad_models(tmp_path):
         wbqp.Robot("model")
     with pytest.raises(wbqp.ModelError, match="unknown robot 'r2d2'"):
         wbqp.robots.load("r2d2")
+
+
+def test_gains_near_the_float_range_are_a_clear_error(arm):
+    """A stiffness near the float range is checked without overflow (its eigenvalues were
+    numpy's LinAlgError), and a tick with it gives a finite torque or a WBQPError; a damping
+    ratio that makes the damping overflow is an InvalidTaskError, not a NaN matrix."""
+    for task in (
+        wbqp.CartesianImpedance("por1", K=1e308, B=1.0),
+        wbqp.JointImpedance(K=1e308, B=1.0),
+    ):
+        c = wbqp.CascadeQP(arm, wbqp.Stack(task))
+        try:
+            tau = c.compute(arm.q0 + 0.1, np.zeros(arm.nv))
+        except wbqp.WBQPError:
+            continue
+        assert np.all(np.isfinite(tau))
+    with pytest.raises(wbqp.InvalidTaskError, match="float range"):
+        wbqp.CartesianImpedance("por1", K=np.full((6, 6), 1.7e308), B=1.0)
+    task = wbqp.CartesianImpedance("por1", K=10.0, B=1.0)
+    with pytest.raises(wbqp.InvalidTaskError, match="not finite"):
+        wbqp.critical_damping(arm, task, zeta=1e308)
+    assert np.all(np.isfinite(wbqp.critical_damping(arm, task, zeta=1.0)))

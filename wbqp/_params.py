@@ -61,8 +61,21 @@ def matrix_param(
     scale = max(1.0, float(np.max(np.abs(mat))))
     if not np.allclose(mat, mat.T, rtol=0.0, atol=_SYM_RTOL * scale):
         raise InvalidTaskError(f"{name} is not symmetric: {name} must be {allowed}")
-    mat = 0.5 * (mat + mat.T)
-    eig_min = float(np.linalg.eigvalsh(mat)[0]) if dim else 0.0
+    with np.errstate(over="ignore", invalid="ignore"):
+        mat = 0.5 * mat + 0.5 * mat.T  # (halved first: no overflow near the float's range)
+        try:
+            eig = np.linalg.eigvalsh(mat) if dim else np.zeros(1)
+        except np.linalg.LinAlgError as exc:
+            raise InvalidTaskError(
+                f"{name}'s eigenvalues cannot be computed (entries up to {scale:.3g}): "
+                f"{name} must be {allowed}, with entries well inside the float range"
+            ) from exc
+    eig_min = float(eig[0])
+    if not np.all(np.isfinite(eig)):
+        raise InvalidTaskError(
+            f"{name}'s eigenvalues are not finite (entries up to {scale:.3g}): "
+            f"{name} must be {allowed}, with entries well inside the float range"
+        )
     if definite and eig_min <= 1e-12 * scale:
         raise InvalidTaskError(
             f"{name} is not positive definite (smallest eigenvalue {eig_min:.3g}): "

@@ -9,7 +9,7 @@ import numpy as np
 
 from .._linalg import sqrtm_spd
 from .._params import number_param
-from ..errors import InvalidStackError, ModelError, WBQPWarning
+from ..errors import InvalidStackError, InvalidTaskError, ModelError, WBQPWarning
 from ..model_state import ModelState
 from ..robot import Robot
 from ..stack import Stack
@@ -135,8 +135,9 @@ def critical_damping(robot: Robot, task: Any, *, zeta: float = 1.0, q: Any = Non
     task.bind(robot)
     K = 0.5 * (task.K + task.K.T)
     if isinstance(task, JointImpedance) and task._omega_inv is None:
-        B = 2.0 * zeta * sqrtm_spd(K)
-        return 0.5 * (B + B.T)
+        with np.errstate(over="ignore", invalid="ignore"):
+            B = 2.0 * zeta * sqrtm_spd(K)
+        return _finite_damping(0.5 * (B + B.T), task, zeta)
     Oi = _inverse_inertia(task, _state_at(robot, q))
     if Oi is None:  # (not reached: every impedance task has an inertia)
         raise InvalidTaskError(f"critical_damping: {task.name!r} has no inertia")
@@ -149,5 +150,17 @@ def critical_damping(robot: Robot, task: Any, *, zeta: float = 1.0, q: Any = Non
         )
     Si = sqrtm_spd(0.5 * (Oi + Oi.T))  # Omega^-1/2
     S = np.linalg.inv(Si)  # Omega^1/2
-    B = 2.0 * zeta * S @ sqrtm_spd(Si @ K @ Si) @ S
-    return 0.5 * (B + B.T)
+    with np.errstate(over="ignore", invalid="ignore"):
+        B = 2.0 * zeta * S @ sqrtm_spd(Si @ K @ Si) @ S
+    return _finite_damping(0.5 * (B + B.T), task, zeta)
+
+
+def _finite_damping(B: np.ndarray, task: Any, zeta: float) -> np.ndarray:
+    """``B``, or a clear error when the damping overflowed the float range."""
+    if not np.all(np.isfinite(B)):
+        raise InvalidTaskError(
+            f"critical_damping: the damping of {task.name!r} at zeta = {zeta:.3g} is not "
+            "finite (it overflows the float range): give a zeta and a stiffness of a "
+            "physical size"
+        )
+    return B
