@@ -385,43 +385,20 @@ def test_a_failed_tick_keeps_the_last_normal_forces_for_the_ramps():
     assert np.abs(tau_f - tau_r).max() <= 1e-3 * (1.0 + np.abs(tau_r).max())
 
 
-def test_closed_form_on_a_floating_base_runs_on_the_general_path():
-    """The closed form's fused kernel is the fixed base's: a floating base runs the numpy
-    laws on both settings, and gives Eq. 18: ``tau = M qdd + eta`` with ``qdd`` the
-    hierarchical minimum-norm least squares of the two levels' rows (Eq. 15, ``W = I``, no
-    free term), computed here with numpy pseudo-inverses and pinocchio's ``M`` and ``eta``.
-
-    (Two levels: with a posture level ClosedForm cannot run on a floating base, its posture
-    rows being the 24 actuated coordinates while Eq. 15's free term needs all 30: every tick
-    raises an InvalidStateError; reported, not asserted here.)"""
+def test_closed_form_refuses_a_floating_base():
+    """The closed-form laws assume every coordinate is actuated: on a floating base their
+    torque pushes on the base's six unactuated coordinates (611 N on the humanoid's, found by
+    a review), so ClosedForm refuses it and names the way (CascadeQP with contacts)."""
     robot = humanoid()
-    model, data = robot.model, robot.model.createData()
-
-    def make(compiled):
-        levels = wbqp.Stack(
-            [wbqp.CartesianImpedance("right_hand", K=100.0, B=20.0, axes="position")],
-            [wbqp.CartesianImpedance("left_hand", K=100.0, B=20.0, axes="position")],
-        )
-        return wbqp.ClosedForm(robot, levels, law="platt", compiled=compiled)
-
-    rng = np.random.default_rng(3)
-    for compiled in (True, False):
-        c = make(compiled)
-        assert c._fused is None
-        c.compute(robot.q0, np.zeros(robot.nv))  # latch the targets
-        for _ in range(3):
-            q, v = near_q0(robot, rng, 0.02, 0.2)
-            tau = c.compute(q, v)
-            r1, r2 = c.level_rows({})
-            J1p = np.linalg.pinv(r1.J)
-            N1 = np.eye(robot.nv) - J1p @ r1.J
-            qdd = J1p @ r1.a + np.linalg.pinv(r2.J @ N1) @ (r2.a - r2.J @ J1p @ r1.a)
-            M = pin.crba(model, data, q)
-            M = np.triu(M) + np.triu(M, 1).T
-            eta = pin.nonLinearEffects(model, data, q, v)
-            ref = M @ qdd + eta
-            np.testing.assert_allclose(tau, ref, rtol=0, atol=1e-9 * (1.0 + np.abs(ref).max()))
-            assert np.abs(r1.J @ qdd - r1.a).max() <= 1e-9 * (1.0 + np.abs(r1.a).max())
+    for law in wbqp.LAWS:
+        for levels in (2, 3):
+            tasks = [
+                [wbqp.CartesianImpedance("right_hand", K=100.0, B=20.0, axes="position")],
+                [wbqp.CartesianImpedance("left_hand", K=100.0, B=20.0, axes="position")],
+                [wbqp.JointImpedance(K=10.0, B=2.0)],
+            ][:levels]
+            with pytest.raises(wbqp.InvalidStackError, match="floating base"):
+                wbqp.ClosedForm(robot, wbqp.Stack(*tasks), law=law)
 
 
 def test_an_overflowing_contact_row_is_an_error_not_a_nan_torque():

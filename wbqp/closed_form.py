@@ -60,8 +60,8 @@ class ClosedForm(Controller):
             rows (the reference the tests compare it with).
 
     Raises:
-        InvalidStackError: the stack does not have that shape, or the law needs passive
-            inertias and a task has a desired one.
+        InvalidStackError: the stack does not have that shape, the law needs passive
+            inertias and a task has a desired one, or the robot has a floating base.
     """
 
     def __init__(
@@ -112,6 +112,13 @@ class ClosedForm(Controller):
                     "desired acceleration is the paper's free term beta/gamma)"
                 )
         super().__init__(robot, stack)  # (binds the stack: after every check above)
+        if robot.floating_base:
+            raise InvalidStackError(
+                f"ClosedForm: {robot.name} has a floating base; the closed-form laws assume "
+                "every coordinate is actuated (their torque would push on the base's six "
+                "unactuated coordinates). Use CascadeQP with contacts: with no inequality "
+                "active it gives wbqp.laws.prioritized over the contact level"
+            )
         self.uses_force_feedback = law in ("platt", "sentis_khatib")
         self.qdd: np.ndarray | None = None
         # Eq. 18 runs in the fused kernel (wbqp._tick) when every task type has one.
