@@ -232,3 +232,40 @@ def test_a_seeded_closed_form_sweep_checks_enough_torques():
         checked, raised = checked + a, raised + b
     print(f"\n{checked} finite torques, {raised} WBQPErrors")
     assert checked >= 360, (checked, raised)  # (400 of 400 when written)
+
+
+@pytest.mark.parametrize(
+    "k, scale, options",
+    [
+        (467, 1.0, {"on_infeasible": "relax", "solver": "osqp", "active_set": False}),
+        (418, 0.01, {"on_infeasible": "relax"}),
+    ],
+)
+def test_relaxed_ticks_keep_every_torque_limit_they_did_not_relax(k, scale, options):
+    """After ``on_infeasible="relax"`` the torque meets every torque limit that
+    ``last.relaxed`` does not name, exactly: rows are checked relative to their own bound
+    (``tau_max - eta``), which with a large gravity torque left 1e-5 to 1e-4 N m outside
+    (two cases found by an adversarial review)."""
+    rng = np.random.default_rng(k)
+    n, branches = int(rng.integers(3, 20)), int(rng.integers(1, 4))
+    robot, stack, constraints, q, v, wrenches = random_setup(50_000 + k, n, branches)
+    constraints = [
+        wbqp.TorqueLimits(robot, tau_max=x.tau_max * scale)
+        if isinstance(x, wbqp.TorqueLimits)
+        else x
+        for x in constraints
+    ]
+    if not any(isinstance(x, wbqp.TorqueLimits) for x in constraints):
+        constraints.append(wbqp.TorqueLimits(robot, tau_max=rng.uniform(1, 300, robot.nv) * scale))
+    c = wbqp.CascadeQP(robot, stack, constraints, **options)
+    tau = c.compute(q, v, wrenches)
+    assert c.last.path == "relaxed"
+    names = robot.dof_names
+    checked = 0
+    for con in c.constraints:
+        if isinstance(con, wbqp.TorqueLimits):
+            for i, d in enumerate(con.dofs):
+                if f"TorqueLimits[{names[d]}]" not in c.last.relaxed:
+                    assert con.tau_min[i] <= tau[d] <= con.tau_max[i], names[d]
+                    checked += 1
+    assert checked >= 3

@@ -469,7 +469,7 @@ class CascadeQP(Controller):
             if self.on_infeasible == "hold":
                 return self._hold(exc)
             tau = self._relax(exc)
-            self._exact_torque(tau, _VIOLATION_TOL)
+            self._exact_torque(tau, self._last.relaxed if self._last is not None else None)
             if self._contact_level:
                 self._split_forces()
             return tau
@@ -482,18 +482,23 @@ class CascadeQP(Controller):
             self._split_forces()
         return tau
 
-    def _exact_torque(self, tau: np.ndarray, rtol: float = np.inf) -> None:
+    def _exact_torque(self, tau: np.ndarray, relaxed: dict[str, float] | None = None) -> None:
         """Put ``tau`` exactly inside its torque limits (in place), and remember the change for
         ``last.clipped``.
 
-        On a solved tick every hard row has been checked already (to 1e-6 relative to the
-        row's own bound, ``tau_max - eta + tau_ext``): what is left outside is the solvers'
-        tolerance, however it reads in N m, and it is clipped whatever its size (``rtol`` is
-        infinite).  After ``on_infeasible="relax"`` only an excess within ``rtol`` of the
-        limit (``rtol (1 + |limit|)``) is clipped: a torque row that was let give way keeps
-        its excess, which ``last.relaxed`` reports."""
+        Every hard row has been checked already (to 1e-6 relative to the row's own bound,
+        ``tau_max - eta + tau_ext``): what is left outside is the solvers' tolerance, however
+        it reads in N m, and it is clipped whatever its size.  After
+        ``on_infeasible="relax"`` the torque rows named in ``relaxed`` (which were let give
+        way, by the amount reported there) keep their excess; every other one is clipped."""
+        names = self.robot.dof_names
         for con in self._torque_limits:
-            change = clip_torque(tau, con.dofs, con.tau_min, con.tau_max, rtol)
+            lo, hi = con.tau_min, con.tau_max
+            if relaxed:
+                gave = np.array([f"TorqueLimits[{names[d]}]" in relaxed for d in con.dofs])
+                if gave.any():
+                    lo, hi = np.where(gave, -np.inf, lo), np.where(gave, np.inf, hi)
+            change = clip_torque(tau, con.dofs, lo, hi, np.inf)
             if change > self._clipped:
                 self._clipped = change
         if self._clipped:
