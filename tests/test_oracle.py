@@ -343,3 +343,38 @@ def test_regularised_binding_ticks_solve_their_objective():
     )
     assert checked >= 15
     assert worst <= VALUE_RTOL
+
+
+def test_a_level_asking_far_more_than_it_gets_reaches_its_optimum():
+    """The humanoid under torque limits 1.5x its standing torques, a measured 20 N-scale
+    wrench at the right hand (whose light wrist makes that level ask for 2e4 in its units):
+    the exact active set once stopped with the level at 0.39 where its optimum is 0.27 (its
+    multipliers were measured against the level's size, not its residual's; found by an
+    adversarial review). Every level now matches the oracle."""
+    robot = wbqp.robots.load("humanoid")
+    sc = wbqp.scenarios.humanoid(solver="daqp")
+    standing = np.abs(sc.controller.compute(sc.q0, np.zeros(robot.nv)))[robot.n_base :]
+    rng = np.random.default_rng(181)
+    # (the review's draws: scale 1.5, osqp, compiled, the active set)
+    assert float(rng.choice([0.3, 0.6, 0.9, 1.0, 1.5, 1e-3, 1e4])) == 1.5
+    assert str(rng.choice(["daqp", "proxqp", "osqp"])) == "osqp"
+    rng.integers(2)
+    if rng.uniform() < 0.7:
+        rng.uniform()
+    for _ in range(4):
+        rng.uniform()
+    limits = [wbqp.TorqueLimits(robot, tau_max=np.maximum(1.5 * standing, 2.0))]
+    c = wbqp.CascadeQP(robot, sc.stack, limits, contacts=sc.contacts, solver="osqp")
+    q = sc.q0.copy()
+    q[7:] += 0.05 * rng.standard_normal(robot.nq - 7)
+    v = np.r_[np.zeros(6), 0.3 * rng.standard_normal(robot.nv - 6)]
+    assert rng.uniform() < 0.3
+    wrenches = {"right_hand": rng.normal(0, 20, 6)}
+    tally = Tally("humanoid, a level far from its target")
+    run_case(c, tally, q, v, wrenches)
+    assert tally.compared == 1 and c.last.path == "exact active set", tally.line()
+    h = c.problem()
+    k = h.level_names.index("right_hand:pose")
+    Bk, ck = h.level(k)
+    assert np.linalg.norm(ck) > 1e4  # (the level asks that much)
+    assert np.linalg.norm(Bk @ c.last.x - ck) < 0.27  # (its optimum: 0.2652; was 0.3935)

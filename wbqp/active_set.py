@@ -371,16 +371,23 @@ def _level(
         if not rows:
             res.solved = True
             break
-        g = Bk.T @ (Bk @ x - ck)
+        r_k = Bk @ x - ck
+        g = Bk.T @ r_k
+        # the multipliers' scale: the gradient's (the residual's, through the rows), with a
+        # round-off floor from the level's size (a level asking for 2e4 and missing it by
+        # 0.4 has multipliers of the residual's size: measured against the level's size they
+        # looked like zero, and its optimum, 0.27, was missed)
+        scale_r = ref * fro(r_k)
         scale_g = ref * (fro(Bk @ x) + fro(ck))
         if L is not None:
             Lx = L @ x - t
             g = g + L.T @ Lx
+            scale_r += fro(L) * fro(Lx)
             scale_g += fro(L) * fro(Lx)
-        scale_g = max(scale_g, 1e-300)
+        dual_tol = 1e-10 * scale_r + 1e-14 * scale_g + 1e-300
         lam_w = solve_triangular(R[:q], -(Q[:, :q].T @ g))[nE:]
         worst = int(np.argmin(lam_w))
-        if lam_w[worst] < -1e-10 * scale_g:
+        if lam_w[worst] < -dual_tol:
             del W[rows[worst]]
             res.changes += 1
             continue
