@@ -213,3 +213,66 @@ def test_a_passive_weight_is_the_task_s_operational_space_inertia(arm, frame, ax
         else:  # the damped directions: W's largest eigenvalue is 1 / (1e-9 tr(S))
             lam = np.linalg.eigvalsh(W)[-1]
             assert lam == pytest.approx(1.0 / (1e-9 * np.trace(S)), rel=1e-3)
+
+
+def test_critical_damping_damps_every_mode_by_zeta():
+    """``wbqp.critical_damping``: in the modes of ``K v = lambda Omega v`` (SciPy's generalized
+    eigenproblem, ``V^T Omega V = I``), ``V^T B V = diag(2 zeta sqrt(lambda))``: each mode's
+    damping ratio is zeta. ``Omega`` here from pinocchio directly: ``(J M^-1 J^T)^-1`` for a
+    passive Cartesian task, the desired inertia, unit inertia for a default posture, and
+    ``(M^-1)_aa^-1`` for a passive posture (the actuated block, on the humanoid's floating
+    base too)."""
+    from scipy.linalg import eigh
+
+    arm, body = wbqp.robots.load("bifurcated"), wbqp.robots.load("humanoid")
+    rng = np.random.default_rng(11)
+
+    def minv(robot, q):
+        data = robot.model.createData()
+        M = pin.crba(robot.model, data, q)
+        return np.linalg.inv(np.triu(M) + np.triu(M, 1).T)
+
+    def jacobian(robot, q, frame, rows):
+        data = robot.model.createData()
+        pin.computeJointJacobians(robot.model, data, q)
+        pin.updateFramePlacements(robot.model, data)
+        fid = robot.model.getFrameId(frame)
+        return pin.getFrameJacobian(robot.model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[
+            rows
+        ]
+
+    Kpose = np.diag(rng.uniform(10.0, 400.0, 6))
+    inertia = np.diag([2.0, 0.5, 1.0])
+    q = arm.q0 + rng.uniform(-0.3, 0.3, arm.nv)
+    Mi = minv(arm, q)
+    J6 = jacobian(arm, q, "por1", slice(0, 6))
+    cases = [
+        (arm, q, wbqp.CartesianImpedance("por1", K=Kpose, B=1.0), np.linalg.inv(J6 @ Mi @ J6.T)),
+        (
+            arm,
+            q,
+            wbqp.CartesianImpedance("por2", K=50.0, B=1.0, axes="position", inertia=inertia),
+            inertia,
+        ),
+        (arm, q, wbqp.JointImpedance(K=np.diag(rng.uniform(1, 50, arm.nv)), B=1.0), np.eye(arm.nv)),
+        (arm, q, wbqp.JointImpedance(K=20.0, B=1.0, inertia="passive"), np.linalg.inv(Mi)),
+    ]
+    act = body.actuated
+    Mb = minv(body, body.q0)
+    cases.append(
+        (
+            body,
+            None,
+            wbqp.JointImpedance(K=30.0, B=1.0, inertia="passive"),
+            np.linalg.inv(Mb[np.ix_(act, act)]),
+        )
+    )
+    for robot, qq, task, Omega in cases:
+        for zeta in (0.7, 1.0):
+            B = wbqp.critical_damping(robot, task, zeta=zeta, q=qq)
+            K = task.K
+            lam, V = eigh(K, Omega)  # K V = Omega V diag(lam), V^T Omega V = I
+            D = V.T @ B @ V
+            want = 2.0 * zeta * np.sqrt(lam)
+            assert np.abs(D - np.diag(want)).max() <= 1e-8 * want.max(), (task.name, zeta)
+            assert np.allclose(B, B.T, atol=1e-12 * np.abs(B).max())

@@ -33,16 +33,19 @@ def _state_at(robot: Robot, q: Any) -> ModelState:
     return state
 
 
-def _inverse_inertia(task: Any, state: ModelState) -> np.ndarray | None:
+def _inverse_inertia(task: CartesianImpedance | JointImpedance, state: ModelState) -> np.ndarray:
     """``Omega^-1`` of a task's closed loop ``Omega xdd + B xd + K x_err = 0`` at ``state``:
-    ``J M^-1 J^T`` for a passive inertia, the desired one's inverse otherwise; ``None`` for a
-    task without an impedance."""
+    ``J M^-1 J^T`` for a passive inertia (for a posture, ``M^-1`` on the coordinates it
+    covers), the desired one's inverse otherwise (a posture's default: unit inertia)."""
     if isinstance(task, CartesianImpedance):
+        if task._omega_inv is not None:
+            return task._omega_inv
         J = task._quantities(state).J_world[task._sel]
-        return J @ state.M_inv @ J.T if task.passive else task._omega_inv
-    if isinstance(task, JointImpedance):
-        return state.M_inv if task._omega_inv is None else task._omega_inv
-    return None
+        return J @ state.M_inv @ J.T
+    if task._omega_inv is not None:
+        return task._omega_inv
+    sel = task._sel
+    return state.M_inv if sel is None else state.M_inv[np.ix_(sel, sel)]
 
 
 def check_gains(
@@ -74,8 +77,6 @@ def check_gains(
         if not isinstance(task, (CartesianImpedance, JointImpedance)):
             continue
         Oi = _inverse_inertia(task, state)
-        if Oi is None:
-            continue
         k = _max_rate(Oi, task.K)
         b = _max_rate(Oi, task.B)
         if b * dt >= 2.0 or k * dt**2 + 2.0 * b * dt >= 4.0:
@@ -103,8 +104,8 @@ def critical_damping(robot: Robot, task: Any, *, zeta: float = 1.0, q: Any = Non
     under-damps the heavy ones.  A passive inertia changes with the configuration: ``B`` is
     exact at ``q`` and approximate near it.
 
-    A joint posture (:class:`JointImpedance`) has unit inertia unless it was given one:
-    ``B = 2 zeta K^1/2``.
+    A joint posture (:class:`JointImpedance`) has unit inertia unless it was given one
+    (``B = 2 zeta K^1/2``), or ``M`` with ``inertia="passive"``.
 
     Args:
         robot: the robot.
@@ -120,8 +121,6 @@ def critical_damping(robot: Robot, task: Any, *, zeta: float = 1.0, q: Any = Non
         InvalidTaskError: ``zeta`` not > 0, or a task without an impedance.
         ModelError: ``robot`` is not a :class:`wbqp.Robot`.
     """
-    from ..errors import InvalidTaskError
-
     zeta = number_param(zeta, "zeta (the damping ratio)", low=0.0, low_open=True)
     if not isinstance(robot, Robot):
         raise ModelError(
@@ -134,13 +133,7 @@ def critical_damping(robot: Robot, task: Any, *, zeta: float = 1.0, q: Any = Non
         )
     task.bind(robot)
     K = 0.5 * (task.K + task.K.T)
-    if isinstance(task, JointImpedance) and task._omega_inv is None:
-        with np.errstate(over="ignore", invalid="ignore"):
-            B = 2.0 * zeta * sqrtm_spd(K)
-        return _finite_damping(0.5 * (B + B.T), task, zeta)
     Oi = _inverse_inertia(task, _state_at(robot, q))
-    if Oi is None:  # (not reached: every impedance task has an inertia)
-        raise InvalidTaskError(f"critical_damping: {task.name!r} has no inertia")
     w = np.linalg.eigvalsh(0.5 * (Oi + Oi.T))
     if not (w[0] > 1e-12 * max(w[-1], 1e-300)):
         raise InvalidTaskError(
