@@ -94,7 +94,6 @@ _RESTORE_RTOL = 1e-4
 #: The contact level's rows must hold to this (relative to 1 + its largest right-hand side).
 _CONTACT_TOL = 1e-6
 _EXACT_TRIES = 3
-_NO_BOUND = NO_BOUND  # (a missing side of a hard row, as a huge finite bound)
 #: Rows whose relative slack at the unconstrained solution is below this enter the QPs.
 _SCREEN = 1e-3
 _SCREEN_ROUNDS = 8
@@ -264,7 +263,6 @@ class CascadeQP(Controller):
         self._setup_contacts(contacts)
         self.active_set = bool(active_set)
         self.constraints = constraints
-        self._torque_limits = [c for c in constraints if isinstance(c, TorqueLimits)]
         self._clipped = 0.0
         self._clip_tau: np.ndarray | None = None
         self._deadline: float | None = None
@@ -355,8 +353,8 @@ class CascadeQP(Controller):
             C, lb, ub = C[keep], lb[keep], ub[keep]
             labels = [lab for lab, k in zip(labels, keep, strict=True) if k]
         # A missing side becomes a huge finite bound, so relative slacks stay numbers.
-        np.clip(lb, -_NO_BOUND, _NO_BOUND, out=lb)
-        np.clip(ub, -_NO_BOUND, _NO_BOUND, out=ub)
+        np.clip(lb, -NO_BOUND, NO_BOUND, out=lb)
+        np.clip(ub, -NO_BOUND, NO_BOUND, out=ub)
         return C, lb, ub, labels
 
     @property
@@ -492,7 +490,9 @@ class CascadeQP(Controller):
         ``on_infeasible="relax"`` the torque rows named in ``relaxed`` (which were let give
         way, by the amount reported there) keep their excess; every other one is clipped."""
         names = self.robot.dof_names
-        for con in self._torque_limits:
+        for con in self.constraints:  # (the list a caller may have changed since)
+            if not isinstance(con, TorqueLimits):
+                continue
             lo, hi = con.tau_min, con.tau_max
             if relaxed:
                 gave = np.array([f"TorqueLimits[{names[d]}]" in relaxed for d in con.dofs])
@@ -1678,8 +1678,8 @@ def _nearest_feasible(
     Cn = C / norms[:, None]
     Cx = Cn @ x
     # a missing side (stored as a huge bound) is no bound
-    lb = np.where(lb <= -_NO_BOUND, -np.inf, lb)
-    ub = np.where(ub >= _NO_BOUND, np.inf, ub)
+    lb = np.where(lb <= -NO_BOUND, -np.inf, lb)
+    ub = np.where(ub >= NO_BOUND, np.inf, ub)
     unit = max(1.0, float(np.abs(x).max(initial=0.0)))
     lo, hi = (lb / norms - Cx) / unit, (ub / norms - Cx) / unit
     with np.errstate(invalid="ignore"):
@@ -1714,8 +1714,8 @@ def _min_norm_exact(
     room = _WIDEN * (1.0 + np.abs(Cx))
     lo = np.minimum(lb - Cx, -room)[live] / norms[live]
     hi = np.maximum(ub - Cx, room)[live] / norms[live]
-    lo = np.where(lb[live] <= -_NO_BOUND, -_NO_BOUND, lo)
-    hi = np.where(ub[live] >= _NO_BOUND, _NO_BOUND, hi)
+    lo = np.where(lb[live] <= -NO_BOUND, -NO_BOUND, lo)
+    hi = np.where(ub[live] >= NO_BOUND, NO_BOUND, hi)
     try:
         z, _ = active_set.nearest_feasible(CZ[live] / norms[live, None], lo, hi, -(Z.T @ x))
     except active_set.Infeasible:
