@@ -124,3 +124,24 @@ def test_a_user_task_names_an_unknown_frame(demo):
     task = demo.RelativePosition("por1", "thumb", K=1.0, B=1.0)
     with pytest.raises(wbqp.UnknownFrameError, match="thumb"):
         wbqp.CascadeQP(robot, wbqp.Stack(task))
+
+
+def test_a_passive_law_refuses_a_user_task_whose_rows_have_a_desired_inertia(demo):
+    """A task type without a ``passive`` attribute says it only in its rows: the passive laws
+    check them on every tick."""
+
+    class Desired(demo.RelativePosition):
+        def rows(self, state, wrenches):  # type: ignore[no-untyped-def]
+            r = super().rows(state, wrenches)
+            r.passive = False
+            return r
+
+    robot = wbqp.robots.load("bifurcated")
+    stack, _ = demo.make_stack(robot)
+    grip = Desired("por1", "por2", K=60.0, B=15.0)
+    stack = wbqp.Stack(grip, *[lvl.tasks for lvl in stack.levels[1:]])
+    for law in ("platt_zero_force", "single_priority"):
+        c = wbqp.ClosedForm(robot, stack, law=law)
+        with pytest.raises(wbqp.InvalidStackError, match="desired inertia"):
+            c.compute(robot.q0, np.zeros(robot.nv))
+    assert np.all(np.isfinite(wbqp.ClosedForm(robot, stack).compute(robot.q0, np.zeros(robot.nv))))

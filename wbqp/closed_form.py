@@ -111,6 +111,13 @@ class ClosedForm(Controller):
                     "ClosedForm: level 3 must be a single JointImpedance (the posture whose "
                     "desired acceleration is the paper's free term beta/gamma)"
                 )
+        # the passive laws' tasks whose passivity shows only in their rows: checked per tick
+        self._passive_unknown = [
+            (i, j)
+            for i in (0, 1)
+            for j, t in enumerate(stack[i].tasks)
+            if law in ("platt_zero_force", "single_priority") and not hasattr(t, "passive")
+        ]
         super().__init__(robot, stack)  # (binds the stack: after every check above)
         if robot.floating_base:
             raise InvalidStackError(
@@ -154,14 +161,12 @@ class ClosedForm(Controller):
         w6, tau_ext = self._begin(q, v, wrenches if self.uses_force_feedback else None)
         rows = self.level_rows(w6)
         l1, l2 = rows[0], rows[1]
-        if self.law in ("platt_zero_force", "single_priority"):
-            for i, level in enumerate((l1, l2)):
-                for task, r in zip(self.stack[i].tasks, level.tasks, strict=True):
-                    if not r.passive:
-                        raise InvalidStackError(
-                            f"law {self.law!r} realises passive inertias only; the rows of "
-                            f"task {task.name!r} have a desired inertia (passive=False)"
-                        )
+        for i, j in self._passive_unknown:  # (a task type that says so only in its rows)
+            if not rows[i].tasks[j].passive:
+                raise InvalidStackError(
+                    f"law {self.law!r} realises passive inertias only; the rows of task "
+                    f"{self.stack[i].tasks[j].name!r} have a desired inertia (passive=False)"
+                )
         beta = rows[2].a if len(rows) == 3 else None
         M, eta = self.state.M, self.state.eta
         W1 = None if np.array_equal(l1.W, np.eye(l1.W.shape[0])) else l1.W
