@@ -485,6 +485,15 @@ class FusedTick:
         st = self.state
         return int(kernels.tick_active_set(self.fb, self.lay, self.ib, st.q, st.v, rtol, max_iter))
 
+    def hard_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(C x, lb, ub)`` of the hard rows at the kernel's last answer (views)."""
+        return self.view(kernels.F_CXA), self.view(kernels.F_LB), self.view(kernels.F_UB)
+
+    @property
+    def active_set_solves(self) -> int:
+        """How many working sets the last :meth:`active_set` call solved."""
+        return int(self.ib[kernels.I_ITER])
+
     def warn_outside(self) -> None:
         """After a tick whose kernel flagged a state outside a limit: each constraint warns
         once (naming the joints)."""

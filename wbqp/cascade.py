@@ -43,10 +43,6 @@ from scipy.linalg.lapack import dpotrf
 
 from . import active_set
 from ._kernels import (
-    F_CXA,
-    F_LB,
-    F_UB,
-    I_ITER,
     clip_torque,
     level_null_bases,
     lexicographic_ls,
@@ -374,9 +370,10 @@ class CascadeQP(Controller):
             reports = self._kernel_reports(f.rank, f.freedom, f.res, int(f.out[2]))
             active: list[str] = []
             if self._last_active:
-                active = self._active(f.view(F_CXA), f.view(F_LB), f.view(F_UB), f.labels)
+                cx, lb, ub = f.hard_rows()
+                active = self._active(cx, lb, ub, f.labels)
                 status = (
-                    f"compiled active set, certified ({int(f.ib[I_ITER])} solves, "
+                    f"compiled active set, certified ({f.active_set_solves} solves, "
                     f"{len(active)} rows)"
                 )
                 worst = self._fused_violation(f)
@@ -434,7 +431,7 @@ class CascadeQP(Controller):
 
     @staticmethod
     def _fused_violation(f: FusedTick) -> float:
-        lb, ub, cx = f.view(F_LB), f.view(F_UB), f.view(F_CXA)
+        cx, lb, ub = f.hard_rows()
         return float(_violation(cx, lb, ub).max(initial=-np.inf))
 
     def compute(self, q: Any, v: Any, wrenches: Wrenches | None = None) -> np.ndarray:
