@@ -46,6 +46,7 @@ E = wbqp.WBQPError
 TASK = wbqp.InvalidTaskError
 STATE = wbqp.InvalidStateError
 STACK = wbqp.InvalidStackError
+OPTION = wbqp.InvalidOptionError
 MODEL = wbqp.ModelError
 FRAME = wbqp.UnknownFrameError
 SOLVER = wbqp.UnknownSolverError
@@ -521,7 +522,7 @@ add(
 add(
     "CascadeQP/solver_settings=str",
     lambda e: cascade(e.arm, solver_settings="fast"),
-    TASK,
+    OPTION,
     "solver_settings",
 )
 for _arg, _vals in {
@@ -536,7 +537,7 @@ for _arg, _vals in {
         add(
             f"CascadeQP/{_arg}={_v!r}",
             (lambda a, val: lambda e: cascade(e.arm, **{a: val}))(_arg, _v),
-            TASK,
+            OPTION,
             _arg,
         )
 add("CascadeQP/constraints=None", lambda e: cascade(e.arm, constraints=None), TASK, "constraints")
@@ -582,7 +583,7 @@ for _id, _val in [("None", None), ("int", 18), ("list", ["platt"]), ("PLATT", "P
     add(
         f"ClosedForm/law={_id}",
         (lambda val: lambda e: closed(e.arm, law=val))(_val),
-        STACK,
+        OPTION,
         "law",
     )
 for _id, _val in [
@@ -598,7 +599,7 @@ for _id, _val in [
     add(
         f"ClosedForm/damping={_id}",
         (lambda val: lambda e: closed(e.arm, damping=val))(_val),
-        STACK,
+        OPTION,
         "damping",
     )
 for _v in (NAN, -1.0, INF, 1.0, "x", None):
@@ -1472,7 +1473,7 @@ _CONSTRUCT_BAD: list[tuple[str, Callable[[Rig], Any], Any, tuple]] = [
     (
         "CascadeQP(on_infeasible=ignore)",
         lambda r: wbqp.CascadeQP(r.arm, r.stack, on_infeasible="ignore"),
-        TASK,
+        OPTION,
         ("on_infeasible",),
     ),
     (
@@ -1484,7 +1485,7 @@ _CONSTRUCT_BAD: list[tuple[str, Callable[[Rig], Any], Any, tuple]] = [
     (
         "ClosedForm(damping=bad)",
         lambda r: wbqp.ClosedForm(r.arm, r.stack, damping=(0, 1)),
-        STACK,
+        OPTION,
         ("damping",),
     ),
 ]

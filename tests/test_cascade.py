@@ -215,11 +215,11 @@ def test_reports_show_the_arm_kinematics(arm):
 def test_solver_objects_persist_across_ticks(arm):
     cascade = wbqp.CascadeQP(arm, paper_stack(), constraints=[wbqp.TorqueLimits(arm)])
     cascade.compute(arm.q0, np.zeros(arm.nv))
-    first = [s._qp for s in cascade._solvers]
+    first = [s._qp for s in cascade._qp.solvers]
     for seed in range(3):
         q, v, _ = arm_state(arm, seed, 0.01, 0.1)
         cascade.compute(q, v)
-    assert [s._qp for s in cascade._solvers] == first
+    assert [s._qp for s in cascade._qp.solvers] == first
 
 
 @pytest.mark.parametrize("solver", SOLVERS)
@@ -336,7 +336,7 @@ def test_unconverged_solver_is_an_error_not_an_answer(arm):
     the backend says: that is checked too.)"""
     q, v, _ = arm_state(arm, 1)
     c = wbqp.CascadeQP(arm, paper_stack(), [wbqp.TorqueLimits(arm)])
-    c._solvers = [_Broken() for _ in c._solvers]
+    c._qp.solvers = [_Broken() for _ in c._qp.solvers]
     reference = wbqp.ClosedForm(arm, paper_stack(), "platt")
     assert rel_err(c.compute(q, v), reference.compute(q, v)) < 1e-9
     # one level, and a limit that binds its least-squares solution: it needs the backend
@@ -349,15 +349,15 @@ def test_unconverged_solver_is_an_error_not_an_answer(arm):
     limits = [wbqp.TorqueLimits(arm, tau_max=tau_max)]
     # the DAQP fallback solves the level the broken backend failed
     c = wbqp.CascadeQP(arm, stack1, limits, active_set=False)
-    c._solvers = [_Broken() for _ in c._solvers]
+    c._qp.solvers = [_Broken() for _ in c._qp.solvers]
     tau = c.compute(q, v)
     assert "daqp fallback" in c.last.levels[0].backend_status
     good = wbqp.CascadeQP(arm, stack1, limits, solver="daqp", active_set=False)
     assert rel_err(tau, good.compute(q, v)) < 1e-9
     # ... and when that fails too, no torque
     c = wbqp.CascadeQP(arm, stack1, limits, active_set=False)
-    c._solvers = [_Broken() for _ in c._solvers]
-    c._daqp_solvers = [_Broken() for _ in c._solvers]
+    c._qp.solvers = [_Broken() for _ in c._qp.solvers]
+    c._qp.daqp_solvers = [_Broken() for _ in c._qp.solvers]
     with pytest.raises(wbqp.SolverError) as info:
         c.compute(q, v)
     assert info.value.status == "max_iter"
@@ -398,8 +398,8 @@ def test_a_failed_lower_level_keeps_the_levels_above_and_says_so(arm, posture, s
         tau_max[k] = second * abs(tau_1[k])
     limits = [wbqp.TorqueLimits(arm, tau_max=tau_max)]
     c = wbqp.CascadeQP(arm, paper_stack(posture=posture), limits, active_set=False)
-    c._solvers = [c._solvers[0]] + [_Broken() for _ in c._solvers[1:]]
-    c._daqp_solvers = [_Broken() for _ in c._solvers]
+    c._qp.solvers = [c._qp.solvers[0]] + [_Broken() for _ in c._qp.solvers[1:]]
+    c._qp.daqp_solvers = [_Broken() for _ in c._qp.solvers]
     exact = wbqp.CascadeQP(arm, paper_stack(posture=posture), limits, "daqp", active_set=False)
     exact.compute(q, v)
     assert exact.last.active and not exact.last.degraded
@@ -465,7 +465,7 @@ def test_an_unconverged_answer_is_used_only_when_certified(arm):
     tight = np.where(np.abs(free) > np.median(np.abs(free)), 0.5 * np.abs(free), 500.0)
     limits = [wbqp.TorqueLimits(arm, tau_max=tight)]
     hasty = wbqp.CascadeQP(arm, paper_stack(), limits, active_set=False)
-    hasty._solvers = [_Hasty() for _ in hasty._solvers]
+    hasty._qp.solvers = [_Hasty() for _ in hasty._qp.solvers]
     exact = wbqp.CascadeQP(arm, paper_stack(), limits, solver="daqp", active_set=False)
     tau = hasty.compute(q, v)
     assert hasty.last.active and not hasty.last.degraded
@@ -508,12 +508,12 @@ def test_an_answer_just_outside_a_row_is_moved_onto_it_and_reported(arm, monkeyp
     (The level certificates would correct such an answer from its active set, and the
     levels accept an uncertified answer only within 1e-8 of the rows: both are switched off
     here, so the answer reaches the end of the cascade as the backend left it.)"""
-    import wbqp.cascade as cascade
+    import wbqp.cascade.qp_levels as cascade
 
     monkeypatch.setattr(cascade, "_polish", lambda y, d, y0, C, lo, hi, held=None: (y, C @ y, 0))
     monkeypatch.setattr(cascade, "_exact_level", lambda y, *a, **k: (y, False))
     monkeypatch.setattr(cascade, "_vertex", lambda y0, C, *a, **k: (y0, False))
-    monkeypatch.setattr(wbqp.certify, "_FEASIBLE_TOL", 1e-6)
+    monkeypatch.setattr(wbqp.cascade.certify, "_FEASIBLE_TOL", 1e-6)
     q, v, _ = arm_state(arm, 1)
     free = wbqp.CascadeQP(arm, paper_stack()).compute(q, v)
     tight = np.where(np.abs(free) > np.median(np.abs(free)), 0.5 * np.abs(free), 500.0)
@@ -521,12 +521,15 @@ def test_an_answer_just_outside_a_row_is_moved_onto_it_and_reported(arm, monkeyp
 
     def outside():
         c = wbqp.CascadeQP(arm, paper_stack(), limits, "daqp", active_set=False, prox_iterations=1)
-        c._solvers = [_Outside(3e-9) for _ in c._solvers]
+        c._qp.solvers = [_Outside(3e-9) for _ in c._qp.solvers]
         return c
 
     # without the restoration the tick fails: the levels end just outside a torque row
     with monkeypatch.context() as m:
-        m.setattr(wbqp.CascadeQP, "_restore", lambda self, *a: None)
+        from wbqp.solvers.base import QPResult
+
+        unsolved = QPResult(np.zeros(0), "max iterations", "stub", 0, 0.0)
+        m.setattr(wbqp.cascade.controller, "nearest_feasible", lambda *a: (unsolved, None))
         with pytest.raises(wbqp.SolverError) as info:
             outside().compute(q, v)
     assert info.value.status == "constraint violated" and "TorqueLimits[" in str(info.value)
@@ -536,7 +539,7 @@ def test_an_answer_just_outside_a_row_is_moved_onto_it_and_reported(arm, monkeyp
     assert 1e-6 < before < 1e-4, before
     c = outside()
     tau = c.compute(q, v)
-    assert sum(s.moved for s in c._solvers) > 0
+    assert sum(s.moved for s in c._qp.solvers) > 0
     last = c.last
     assert last.restored > 0.0
     h = c.problem()
@@ -548,7 +551,7 @@ def test_an_answer_just_outside_a_row_is_moved_onto_it_and_reported(arm, monkeyp
     # the unperturbed backend's (the same cascade with delta = 0) up to such a change
     assert last.restored <= 1e-4 * (1.0 + np.linalg.norm(last.qdd))
     plain = outside()
-    for solver in plain._solvers:
+    for solver in plain._qp.solvers:
         solver.delta = 0.0
     plain.compute(q, v)
     assert plain.last.restored == 0.0
@@ -638,8 +641,10 @@ def test_qp_levels_agree_with_the_unconstrained_shortcut(arm, solver, seed):
     c = wbqp.CascadeQP(arm, paper_stack(), wide_limits(arm), solver=solver)
     c.compute(q, v)
     assert all("meets every constraint" in lv.backend_status for lv in c.last.levels)
-    C, lb, ub, labels = c._inequalities(c.tau_ext)
-    qdd_qp, reports = c._cascade(*c._weighted_rows(c.level_rows({})), C, lb, ub, labels)
+    C, lb, ub, labels = c._build.inequalities(c.constraints, c.tau_ext)
+    qdd_qp, reports = c._qp.solve(
+        *c._build.weighted(c.level_rows({}), c.tau_ext, None), C, lb, ub, labels
+    )
     assert all(r.status == "solved" for r in reports)
     assert any(r.iterations > 0 or "certified" in r.backend_status for r in reports)
     assert rel_err(qdd_qp, c.last.qdd) < REL
@@ -659,7 +664,7 @@ def test_generic_qpsolvers_fallback_gives_the_same_answer(arm):
     assert exact.last.active
     for name in ("proxqp", "osqp"):
         c = wbqp.CascadeQP(arm, paper_stack(), limits, active_set=False)
-        c._solvers = [QpsolversSolver(name) for _ in c._solvers]
+        c._qp.solvers = [QpsolversSolver(name) for _ in c._qp.solvers]
         assert rel_err(c.compute(q, v), tau_ref) < 1e-6, name
         assert not c.last.degraded
 
@@ -677,8 +682,10 @@ def test_screened_rows_give_the_all_rows_answer(arm, solver):
         c.compute(q, v)
         if not c.last.active:
             continue
-        C, lb, ub, labels = c._inequalities(c.tau_ext)
-        qdd_all, _ = c._cascade(*c._weighted_rows(c.level_rows({})), C, lb, ub, labels)
+        C, lb, ub, labels = c._build.inequalities(c.constraints, c.tau_ext)
+        qdd_all, _ = c._qp.solve(
+            *c._build.weighted(c.level_rows({}), c.tau_ext, None), C, lb, ub, labels
+        )
         assert rel_err(c.last.qdd, qdd_all) < 1e-6, seed
         checked += 1
     assert checked >= 3
@@ -687,7 +694,7 @@ def test_screened_rows_give_the_all_rows_answer(arm, solver):
 def test_the_report_names_the_path_each_tick_took(arm):
     """``last.path``: the compiled kernel, the numpy path, the compiled or exact active set,
     the QPs, the whole body's kernel, each where it answers (see ``CascadeReport``)."""
-    from wbqp.reports import PATHS
+    from wbqp.cascade.reports import PATHS
 
     v = np.zeros(arm.nv)
     g = np.abs(pin.computeGeneralizedGravity(arm.model, arm.model.createData(), arm.q0))

@@ -153,7 +153,7 @@ def test_closed_form_stack_shape(arm):
         wbqp.ClosedForm(arm, wbqp.Stack(post, t2))
     with pytest.raises(wbqp.InvalidStackError, match="single JointImpedance"):
         wbqp.ClosedForm(arm, wbqp.Stack(t1, t2, wbqp.CartesianImpedance("palm", K=1, B=1)))
-    with pytest.raises(wbqp.InvalidStackError, match="unknown law"):
+    with pytest.raises(wbqp.InvalidOptionError, match="unknown law"):
         wbqp.ClosedForm(arm, wbqp.Stack(t1, t2), law="platt2")
     heavy = wbqp.CartesianImpedance("por2", K=1.0, B=1.0, axes="position", inertia=np.eye(3))
     for law in ("platt_zero_force", "single_priority"):

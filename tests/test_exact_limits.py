@@ -54,7 +54,7 @@ def test_a_torque_a_backend_leaves_just_outside_its_limit_is_put_inside(arm):
         free = np.abs(wbqp.CascadeQP(arm, paper_stack()).compute(q, v))
         limits = [wbqp.TorqueLimits(arm, tau_max=np.maximum(0.7 * free, 0.5))]
         c = wbqp.CascadeQP(arm, paper_stack(), limits, active_set=False)
-        c._solvers = [_Sloppy() for _ in c._solvers]
+        c._qp.solvers = [_Sloppy() for _ in c._qp.solvers]
         try:
             tau = c.compute(q, v)
         except wbqp.WBQPError:

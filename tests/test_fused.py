@@ -164,7 +164,7 @@ def fused_general_case(arm, seed, margin) -> dict[str, int]:
         assert rel_err(ta, tb) < 1e-5
         assert fused.last.max_violation <= 1e-6 and general.last.max_violation <= 1e-6
         # a row one path reports active is at (or within round-off of) its bound in the other
-        C, lb, ub, labels = general._inequalities(general.tau_ext)
+        C, lb, ub, labels = general._build.inequalities(general.constraints, general.tau_ext)
         for c, other in ((fused, general), (general, fused)):
             Cq = C @ other.last.qdd
             gap = np.minimum((ub - Cq) / (1 + np.abs(ub)), (Cq - lb) / (1 + np.abs(lb)))
@@ -201,7 +201,7 @@ def test_constraint_check_matches_the_inequalities(arm, seed):
     c = wbqp.CascadeQP(arm, paper_stack(), tight_limits(arm, 400.0), active_set=False)
     q = arm.q0 + 0.3 * rng.standard_normal(arm.nv)
     c.compute(q, 0.5 * rng.standard_normal(arm.nv))
-    C, lb, ub, _ = c._inequalities(c.tau_ext)
+    C, lb, ub, _ = c._build.inequalities(c.constraints, c.tau_ext)
     Cq = C @ c._fused.qdd
     slack = np.minimum((ub - Cq) / (1 + np.abs(ub)), (Cq - lb) / (1 + np.abs(lb)))
     assert abs(c._fused.out[0] - slack.min()) <= 1e-12 * (1 + abs(slack.min()))

@@ -84,7 +84,7 @@ def check_answer(c: wbqp.CascadeQP, tau: np.ndarray) -> None:
         if isinstance(con, wbqp.TorqueLimits):
             t = tau[con.dofs]
             assert np.all(t <= con.tau_max) and np.all(t >= con.tau_min)
-    C, lb, ub, _ = c._inequalities(c.tau_ext)
+    C, lb, ub, _ = c._build.inequalities(c.constraints, c.tau_ext)
     if C.shape[0]:
         Cq = C @ last.qdd
         viol = np.maximum((Cq - ub) / (1 + np.abs(ub)), (lb - Cq) / (1 + np.abs(lb)))

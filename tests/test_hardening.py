@@ -201,9 +201,9 @@ def test_hold_returns_the_last_valid_torque_for_n_ticks_then_raises(arm):
 
 
 def test_bad_policies_are_refused(arm):
-    with pytest.raises(wbqp.InvalidTaskError, match="raise', 'relax' or 'hold"):
+    with pytest.raises(wbqp.InvalidOptionError, match="raise', 'relax' or 'hold"):
         wbqp.CascadeQP(arm, paper_stack(), on_infeasible="ignore")
-    with pytest.raises(wbqp.InvalidTaskError, match="hold_ticks"):
+    with pytest.raises(wbqp.InvalidOptionError, match="hold_ticks"):
         wbqp.CascadeQP(arm, paper_stack(), on_infeasible="hold", hold_ticks=0)
 
 
@@ -287,7 +287,7 @@ def test_closed_form_damping_option_and_the_near_singular_flag(arm):
     ref = wbqp.ClosedForm(arm, paper_stack(), "platt")
     q, v = arm.q0, np.zeros(arm.nv)
     assert np.allclose(cf.compute(q, v), ref.compute(q, v), rtol=1e-6, atol=1e-8)
-    with pytest.raises(wbqp.InvalidStackError, match="damping"):
+    with pytest.raises(wbqp.InvalidOptionError, match="damping"):
         wbqp.ClosedForm(arm, paper_stack(), damping=(0.0, 0.1))
     # the cascade's reports: the paper's stack at q0 is well conditioned ...
     c = wbqp.CascadeQP(arm, paper_stack())
@@ -316,7 +316,7 @@ def test_closed_form_damping_option_and_the_near_singular_flag(arm):
 def test_a_tick_time_limit_bounds_the_qp_levels(arm):
     from test_fused import tight_limits
 
-    with pytest.raises(wbqp.InvalidTaskError, match="time_limit_s"):
+    with pytest.raises(wbqp.InvalidOptionError, match="time_limit_s"):
         wbqp.CascadeQP(arm, paper_stack(), time_limit_s=0.0)
     # a state whose level 1 and level 2 both need the backend
     rng = np.random.default_rng(5)
@@ -349,18 +349,18 @@ def test_a_tick_time_limit_bounds_the_qp_levels(arm):
     )
     c.compute(q, v)  # fills the tick's rows
     B, cw, breaks, tau_ext = c._rows
-    C, lb, ub, labels = c._inequalities(tau_ext)
-    first = c._solvers[0]
+    C, lb, ub, labels = c._build.inequalities(c.constraints, tau_ext)
+    first = c._qp.solvers[0]
     solve = first.solve
 
     def solve_then_expire(*args):
         out = solve(*args)
-        c._deadline = -1.0
+        c._qp.deadline = -1.0
         return out
 
     first.solve = solve_then_expire
-    c._deadline = float("inf")
-    qdd, reports = c._cascade(B, cw, breaks, C, lb, ub, labels)
+    c._qp.deadline = float("inf")
+    qdd, reports = c._qp.solve(B, cw, breaks, C, lb, ub, labels)
     assert reports[0].status == "solved" and reports[0].iterations > 0
     # after the deadline no backend runs: a lower level is certified without one, or keeps
     # the levels above's solution and says so
@@ -501,7 +501,7 @@ def test_levels_without_an_optimality_certificate_are_flagged(arm, monkeypatch):
     optimal is ``test_fused.test_constrained_levels_are_lexicographically_optimal``.)"""
     from test_fused import tight_limits
 
-    import wbqp.cascade as cascade
+    import wbqp.cascade.qp_levels as cascade
 
     states = binding_states(arm, 4)
     monkeypatch.setattr(cascade, "_exact_level", lambda y, *a, **k: (y, False))
@@ -529,18 +529,18 @@ def test_level_solver_time_counts_every_screening_round(arm, monkeypatch):
     violates them): each level's ``time_s`` and ``iterations`` add them all up."""
     from test_fused import tight_limits
 
-    import wbqp.cascade as cascade
+    import wbqp.cascade.qp_levels as cascade
 
-    monkeypatch.setattr(cascade, "_SCREEN", 1e-12)  # screen hard: more rounds
+    monkeypatch.setattr(cascade, "SCREEN", 1e-12)  # screen hard: more rounds
     rounds: list[list[tuple[float, int]]] = []
-    original = wbqp.CascadeQP._cascade
+    original = cascade.QPLevels.solve
 
     def spy(self, *args):
         qdd, reports = original(self, *args)
         rounds.append([(r.time_s, r.iterations) for r in reports])
         return qdd, reports
 
-    monkeypatch.setattr(wbqp.CascadeQP, "_cascade", spy)
+    monkeypatch.setattr(cascade.QPLevels, "solve", spy)
     several = 0
     for q, v in binding_states(arm, 6):
         rounds.clear()

@@ -11,24 +11,25 @@ PACKAGE = Path(__file__).resolve().parents[1] / "wbqp"
 
 def import_graph() -> dict[str, set[str]]:
     """Module -> the package's modules it imports (``from .x import y``, at any depth of the
-    file), the package's ``__init__`` files left out (they only re-export)."""
+    file).  A package's ``__init__`` is a node of its own (named as the package): importing
+    a name from it depends on what it imports; ``from . import mod`` depends on ``mod`` only."""
     mods: dict[str, Path] = {}
     for path in PACKAGE.rglob("*.py"):
         parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
         mods[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
     graph: dict[str, set[str]] = {}
     for name, path in mods.items():
-        if path.name == "__init__.py":
-            continue
-        package = name.rsplit(".", 1)[0]
+        package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
         out: set[str] = set()
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.ImportFrom) and node.level:
                 base = package.split(".")[: len(package.split(".")) - node.level + 1]
                 target = ".".join(base + ([node.module] if node.module else []))
-                for t in [target, *(f"{target}.{a.name}" for a in node.names)]:
-                    if t in mods and t != name and mods[t].name != "__init__.py":
-                        out.add(t)
+                for a in node.names:
+                    sub = f"{target}.{a.name}"
+                    pick = sub if sub in mods else target
+                    if pick in mods and pick != name:
+                        out.add(pick)
         graph[name] = out
     return graph
 
@@ -69,6 +70,7 @@ def test_the_package_has_no_import_cycles():
     graph = import_graph()
     assert len(graph) >= 30  # (the walk found the package's modules)
     assert "wbqp.cascade" in graph["wbqp.warmup"]  # (and sees imports inside functions)
+    assert "wbqp.cascade.controller" in graph["wbqp.cascade"]  # (and through a package)
     assert cycles(graph) == []
 
 

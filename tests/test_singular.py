@@ -131,5 +131,5 @@ def test_cascade_damping_changes_nothing_away_from_singularities(arm):
         damped = wbqp.CascadeQP(arm, stack, compiled=compiled, damping=(1e-3, 1e-2))
         np.testing.assert_allclose(damped.compute(q, v), plain, rtol=1e-12, atol=1e-9)
     for bad in ((0.0, 0.1), (0.1, 2.0), "strong", (0.1,)):
-        with pytest.raises(wbqp.InvalidTaskError, match="damping"):
+        with pytest.raises(wbqp.InvalidOptionError, match="damping"):
             wbqp.CascadeQP(arm, stack, damping=bad)

@@ -35,7 +35,7 @@ def test_regrasp_for_100k_ticks_stays_finite_bounded_and_on_task():
                 e = sc.por1.error(ctrl.state.frame("por1").pose)
                 por1_err.append(np.linalg.norm(e[:3]))
             # a limit bound this tick: the active-set answer or the QPs ran (cheap flags)
-            binding += ctrl._last_active or not ctrl._last_fused
+            binding += not (ctrl._lazy and ctrl._path == "compiled kernel")
             q, v = sim.step(q, v, tau)
         mem["late"] = tracemalloc.get_traced_memory()[0]
     finally:

@@ -733,7 +733,7 @@ def test_contacts_that_cannot_be_held_are_an_infeasible_error_not_a_compromise()
     with pytest.raises(wbqp.InfeasibleError):
         ctrl.compute(q, v, push)
     B, c, breaks, tau_ext = ctrl._rows
-    C, lb, ub, _ = ctrl._inequalities(tau_ext)
+    C, lb, ub, _ = ctrl._build.inequalities(ctrl.constraints, tau_ext)
     r1 = int(breaks[1])
     n = B.shape[1]
     finite_ub, finite_lb = ub < 1e200, lb > -1e200

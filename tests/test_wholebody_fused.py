@@ -147,11 +147,11 @@ def test_fused_whole_body_tick_equals_the_general_path(variant, seed):
         tau_f = fast.compute(q, v)
         if not ref.last.active:
             fast_ticks += 1
-            assert fast._last_wb  # nothing binds: the fused tick answered alone
+            assert fast._lazy  # nothing binds: the fused tick answered alone
             assert_same_tick(fast, ref, tau_f, tau_r)
         else:  # the QPs on both paths' rows (their backends' tolerance; ties in the
             # active rows may fall either way)
-            assert not fast._last_wb
+            assert not fast._lazy
             assert np.abs(tau_f - tau_r).max() <= 1e-6 * (1.0 + np.abs(tau_r).max())
     assert fast_ticks  # (near q0 no limit binds: the fused tick is what these compare)
 
@@ -180,7 +180,7 @@ def test_binding_ticks_take_the_qps_on_the_fused_rows():
         tau_f = fast.compute(q, v)
         assert ref.last.active, "the torque limits should bind"
         bound += 1
-        assert not fast._last_wb
+        assert not fast._lazy
         # (1e-3: on these ticks the QP levels end within their backends' tolerance, with
         # residuals ~1e-6 where the exact answer has 1e-13, and rows equal to 1e-13 move
         # the torque by up to 1.5e-4 of its size; the ranks, the presence of active rows
@@ -206,7 +206,7 @@ def test_contact_release_and_touch_down_ramps_match_the_general_path():
         tau_r = ref.compute(q, v)
         tau_f = fast.compute(q, v)
         binds = bool(ref.last.active)  # (the ramping normal-force bound binds on some)
-        assert fast._last_wb != binds
+        assert fast._lazy != binds
         assert_same_tick(fast, ref, tau_f, tau_r, tol=1e-3 if binds else 1e-9)
         if tick == 25:  # released: no force on the right sole
             assert not fast.contacts[1].active
@@ -219,10 +219,10 @@ def test_wrenches_take_the_general_path_for_that_tick():
     q, v = near_q0(robot, np.random.default_rng(2), dq=0.02, dv=0.05)
     load = {"right_hand": np.array([5.0, -3.0, 2.0, 0.1, 0.0, -0.2])}
     tau_f, tau_r = fast.compute(q, v, load), ref.compute(q, v, load)
-    assert not fast._last_wb
+    assert not fast._lazy
     assert_same_tick(fast, ref, tau_f, tau_r)
     fast.compute(q, v)
-    assert fast._last_wb  # the next tick without loads is fused again
+    assert fast._lazy  # the next tick without loads is fused again
 
 
 @pytest.mark.parametrize("what", ["contact forces task", "velocity limits", "task subclass"])
@@ -244,7 +244,7 @@ def test_stacks_without_a_fused_form_run_on_the_general_path(what):
     c = wbqp.CascadeQP(robot, wbqp.Stack(tasks), constraints, contacts=contacts)
     assert c._wb is None
     tau = c.compute(robot.q0, np.zeros(robot.nv))
-    assert np.all(np.isfinite(tau)) and not c._last_wb
+    assert np.all(np.isfinite(tau)) and not c._lazy
 
 
 # ------------------------------------------------------------------- the basis kernel
@@ -337,7 +337,7 @@ def test_velocity_limits_of_a_floating_base_cover_its_joints():
     j = int(robot.actuated[3])
     v[j] = robot.velocity_limit[j] * 0.9999  # one joint at its limit: it must not speed up
     c.compute(robot.q0, v)
-    labels = c._inequalities(c.tau_ext)[3]
+    labels = c._build.inequalities(c.constraints, c.tau_ext)[3]
     rows = [lab for lab in labels if lab.startswith("JointVelocityLimits")]
     assert len(rows) == len(robot.actuated)
     assert not any("root_joint" in lab for lab in rows)
@@ -379,7 +379,7 @@ def test_a_failed_tick_keeps_the_last_normal_forces_for_the_ramps():
             c.compute(q2, v2)
         c.contacts[0].f_min = c.contacts[1].f_min = 0.0
         c.contacts[0].deactivate(3)
-    np.testing.assert_allclose(fast._normal, ref._normal, rtol=1e-9)
+    np.testing.assert_allclose(fast._build.normal, ref._build.normal, rtol=1e-9)
     tau_f, tau_r = fast.compute(q, v), ref.compute(q, v)
     assert fast.contacts[0].normal_upper() == pytest.approx(ref.contacts[0].normal_upper())
     assert np.abs(tau_f - tau_r).max() <= 1e-3 * (1.0 + np.abs(tau_r).max())
@@ -458,8 +458,8 @@ def test_a_constraint_does_not_freeze_the_callers_array():
 
 def test_binding_ticks_are_certified_by_the_active_set_and_equal_the_qps():
     """Along a closed loop whose soles' rows bind (the scenario's centre of mass moved 3 cm
-    sideways over 100 ticks), the active set, warm-started from the last tick's rows,
-    certifies the binding ticks; a twin controller with ``active_set=False`` (the QP
+    sideways over 100 ticks), the exact active set, warm-started from the last tick's
+    answer, solves the binding ticks; a twin controller with ``active_set=False`` (the QP
     cascade), fed the same states, gives the same torques."""
     runs = [wbqp.scenarios.humanoid(duration=0.5, reach=False, push=False) for _ in range(2)]
     fast, ref = runs[0].controller, runs[1].controller
@@ -484,7 +484,7 @@ def test_binding_ticks_are_certified_by_the_active_set_and_equal_the_qps():
         last = fast.last
         if last.active:
             binding += 1
-            if last.levels[0].backend_status.startswith("active set"):
+            if last.path == "exact active set":
                 certified += 1
                 assert last.uncertified == []
             assert last.max_violation <= 1e-9
@@ -520,14 +520,12 @@ def test_active_set_answers_are_lexicographically_optimal():
         if not c.last.active:
             free += 1
             continue
-        assert c.last.levels[0].backend_status.startswith(("active set", "exact active set"))
+        assert c.last.path == "exact active set"
         assert c.last.uncertified == []
         check(c, tally, tau)
     print(f"\n{tally.line()}; {free} free")
     assert tally.compared >= 20, tally.line()  # (26 of 30 when written)
-    # both active sets were checked: the whole body's (6 when written) and the exact one (20)
-    assert tally.paths.get("active set, certified", 0) >= 3, tally.paths
-    assert tally.paths.get("exact active set", 0) >= 10, tally.paths
+    assert tally.paths.get("exact active set", 0) >= 20, tally.paths
     assert tally.conclusive >= 0.8 * (tally.conclusive + tally.inconclusive), tally.line()
 
 
@@ -556,9 +554,10 @@ def test_contact_geometry_is_fixed_at_construction(make, field):
 
 def test_a_lightly_weighted_level_is_certified_on_its_own_scale():
     """(Review finding.)  A level's optimum does not depend on its weight's size, so the
-    certificate must not either: with the posture weighted 1e-9, a warm-started row that no
-    longer binds (its limit 5e-4 beyond the unconstrained answer) is dropped, and the answer
-    equals the QP cascade's.  It was certified while holding the row, 1.5 % off in torque."""
+    certificate must not either: with the posture weighted 1e-9 and a row whose limit lies
+    5e-4 beyond the unconstrained answer, the exact active set, warm-started from an answer
+    that held the row, drops it, and the answer equals the QP cascade's.  (A working set
+    certified while holding the row was 1.5 % off in torque.)"""
     robot = humanoid()
     tau_max = tight_torque_limits(robot)
     rng = np.random.default_rng(3)
@@ -567,7 +566,7 @@ def test_a_lightly_weighted_level_is_certified_on_its_own_scale():
     W = 1e-9 * np.eye(len(robot.actuated))
     probe = build("plain", robot, 0, tau_max=tau_max, posture_W=W)
     probe.compute(q, v)
-    C, lb, ub, labels = probe._inequalities(probe.tau_ext)
+    C, lb, ub, labels = probe._build.inequalities(probe.constraints, probe.tau_ext)
     j = labels.index("TorqueLimits[left_shoulder_roll]")
     k = j  # (the torque rows come first, one per actuated joint)
     Cx0 = C[j] @ probe._wb.x
@@ -577,9 +576,11 @@ def test_a_lightly_weighted_level_is_certified_on_its_own_scale():
     fast = build("plain", robot, 0, tau_max=tau_max, posture_W=W)
     ref = build("plain", robot, 0, tau_max=tau_max, posture_W=W, active_set=False)
     fast.compute(q, v)
-    S = fast._wb_S[1]
-    fast._wb_S = (fast._row_layout(), {**S, j: side})
+    x_held = fast.last.x.copy()
+    x_held[: robot.nv] += side * 1e-3 * C[j, : robot.nv] / np.linalg.norm(C[j])
+    fast._exact._start = x_held  # (a start beyond the row: the answer must not depend on it)
     tau_f, tau_r = fast.compute(q, v), ref.compute(q, v)
+    assert fast.last.path == "exact active set"
     assert all(r.certified for r in ref.last.levels)
     assert np.abs(tau_f - tau_r).max() <= 1e-7 * (1.0 + np.abs(tau_r).max())
 

@@ -7,6 +7,7 @@ every control tick with :class:`CascadeQP`; the paper's closed-form laws ship as
 
 from . import laws, robots, scenarios, sim, taskfile
 from .cascade import CascadeQP
+from .cascade.reports import CascadeReport, LevelReport
 from .closed_form import LAWS, ClosedForm
 from .constraints import (
     Constraint,
@@ -20,6 +21,7 @@ from .contacts import PointContact, RigidContact, SurfaceContact
 from .controllers import Controller
 from .errors import (
     InfeasibleError,
+    InvalidOptionError,
     InvalidStackError,
     InvalidStateError,
     InvalidTaskError,
@@ -33,7 +35,6 @@ from .errors import (
 )
 from .model_state import FrameQuantities, ModelState
 from .problem import Hierarchy
-from .reports import CascadeReport, LevelReport
 from .robot import Robot
 from .solvers import available_solvers
 from .stack import Level, Stack
@@ -60,6 +61,7 @@ __all__ = [
     "Hierarchy",
     "Inequalities",
     "InfeasibleError",
+    "InvalidOptionError",
     "InvalidStackError",
     "InvalidStateError",
     "InvalidTaskError",

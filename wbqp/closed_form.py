@@ -11,7 +11,7 @@ from ._linalg import RANK_RTOL, check_damping
 from ._params import number_param
 from ._tick import FusedTick, supported
 from .controllers import Controller, Wrenches
-from .errors import InvalidStackError
+from .errors import InvalidOptionError, InvalidStackError
 from .robot import Robot
 from .stack import LevelRows, Stack
 from .tasks.base import Task
@@ -62,6 +62,7 @@ class ClosedForm(Controller):
     Raises:
         InvalidStackError: the stack does not have that shape, the law needs passive
             inertias and a task has a desired one, or the robot has a floating base.
+        InvalidOptionError: an unknown law, or ``damping`` out of its range.
     """
 
     def __init__(
@@ -75,8 +76,8 @@ class ClosedForm(Controller):
         damping: tuple[float, float] | None = None,
     ) -> None:
         if law not in LAWS:
-            raise InvalidStackError(f"unknown law {law!r}; choose one of {', '.join(LAWS)}")
-        damping = check_damping(damping, InvalidStackError)
+            raise InvalidOptionError(f"unknown law {law!r}; choose one of {', '.join(LAWS)}")
+        damping = check_damping(damping, InvalidOptionError)
         self.damping = damping
         self.rank_rtol = number_param(
             rank_rtol, "rank_rtol", low=0.0, high=1.0, low_open=True, high_open=True

@@ -45,6 +45,11 @@ class InvalidTaskError(WBQPError, ValueError):
     """Invalid task or constraint parameters (sizes, signs, symmetry, definiteness)."""
 
 
+class InvalidOptionError(WBQPError, ValueError):
+    """A controller's or simulator's option out of its range (a solver setting, a
+    tolerance, a policy name)."""
+
+
 class InvalidStackError(WBQPError, ValueError):
     """A stack that is empty, malformed, or does not fit the controller it is given to."""
 

@@ -115,11 +115,7 @@ class ModelState:
     @property
     def mass(self) -> float:
         """The robot's total mass (kg)."""
-        return (
-            float(self.data.mass[0])
-            if self.data.mass[0] > 0
-            else float(sum(i.mass for i in self.model.inertias))
-        )
+        return float(self.data.mass[0]) if self.data.mass[0] > 0 else self.robot.mass
 
     def frame(self, name: str) -> FrameQuantities:
         """Pose, Jacobian, twist and drift of a frame (computed once per tick)."""

@@ -79,6 +79,9 @@ class Robot:
             model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer"
         )
         self.n_base = 6 if self.floating_base else 0
+        #: the total mass (kg) and weight (N, with the model's gravity)
+        self.mass = float(sum(inertia.mass for inertia in model.inertias))
+        self.weight = self.mass * float(np.linalg.norm(model.gravity.linear))
         self.actuated = np.arange(self.n_base, self.nv)
         self.q0 = (
             pin.neutral(model).copy() if q0 is None else vector_state(q0, self.nq, "q0").copy()

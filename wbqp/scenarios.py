@@ -460,7 +460,7 @@ def humanoid(
         contacts=contacts,
         regularization=HUMANOID_REGULARIZATION,
     )
-    weight = controller._weight  # N
+    weight = robot.weight  # N
     q0 = robot.q0.copy()
     q0[2] -= weight / (2 * len(_CORNERS)) / GROUND["stiffness"]  # the ground's equilibrium
     ground: list[Contact] = [

@@ -46,8 +46,8 @@ import numpy as np
 from scipy.linalg import solve_triangular
 from scipy.optimize import nnls
 
-from ._linalg import cutoff, fro
-from .problem import NO_BOUND  # (a missing side of a hard row, as a huge finite bound)
+from .._linalg import cutoff, fro
+from ..problem import NO_BOUND  # (a missing side of a hard row, as a huge finite bound)
 
 #: Working-set changes per level before the level counts as unsolved: this many, plus four
 #: per hard row (each row may enter and leave the working set more than once on a level; the

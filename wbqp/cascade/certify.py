@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import nnls
 
-from ._linalg import relative_violation
+from .._linalg import relative_violation
 
 #: ``_exact_level``: active-set corrections per call, calls per level (its proximal steps
 #: converge to the same optimum without it; these bound the work of a hard tick).

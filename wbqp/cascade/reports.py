@@ -9,7 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._linalg import cutoff, fro
+from .._linalg import cutoff, fro
+from .tolerances import ACTIVE_TOL
 
 #: A level whose kept singular values span more than this ratio is flagged near-singular.
 NEAR_SINGULAR = 1e-3
@@ -19,7 +20,6 @@ PATHS = (
     "whole-body kernel",
     "numpy",
     "compiled active set",
-    "whole-body active set",
     "exact active set",
     "regularised active set",
     "qp",
@@ -112,9 +112,8 @@ class CascadeReport:
             base or contacts, no row binding), ``"numpy"`` (the general path, for stacks or
             constraints without a kernel, ``compiled=False`` or measured loads on a floating
             base; no row binding), ``"compiled active set"`` (a binding tick certified in
-            the fused kernel), ``"whole-body active set"`` (a binding tick certified from the
-            last tick's rows over ``(qdd, f)``), ``"exact active set"`` and ``"regularised
-            active set"`` (``wbqp.active_set``), ``"qp"`` (the QP backends), ``"held"`` and
+            the fused kernel), ``"exact active set"`` and ``"regularised active set"``
+            (:mod:`wbqp.cascade.active_set`), ``"qp"`` (the QP backends), ``"held"`` and
             ``"relaxed"`` (the ``on_infeasible`` policies).
     """
 
@@ -161,3 +160,16 @@ def _sigma_ratios(
         if kept.size:
             reports[k].sigma_ratio = float(kept[-1] / kept[0])
         Z = Z @ Vt[kept.size :].T
+
+
+def active_rows(Cx: np.ndarray, lb: np.ndarray, ub: np.ndarray, labels: list[str]) -> list[str]:
+    """The labels of the rows at a bound at ``C x`` (within ``ACTIVE_TOL``, relative),
+    each with the side it is at (``"... upper"``, ``"... lower"``)."""
+    if not labels:
+        return []
+    with np.errstate(invalid="ignore"):
+        upper = Cx >= ub - ACTIVE_TOL * (1.0 + np.abs(ub))
+        lower = ~upper & (Cx <= lb + ACTIVE_TOL * (1.0 + np.abs(lb)))
+    out = [f"{labels[i]} upper" for i in np.flatnonzero(upper & np.isfinite(ub))]
+    out += [f"{labels[i]} lower" for i in np.flatnonzero(lower & np.isfinite(lb))]
+    return out

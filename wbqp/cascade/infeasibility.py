@@ -8,10 +8,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .problem import NO_BOUND as _NO_BOUND
-from .solvers import available_solvers, make_solver
-from .solvers.base import QPSolver
-from .solvers.proxqp import ProxQPSolver
+from ..errors import InfeasibleError
+from ..problem import NO_BOUND as _NO_BOUND
+from ..solvers import available_solvers, make_solver
+from ..solvers.base import QPSolver
+from ..solvers.proxqp import ProxQPSolver
+from .tolerances import VIOLATION_TOL
 
 
 def least_violation(
@@ -71,3 +73,32 @@ def _least_violation_solvers() -> list[Callable[[], QPSolver]]:
         makers.append(lambda: make_solver("daqp", eps_abs=1e-10))
     makers.append(lambda: ProxQPSolver(eps_abs=1e-9))
     return makers
+
+
+def raise_infeasible(
+    C: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    labels: list[str],
+    level: int | None,
+    name: str,
+) -> None:
+    """Raise the :class:`~wbqp.InfeasibleError` of rows with no common point, naming the
+    rows the least violation lets give way (the most first) and by how much."""
+    violation, slack = least_violation(C, lb, ub)
+    order = np.argsort(-slack)
+    big = [i for i in order if slack[i] > VIOLATION_TOL]
+    # a marginal conflict: name the rows that give way most
+    rows = big or [i for i in order[:5] if slack[i] > 0.0]
+    conflicts = [labels[i] for i in rows]
+    where = f" (found at level {level}, {name!r})" if level is not None else ""
+    marginal = "" if big else "marginally: "
+    raise InfeasibleError(
+        f"the hard constraints cannot all be met{where}; {marginal}the least-violation "
+        f"solution breaks: {', '.join(conflicts) or 'none'} (total violation "
+        f"{violation:.3g}); no torque returned",
+        level=level,
+        conflicts=conflicts,
+        violation=violation,
+        details={labels[i]: float(slack[i]) for i in rows},
+    )
