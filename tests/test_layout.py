@@ -74,3 +74,18 @@ def test_the_package_has_no_import_cycles():
 
 def test_the_cycle_check_finds_a_cycle():
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_the_workspace_fields_are_distinct():
+    """Every float field of the fused tick's workspace has its own index, 0 .. N_FLOAT_FIELDS-1;
+    the integer header's slots, the integer arrays' offset slots and the task table's columns
+    each have their own index too (wbqp._kernels defines them all in one place)."""
+    from wbqp import _kernels as k
+
+    names = vars(k)
+    floats = sorted(v for n, v in names.items() if n.startswith("F_"))
+    assert floats == list(range(k.N_FLOAT_FIELDS))
+    ints = sorted(v for n, v in names.items() if n.startswith("I_"))
+    assert len(ints) == len(set(ints)) == 26 and max(ints) < k.N_INT_HEADER
+    cols = sorted(v for n, v in names.items() if n.startswith("T_"))
+    assert cols == list(range(k.TASK_COLS))

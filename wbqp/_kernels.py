@@ -211,85 +211,124 @@ def lexicographic_ls(
 # the constraints' ``inequalities``, ``wbqp.laws``); the tests hold the two to each other.
 # --------------------------------------------------------------------------------------
 
-# Float fields of the workspace (indices into ``lay``, which holds their offsets).
-F_M = 0  # nv x nv, symmetric mass matrix (input)
-F_LM = 1  # nv x nv, its lower Cholesky factor
-F_ETA = 2  # nv, nonlinear effects (input)
-F_JF = 3  # nf x 6 x nv, frame Jacobians (LOCAL_WORLD_ALIGNED)
-F_FH = 4  # nf x 4 x 4, frame poses (input)
-F_FD = 5  # nf x 6, frame drifts dJ v (input)
-F_FMASK = 6  # nf x nv, 1 where joint j moves the frame
-F_K = 7  # nt x mm x mm, stiffness
-F_B = 8  # nt x mm x mm, damping
-F_OI = 9  # nt x mm x mm, inverse desired inertia
-F_FW = 10  # nt x mm x mm, weight factor F (F^T F = W)
-F_TP = 11  # nt x 3, target position
-F_TR = 12  # nt x 3 x 3, target rotation
-F_QREF = 13  # nt x nq, joint target
-F_J = 14  # mt x nv, task Jacobian rows
-F_A = 15  # mt, desired task accelerations
-F_BW = 16  # mt x nv, weighted rows F J
-F_CW = 17  # mt, weighted right-hand sides F a
-F_ERR = 18  # mt, task errors
-F_FORCE = 19  # mt, measured loads on the task rows (input)
-F_TEXT = 20  # nv, tau_ext (input)
-F_X = 21  # nv, qdd
-F_P = 22  # nv x nv, projector workspace
-F_AW = 23  # ml x nv
-F_WT = 24  # nv x ml
-F_V = 25  # ml x ml
-F_S = 26  # ml
-F_SM = 27  # mm x mm, J M^-1 J^T of one task
-F_XM = 28  # nv x mm, Lm^-1 J^T of one task
-F_T1 = 29  # mm (or nv)
-F_T2 = 30
-F_T3 = 31
-F_RES = 32  # nlev + 1, residual per level (+ the final minimum-norm level)
-F_TMIN = 33  # nv
-F_TMAX = 34  # nv
-F_BOXF = 35  # nb x 4
-F_TAU = 36  # nv, the torque (output)
-F_OUT = 37  # 4: min slack, index of the tightest row, spare
-F_P1 = 38  # nv x ml, pinv of level 1 (closed form)
-F_P2 = 39  # nv x ml, pinv of level 2 projected
-F_N1 = 40  # nv x nv
-F_N2 = 41  # nv x nv
-F_AN = 42  # ml x nv
-F_T4 = 43  # nv
-F_T5 = 44  # nv
-F_RF = 45  # mm x mm, Cholesky factor of a passive weight's inverse
-F_SMALL = 46  # 12: a 3 x 3 rotation and a 3-vector
-F_LB = 47  # nr, lower bounds of the hard rows on qdd (torque rows, then box rows)
-F_UB = 48  # nr
-F_CXA = 49  # nr, C qdd
-F_PS = 50  # (nlev + 1) x nv x nv, null-space projectors of the levels above each level
-F_AUGB = 51  # (nv + mt) x nv, the active rows on top of the weighted task rows
-F_AUGC = 52  # nv + mt
-F_G = 53  # nv
-F_QG = 54  # nv
-F_QC = 55  # nv x nv, rows (Q C_j)^T of the active rows
-F_W2 = 56  # nv x nv
-F_V2 = 57  # nv x nv
-F_S2 = 58  # nv
-F_WS = 59  # nv, multipliers of the active rows
-F_AWA = 60  # ma x nv, ma = max(ml, nv)
-F_WTA = 61  # nv x ma
-F_VA = 62  # ma x ma
-F_SA = 63  # ma
+# The workspace: every field of the float buffer ``fb`` and of the integer buffer ``ib``,
+# defined here and nowhere else.  ``wbqp._tick.FusedTick`` gives each float field its shape
+# and packs the parameters; a kernel reads field ``k`` at ``fb[lay[k]:]`` (``_f1``/``_f2``/
+# ``_f3``) and integer array ``k`` at ``ib[ib[k]:]`` (``_i1``/``_i2``).  Sizes: ``nv``/``nq``
+# the robot's, ``nf`` frame slots, ``nt`` tasks, ``mm = max(6, task dims)``, ``mt`` task rows
+# in all, ``ml`` the largest level, ``nlev`` levels, ``nb`` box rows, ``nr`` hard rows
+# (``nv`` torque rows when there are torque limits, then the box rows), ``ma = max(ml, nv)``.
+
+# Float fields (indices into ``lay``, which holds their offsets).
+# -- the state, from pinocchio
+F_MASS = 0  # nv x nv: the symmetric mass matrix M (from data.M's upper triangle)
+F_MASS_CHOL = 1  # nv x nv: the lower Cholesky factor L of M (M = L L^T)
+F_ETA = 2  # nv: the nonlinear effects eta (data.nle)
+F_FRAME_JAC = 3  # nf x 6 x nv: each frame slot's LOCAL_WORLD_ALIGNED Jacobian
+F_FRAME_POSE = 4  # nf x 4 x 4: each frame slot's world pose (homogeneous)
+F_FRAME_DRIFT = 5  # nf x 6: each frame slot's drift dJ v (classical acceleration)
+F_FRAME_SUPPORT = 6  # nf x nv: 1.0 where velocity column j moves the slot's frame, else 0.0
+# -- the tasks' parameters (packed by FusedTick._pack; task t in [t, :dim, :dim])
+F_TASK_K = 7  # nt x mm x mm: stiffness K
+F_TASK_B = 8  # nt x mm x mm: damping B
+F_TASK_OMEGA_INV = 9  # nt x mm x mm: inverse desired inertia Omega^-1 (unused when passive)
+F_TASK_WEIGHT_FACTOR = 10  # nt x mm x mm: F with F^T F = W (a fixed, non-identity weight)
+F_TASK_TARGET_POS = 11  # nt x 3: a Cartesian task's target position
+F_TASK_TARGET_ROT = 12  # nt x 3 x 3: a Cartesian task's target rotation
+F_TASK_TARGET_Q = 13  # nt x nq: a joint task's target configuration
+# -- the task rows, all tasks stacked in stack order
+F_ROWS_J = 14  # mt x nv: the task Jacobians J
+F_ROWS_A = 15  # mt: the desired task accelerations a = Omega^-1 (f - f*) - dJ v
+F_WEIGHTED_J = 16  # mt x nv: the weighted rows F J (the cascade's B)
+F_WEIGHTED_A = 17  # mt: the weighted right-hand sides F a (the cascade's c)
+F_ROWS_ERROR = 18  # mt: the task errors x_err (joint tasks with nq != nv: written by Python)
+F_ROWS_LOAD = 19  # mt: the measured loads f on the task rows (input; zero without loads)
+F_TAU_EXT = 20  # nv: the measured external joint torque tau_ext (input)
+# -- the answer
+F_QDD = 21  # nv: the solution qdd (unconstrained cascade, then the active set's)
+F_LS_PROJECTOR = 22  # nv x nv: lexicographic_ls's running null-space projector P
+F_LEVEL_SVD_A = 23  # ml x nv: tick_cascade's B_k P of one level (lexicographic_ls's A)
+F_LEVEL_SVD_WT = 24  # nv x ml: Jacobi SVD's rotated columns Wt (tick_cascade; tick_platt)
+F_LEVEL_SVD_V = 25  # ml x ml: Jacobi SVD's left vectors V (tick_cascade; tick_platt)
+F_LEVEL_SVD_S = 26  # ml: Jacobi SVD's singular values (tick_cascade; tick_platt)
+F_TASK_LAMBDA_INV = 27  # mm x mm: J M^-1 J^T of the task being formed (+ d I, passive W)
+F_TASK_LINV_JT = 28  # nv x mm: L^-1 J^T of the task being formed (L: F_MASS_CHOL)
+F_TASK_TWIST = 29  # max(mm, nv): the task being formed's velocity J v
+F_TASK_NET_FORCE = 30  # max(mm, nv): the task being formed's f - f*, f* = B J v + K x_err
+F_ROWS_SOLVE = 31  # max(mm, nv): tick_rows' triangular-solve vector (L^-1 J^T, M^-1, R^-1)
+F_LEVEL_RESIDUAL = 32  # nlev + 1: each level's ||F_k (J_k qdd - a_k)||, then ||qdd||
+F_TAU_MIN = 33  # nv: lower torque limits on every coordinate (-inf where none)
+F_TAU_MAX = 34  # nv: upper torque limits on every coordinate (+inf where none)
+F_BOX_PARAMS = 35  # nb x 4: per box row (v_max, A, -, dt), (q_min, q_max, A, dt), (a_max, ...)
+F_TAU = 36  # nv: the torque tau = M qdd + eta - tau_ext (output)
+F_TICK_STATUS = 37  # 4: smallest slack, its row, free dimension, outside flags (1 q, 2 v)
+F_PLATT_J1_PINV = 38  # nv x ml: tick_platt's (F1 J1)^+
+F_PLATT_J2HAT = 39  # nv x ml: tick_platt's (F2 J2 N1)^+
+F_PLATT_N1 = 40  # nv x nv: tick_platt's N1 = I - (F1 J1)^+ (F1 J1)
+F_PLATT_N2HAT = 41  # nv x nv: tick_platt's N2hat = I - (F2 J2 N1)^+ (F2 J2)
+F_PLATT_J2N1 = 42  # ml x nv: tick_platt's F2 J2 N1
+F_SCRATCH_NV_1 = 43  # nv, shared: tick_platt's J1^+ a1 and N1 beta; _level_multipliers' slots
+F_SCRATCH_NV_2 = 44  # nv, shared: tick_platt's N2hat N1 beta; the active set's one hard row
+F_PASSIVE_W_CHOL = 45  # mm x mm: R with J M^-1 J^T + d I = R R^T (passive weight, F = R^-1)
+F_ORIENTATION_ERROR = 46  # 12: R R_ref^T (3 x 3, the first 9) and its log3 (the last 3)
+F_HARD_LB = 47  # nr: lower bounds of the hard rows on qdd (torque rows, then box rows)
+F_HARD_UB = 48  # nr: upper bounds of the hard rows on qdd
+F_HARD_CX = 49  # nr: C qdd of the hard rows at the kernel's last answer
+F_NULL_PROJECTORS = 50  # (nlev + 1) x nv x nv: projectors onto the null space above level k
+F_ACTIVE_B = 51  # (nv + mt) x nv: the active set's rows (active hard rows on top of F J)
+F_ACTIVE_C = 52  # nv + mt: their right-hand sides (the active rows' bounds, then F a)
+F_MULT_GRADIENT = 53  # nv: _level_multipliers' level gradient g (then its multipliers u)
+F_MULT_PROJ_GRADIENT = 54  # nv: _level_multipliers' -Q g
+F_MULT_PROJ_ROWS = 55  # nv x nv: _level_multipliers' rows Q C_j of the reaching active rows
+F_MULT_SVD_WT = 56  # nv x nv: _level_multipliers' Jacobi SVD rotated columns Wt
+F_MULT_SVD_V = 57  # nv x nv: _level_multipliers' Jacobi SVD left vectors V
+F_MULT_SVD_S = 58  # nv: _level_multipliers' Jacobi SVD singular values
+F_ACTIVE_MULTIPLIERS = 59  # nv: the multipliers w of the active rows (one level's)
+F_ACTIVE_SVD_A = 60  # ma x nv: tick_active_set's B_k P of one level (lexicographic_ls's A)
+F_ACTIVE_SVD_WT = 61  # nv x ma: tick_active_set's Jacobi SVD rotated columns Wt
+F_ACTIVE_SVD_V = 62  # ma x ma: tick_active_set's Jacobi SVD left vectors V
+F_ACTIVE_SVD_S = 63  # ma: tick_active_set's Jacobi SVD singular values
 N_FLOAT_FIELDS = 64
 
-# Integer header of ``ib``
-I_NV, I_NQ, I_NF, I_NT, I_MM, I_NLEV, I_MT, I_TORQUE, I_NB, I_QVEC, I_ML, I_NS, I_ITER = range(13)
-# the number of frame slots whose Jacobians the kernel forms from ``data.J`` (the first ones;
-# the rest, the centre of mass, are given)
-I_NFK = 13
+# Integer header of ``ib`` (sizes and flags, set by FusedTick; the last three by the kernels).
+I_NV = 0  # nv
+I_NQ = 1  # nq
+I_N_FRAMES = 2  # nf: frame slots (the tasks' and contacts' frames, then the centre of mass)
+I_N_TASKS = 3  # nt: tasks
+I_MAX_TASK_DIM = 4  # mm = max(6, task dims)
+I_N_LEVELS = 5  # nlev: priority levels
+I_N_TASK_ROWS = 6  # mt: task rows of all levels
+I_HAS_TORQUE = 7  # 1 when torque limits give the first nv hard rows, else 0
+I_N_BOX = 8  # nb: box rows (velocity, position and acceleration limits on single qdd)
+I_Q_IS_V = 9  # 1 when nq == nv (written by FusedTick; no kernel reads it)
+I_MAX_LEVEL_DIM = 10  # ml: rows of the largest level
+I_N_ACTIVE = 11  # the active set's working-set size (kept from tick to tick)
+I_ACTIVE_SET_SOLVES = 12  # working sets the last tick_active_set solved
+I_N_KERNEL_FRAMES = 13  # the first frame slots, whose Jacobians tick_rows forms from data.J
 # offsets (in ib) of the integer arrays
-I_TASKS, I_BREAKS, I_RANK, I_FREEDOM, I_IDENT, I_BOXI = range(16, 22)
-I_ACT, I_SIDE, I_ABRK, I_ARANK, I_AFREE, I_AIDENT = range(22, 28)
+I_TASK_TABLE = 16  # nt x TASK_COLS: the task table (columns T_*)
+I_LEVEL_BREAKS = 17  # nlev + 1: level k owns task rows breaks[k]:breaks[k+1]
+I_LEVEL_RANK = 18  # nlev: each level's rank in the unconstrained cascade
+I_LEVEL_FREEDOM = 19  # nlev: the dimension the levels above leave to each level
+I_LEVEL_IDENTITY = 20  # nlev: 1 when the level is one joint task with W = I on all nv
+I_BOX_ROWS = 21  # nb x 3: per box row (BOX_* kind, velocity index, configuration index)
+I_ACTIVE_ROWS = 22  # nv: the working set's hard-row indices
+I_ACTIVE_SIDES = 23  # nv: their sides (+1 upper bound, -1 lower bound)
+I_ACTIVE_BREAKS = 24  # nlev + 2: the active set's level breaks (the active rows first)
+I_ACTIVE_RANK = 25  # nlev + 1: the active set's rank per level
+I_ACTIVE_FREEDOM = 26  # nlev + 1: the active set's freedom per level
+I_ACTIVE_IDENTITY = 27  # nlev + 1: I_LEVEL_IDENTITY shifted by the active rows' level
 N_INT_HEADER = 32
-# columns of the task table
-# (T_COL0: a joint task's first velocity coordinate; n_base on a floating base)
-T_KIND, T_SLOT, T_SEL0, T_DIM, T_PINERT, T_WKIND, T_ROW0, T_ERRGIVEN, T_COL0 = range(9)
+# Columns of the task table (one row per task).
+T_KIND = 0  # KIND_CARTESIAN or KIND_JOINT
+T_FRAME_SLOT = 1  # a Cartesian task's frame slot (the centre of mass: the last slot)
+T_FIRST_AXIS = 2  # a Cartesian task's first row of the 6-row frame Jacobian (0, or 3)
+T_DIM = 3  # the task's rows
+T_PASSIVE_INERTIA = 4  # 1 when Omega is the robot's own (Omega^-1 formed every tick)
+T_WEIGHT_KIND = 5  # W_IDENTITY, W_FIXED (F_TASK_WEIGHT_FACTOR) or W_PASSIVE
+T_FIRST_ROW = 6  # the task's first row in the stacked task rows
+T_ERROR_GIVEN = 7  # 1: a joint task's error comes from Python (pin.difference, nq != nv)
+T_FIRST_COLUMN = 8  # a joint task's first velocity coordinate (n_base on a floating base)
 TASK_COLS = 9
 KIND_CARTESIAN, KIND_JOINT = 0, 1
 W_IDENTITY, W_FIXED, W_PASSIVE = 0, 1, 2
@@ -465,23 +504,23 @@ def tick_rows(fb, lay, ib, q, v, Jj, Mu, nle) -> int:  # type: ignore[no-untyped
 
     Returns 0, or 2 for a mass matrix that is not positive definite, 3 for non-finite rows.
     """
-    nv, nq, nf, nt, mm = ib[I_NV], ib[I_NQ], ib[I_NF], ib[I_NT], ib[I_MM]
-    mt = ib[I_MT]
-    M = _f2(fb, lay, F_M, nv, nv)
+    nv, nq, nf, nt, mm = ib[I_NV], ib[I_NQ], ib[I_N_FRAMES], ib[I_N_TASKS], ib[I_MAX_TASK_DIM]
+    mt = ib[I_N_TASK_ROWS]
+    M = _f2(fb, lay, F_MASS, nv, nv)
     eta = _f1(fb, lay, F_ETA, nv)
     for i in range(nv):
         eta[i] = nle[i]
         for j in range(i, nv):
             M[i, j] = Mu[i, j]
             M[j, i] = Mu[i, j]
-    Lm = _f2(fb, lay, F_LM, nv, nv)
+    Lm = _f2(fb, lay, F_MASS_CHOL, nv, nv)
     if not cholesky(M, nv, Lm):
         return 2
-    Jf = _f3(fb, lay, F_JF, nf, 6, nv)
-    fH = _f3(fb, lay, F_FH, nf, 4, 4)
-    fD = _f2(fb, lay, F_FD, nf, 6)
-    fmask = _f2(fb, lay, F_FMASK, nf, nv)
-    for f in range(ib[I_NFK]):
+    Jf = _f3(fb, lay, F_FRAME_JAC, nf, 6, nv)
+    fH = _f3(fb, lay, F_FRAME_POSE, nf, 4, 4)
+    fD = _f2(fb, lay, F_FRAME_DRIFT, nf, 6)
+    fmask = _f2(fb, lay, F_FRAME_SUPPORT, nf, nv)
+    for f in range(ib[I_N_KERNEL_FRAMES]):
         px, py, pz = fH[f, 0, 3], fH[f, 1, 3], fH[f, 2, 3]
         for j in range(nv):
             if fmask[f, j] == 0.0:
@@ -495,32 +534,32 @@ def tick_rows(fb, lay, ib, q, v, Jj, Mu, nle) -> int:  # type: ignore[no-untyped
             Jf[f, 3, j] = wx
             Jf[f, 4, j] = wy
             Jf[f, 5, j] = wz
-    T = _i2(ib, I_TASKS, nt, TASK_COLS)
-    Kt = _f3(fb, lay, F_K, nt, mm, mm)
-    Bt = _f3(fb, lay, F_B, nt, mm, mm)
-    Oi = _f3(fb, lay, F_OI, nt, mm, mm)
-    Fw = _f3(fb, lay, F_FW, nt, mm, mm)
-    tp = _f2(fb, lay, F_TP, nt, 3)
-    tR = _f3(fb, lay, F_TR, nt, 3, 3)
-    qref = _f2(fb, lay, F_QREF, nt, nq)
-    J = _f2(fb, lay, F_J, mt, nv)
-    a = _f1(fb, lay, F_A, mt)
-    Bw = _f2(fb, lay, F_BW, mt, nv)
-    cw = _f1(fb, lay, F_CW, mt)
-    err = _f1(fb, lay, F_ERR, mt)
-    force = _f1(fb, lay, F_FORCE, mt)
-    S = _f2(fb, lay, F_SM, mm, mm)
-    X = _f2(fb, lay, F_XM, nv, mm)
-    t1 = _f1(fb, lay, F_T1, max(mm, nv))
-    t2 = _f1(fb, lay, F_T2, max(mm, nv))
-    t3 = _f1(fb, lay, F_T3, max(mm, nv))
-    small = _f1(fb, lay, F_SMALL, 12)
+    T = _i2(ib, I_TASK_TABLE, nt, TASK_COLS)
+    Kt = _f3(fb, lay, F_TASK_K, nt, mm, mm)
+    Bt = _f3(fb, lay, F_TASK_B, nt, mm, mm)
+    Oi = _f3(fb, lay, F_TASK_OMEGA_INV, nt, mm, mm)
+    Fw = _f3(fb, lay, F_TASK_WEIGHT_FACTOR, nt, mm, mm)
+    tp = _f2(fb, lay, F_TASK_TARGET_POS, nt, 3)
+    tR = _f3(fb, lay, F_TASK_TARGET_ROT, nt, 3, 3)
+    qref = _f2(fb, lay, F_TASK_TARGET_Q, nt, nq)
+    J = _f2(fb, lay, F_ROWS_J, mt, nv)
+    a = _f1(fb, lay, F_ROWS_A, mt)
+    Bw = _f2(fb, lay, F_WEIGHTED_J, mt, nv)
+    cw = _f1(fb, lay, F_WEIGHTED_A, mt)
+    err = _f1(fb, lay, F_ROWS_ERROR, mt)
+    force = _f1(fb, lay, F_ROWS_LOAD, mt)
+    S = _f2(fb, lay, F_TASK_LAMBDA_INV, mm, mm)
+    X = _f2(fb, lay, F_TASK_LINV_JT, nv, mm)
+    t1 = _f1(fb, lay, F_TASK_TWIST, max(mm, nv))
+    t2 = _f1(fb, lay, F_TASK_NET_FORCE, max(mm, nv))
+    t3 = _f1(fb, lay, F_ROWS_SOLVE, max(mm, nv))
+    small = _f1(fb, lay, F_ORIENTATION_ERROR, 12)
     Re = small[:9].reshape((3, 3))
     rv = small[9:12]
-    Rf = _f2(fb, lay, F_RF, mm, mm)
+    Rf = _f2(fb, lay, F_PASSIVE_W_CHOL, mm, mm)
     for t in range(nt):
-        kind, slot, sel0, m = T[t, T_KIND], T[t, T_SLOT], T[t, T_SEL0], T[t, T_DIM]
-        pinert, wkind, r0 = T[t, T_PINERT], T[t, T_WKIND], T[t, T_ROW0]
+        kind, slot, sel0, m = T[t, T_KIND], T[t, T_FRAME_SLOT], T[t, T_FIRST_AXIS], T[t, T_DIM]
+        pinert, wkind, r0 = T[t, T_PASSIVE_INERTIA], T[t, T_WEIGHT_KIND], T[t, T_FIRST_ROW]
         if kind == KIND_CARTESIAN:
             for i in range(m):
                 for j in range(nv):
@@ -546,12 +585,12 @@ def tick_rows(fb, lay, ib, q, v, Jj, Mu, nle) -> int:  # type: ignore[no-untyped
                 for i in range(3):
                     err[r0 + off + i] = rv[i]
         else:
-            c0 = T[t, T_COL0]
+            c0 = T[t, T_FIRST_COLUMN]
             for i in range(m):
                 for j in range(nv):
                     J[r0 + i, j] = 1.0 if j == c0 + i else 0.0
                 t1[i] = v[c0 + i]
-            if T[t, T_ERRGIVEN] == 0:
+            if T[t, T_ERROR_GIVEN] == 0:
                 for i in range(m):
                     err[r0 + i] = q[i] - qref[t, i]
         # f_star = B xd + K x_err, then g = f - f_star (t2)
@@ -577,7 +616,7 @@ def tick_rows(fb, lay, ib, q, v, Jj, Mu, nle) -> int:  # type: ignore[no-untyped
                     S[k, i] = acc
         # a = Omega^-1 (f - f_star) - drift
         if pinert == 1 and kind == KIND_JOINT:  # (M^-1)[sel, sel] (f - f_star)
-            c0 = T[t, T_COL0]
+            c0 = T[t, T_FIRST_COLUMN]
             for i in range(nv):
                 t3[i] = 0.0
             for i in range(m):
@@ -641,27 +680,28 @@ def tick_rows(fb, lay, ib, q, v, Jj, Mu, nle) -> int:  # type: ignore[no-untyped
 
 @njit(cache=True)
 def _bounds(fb, lay, ib, q, v) -> None:  # type: ignore[no-untyped-def]
-    """The hard rows' bounds on ``qdd`` (``F_LB``, ``F_UB``): torque rows ``M qdd`` first, then
-    the box rows ``qdd[iv]`` (velocity, position-viability and acceleration limits), each
-    with the formula of its constraint class; missing sides are +-1e300.  ``out[3]`` flags
+    """The hard rows' bounds on ``qdd`` (``F_HARD_LB``, ``F_HARD_UB``): torque rows
+    ``M qdd`` first, then the box rows ``qdd[iv]`` (velocity, position-viability and
+    acceleration limits), each with the formula of its constraint class; missing sides are
+    +-1e300.  ``out[3]`` flags
     states outside the limits (1: a position, 2: a velocity; summed)."""
-    nv, nb = ib[I_NV], ib[I_NB]
+    nv, nb = ib[I_NV], ib[I_N_BOX]
     eta = _f1(fb, lay, F_ETA, nv)
-    text = _f1(fb, lay, F_TEXT, nv)
-    nt = nv if ib[I_TORQUE] else 0
-    LB = _f1(fb, lay, F_LB, nt + nb)
-    UB = _f1(fb, lay, F_UB, nt + nb)
+    text = _f1(fb, lay, F_TAU_EXT, nv)
+    nt = nv if ib[I_HAS_TORQUE] else 0
+    LB = _f1(fb, lay, F_HARD_LB, nt + nb)
+    UB = _f1(fb, lay, F_HARD_UB, nt + nb)
     if nt:
-        tmin = _f1(fb, lay, F_TMIN, nv)
-        tmax = _f1(fb, lay, F_TMAX, nv)
+        tmin = _f1(fb, lay, F_TAU_MIN, nv)
+        tmax = _f1(fb, lay, F_TAU_MAX, nv)
         for i in range(nv):
             off = text[i] - eta[i]
             UB[i] = min(_NO_BOUND, max(-_NO_BOUND, tmax[i] + off))
             LB[i] = min(_NO_BOUND, max(-_NO_BOUND, tmin[i] + off))
     outside = 0
     if nb:
-        bi = _i2(ib, I_BOXI, nb, 3)
-        bf = _f2(fb, lay, F_BOXF, nb, 4)
+        bi = _i2(ib, I_BOX_ROWS, nb, 3)
+        bf = _f2(fb, lay, F_BOX_PARAMS, nb, 4)
         for r in range(nb):
             kind, iv, iq = bi[r, 0], bi[r, 1], bi[r, 2]
             if kind == BOX_VELOCITY:
@@ -682,22 +722,22 @@ def _bounds(fb, lay, ib, q, v) -> None:  # type: ignore[no-untyped-def]
             LB[nt + r] = min(_NO_BOUND, max(-_NO_BOUND, lb))
             UB[nt + r] = min(_NO_BOUND, max(-_NO_BOUND, ub))
     # out[3]: 1 if a joint is past a position limit, + 2 if one is faster than its v_max
-    _f1(fb, lay, F_OUT, 4)[3] = outside
+    _f1(fb, lay, F_TICK_STATUS, 4)[3] = outside
 
 
 @njit(cache=True)
 def _row_values(fb, lay, ib, x, out) -> None:  # type: ignore[no-untyped-def]
     """``out = C x`` for every hard row (torque rows ``M x``, box rows ``x[iv]``)."""
-    nv, nb = ib[I_NV], ib[I_NB]
-    M = _f2(fb, lay, F_M, nv, nv)
-    nt = nv if ib[I_TORQUE] else 0
+    nv, nb = ib[I_NV], ib[I_N_BOX]
+    M = _f2(fb, lay, F_MASS, nv, nv)
+    nt = nv if ib[I_HAS_TORQUE] else 0
     for i in range(nt):
         acc = 0.0
         for j in range(nv):
             acc += M[i, j] * x[j]
         out[i] = acc
     if nb:
-        bi = _i2(ib, I_BOXI, nb, 3)
+        bi = _i2(ib, I_BOX_ROWS, nb, 3)
         for r in range(nb):
             out[nt + r] = x[bi[r, 1]]
 
@@ -706,13 +746,13 @@ def _row_values(fb, lay, ib, x, out) -> None:  # type: ignore[no-untyped-def]
 def _row_into(fb, lay, ib, j, out) -> None:  # type: ignore[no-untyped-def]
     """``out`` = hard row ``j`` (a row of ``M``, or a unit vector)."""
     nv = ib[I_NV]
-    nt = nv if ib[I_TORQUE] else 0
+    nt = nv if ib[I_HAS_TORQUE] else 0
     if j < nt:
-        M = _f2(fb, lay, F_M, nv, nv)
+        M = _f2(fb, lay, F_MASS, nv, nv)
         for i in range(nv):
             out[i] = M[j, i]
     else:
-        bi = _i2(ib, I_BOXI, ib[I_NB], 3)
+        bi = _i2(ib, I_BOX_ROWS, ib[I_N_BOX], 3)
         for i in range(nv):
             out[i] = 0.0
         out[bi[j - nt, 1]] = 1.0
@@ -726,23 +766,23 @@ def _torque_and_slack(fb, lay, ib, q, v) -> None:  # type: ignore[no-untyped-def
     of ``CascadeQP`` with the sign flipped) and ``out[1]`` = that row's index (torque rows
     first, then the box rows in their order).
     """
-    nv, nb = ib[I_NV], ib[I_NB]
-    M = _f2(fb, lay, F_M, nv, nv)
+    nv, nb = ib[I_NV], ib[I_N_BOX]
+    M = _f2(fb, lay, F_MASS, nv, nv)
     eta = _f1(fb, lay, F_ETA, nv)
-    text = _f1(fb, lay, F_TEXT, nv)
-    x = _f1(fb, lay, F_X, nv)
+    text = _f1(fb, lay, F_TAU_EXT, nv)
+    x = _f1(fb, lay, F_QDD, nv)
     tau = _f1(fb, lay, F_TAU, nv)
-    out = _f1(fb, lay, F_OUT, 4)
+    out = _f1(fb, lay, F_TICK_STATUS, 4)
     for i in range(nv):
         acc = 0.0
         for j in range(nv):
             acc += M[i, j] * x[j]
         tau[i] = acc + eta[i] - text[i]
-    nr = (nv if ib[I_TORQUE] else 0) + nb
+    nr = (nv if ib[I_HAS_TORQUE] else 0) + nb
     _bounds(fb, lay, ib, q, v)
-    LB = _f1(fb, lay, F_LB, nr)
-    UB = _f1(fb, lay, F_UB, nr)
-    Cx = _f1(fb, lay, F_CXA, nr)
+    LB = _f1(fb, lay, F_HARD_LB, nr)
+    UB = _f1(fb, lay, F_HARD_UB, nr)
+    Cx = _f1(fb, lay, F_HARD_CX, nr)
     _row_values(fb, lay, ib, x, Cx)
     best = np.inf
     where = -1.0
@@ -757,13 +797,14 @@ def _torque_and_slack(fb, lay, ib, q, v) -> None:  # type: ignore[no-untyped-def
 
 @njit(cache=True)
 def _residuals(fb, lay, ib) -> None:  # type: ignore[no-untyped-def]
-    """``F_RES``: each level's ``||F_k (J_k x - a_k)||`` at ``x = F_X``, then ``||x||``."""
-    nv, nlev, mt = ib[I_NV], ib[I_NLEV], ib[I_MT]
-    Bw = _f2(fb, lay, F_BW, mt, nv)
-    cw = _f1(fb, lay, F_CW, mt)
-    x = _f1(fb, lay, F_X, nv)
-    breaks = _i1(ib, I_BREAKS, nlev + 1)
-    res = _f1(fb, lay, F_RES, nlev + 1)
+    """``F_LEVEL_RESIDUAL``: each level's ``||F_k (J_k x - a_k)||`` at ``x = F_QDD``, then
+    ``||x||``."""
+    nv, nlev, mt = ib[I_NV], ib[I_N_LEVELS], ib[I_N_TASK_ROWS]
+    Bw = _f2(fb, lay, F_WEIGHTED_J, mt, nv)
+    cw = _f1(fb, lay, F_WEIGHTED_A, mt)
+    x = _f1(fb, lay, F_QDD, nv)
+    breaks = _i1(ib, I_LEVEL_BREAKS, nlev + 1)
+    res = _f1(fb, lay, F_LEVEL_RESIDUAL, nlev + 1)
     for k in range(nlev):
         acc = 0.0
         for i in range(breaks[k], breaks[k + 1]):
@@ -786,33 +827,33 @@ def tick_cascade(fb, lay, ib, q, v, Jj, Mu, nle, rtol, deps, dlam) -> int:  # ty
     code = tick_rows(fb, lay, ib, q, v, Jj, Mu, nle)
     if code:
         return code
-    nv, nlev, mt, ml = ib[I_NV], ib[I_NLEV], ib[I_MT], ib[I_ML]
-    Bw = _f2(fb, lay, F_BW, mt, nv)
-    cw = _f1(fb, lay, F_CW, mt)
-    x = _f1(fb, lay, F_X, nv)
-    breaks = _i1(ib, I_BREAKS, nlev + 1)
+    nv, nlev, mt, ml = ib[I_NV], ib[I_N_LEVELS], ib[I_N_TASK_ROWS], ib[I_MAX_LEVEL_DIM]
+    Bw = _f2(fb, lay, F_WEIGHTED_J, mt, nv)
+    cw = _f1(fb, lay, F_WEIGHTED_A, mt)
+    x = _f1(fb, lay, F_QDD, nv)
+    breaks = _i1(ib, I_LEVEL_BREAKS, nlev + 1)
     free = lexicographic_ls(
         Bw,
         cw,
         breaks,
         rtol,
         x,
-        _f2(fb, lay, F_P, nv, nv),
-        _f2(fb, lay, F_AW, ml, nv),
-        _f2(fb, lay, F_WT, nv, ml),
-        _f2(fb, lay, F_V, ml, ml),
-        _f1(fb, lay, F_S, ml),
-        _i1(ib, I_RANK, nlev),
-        _i1(ib, I_FREEDOM, nlev),
-        _i1(ib, I_IDENT, nlev),
-        _f3(fb, lay, F_PS, nlev + 1, nv, nv),
+        _f2(fb, lay, F_LS_PROJECTOR, nv, nv),
+        _f2(fb, lay, F_LEVEL_SVD_A, ml, nv),
+        _f2(fb, lay, F_LEVEL_SVD_WT, nv, ml),
+        _f2(fb, lay, F_LEVEL_SVD_V, ml, ml),
+        _f1(fb, lay, F_LEVEL_SVD_S, ml),
+        _i1(ib, I_LEVEL_RANK, nlev),
+        _i1(ib, I_LEVEL_FREEDOM, nlev),
+        _i1(ib, I_LEVEL_IDENTITY, nlev),
+        _f3(fb, lay, F_NULL_PROJECTORS, nlev + 1, nv, nv),
         True,
         deps,
         dlam,
     )
     _residuals(fb, lay, ib)
     _torque_and_slack(fb, lay, ib, q, v)
-    _f1(fb, lay, F_OUT, 4)[2] = free
+    _f1(fb, lay, F_TICK_STATUS, 4)[2] = free
     return 0
 
 
@@ -856,24 +897,24 @@ def tick_platt(fb, lay, ib, q, v, Jj, Mu, nle, rtol, has_beta) -> int:  # type: 
     code = tick_rows(fb, lay, ib, q, v, Jj, Mu, nle)
     if code:
         return code
-    nv, mt, ml = ib[I_NV], ib[I_MT], ib[I_ML]
-    breaks = _i1(ib, I_BREAKS, ib[I_NLEV] + 1)
+    nv, mt, ml = ib[I_NV], ib[I_N_TASK_ROWS], ib[I_MAX_LEVEL_DIM]
+    breaks = _i1(ib, I_LEVEL_BREAKS, ib[I_N_LEVELS] + 1)
     m1 = breaks[1]
     m2 = breaks[2] - breaks[1]
-    Bw = _f2(fb, lay, F_BW, mt, nv)
-    cw = _f1(fb, lay, F_CW, mt)
-    a = _f1(fb, lay, F_A, mt)
-    Wt = _f2(fb, lay, F_WT, nv, ml)
-    V = _f2(fb, lay, F_V, ml, ml)
-    s = _f1(fb, lay, F_S, ml)
-    P1 = _f2(fb, lay, F_P1, nv, ml)
-    P2 = _f2(fb, lay, F_P2, nv, ml)
-    N1 = _f2(fb, lay, F_N1, nv, nv)
-    N2 = _f2(fb, lay, F_N2, nv, nv)
-    AN = _f2(fb, lay, F_AN, ml, nv)
-    x = _f1(fb, lay, F_X, nv)
-    y = _f1(fb, lay, F_T4, nv)
-    z = _f1(fb, lay, F_T5, nv)
+    Bw = _f2(fb, lay, F_WEIGHTED_J, mt, nv)
+    cw = _f1(fb, lay, F_WEIGHTED_A, mt)
+    a = _f1(fb, lay, F_ROWS_A, mt)
+    Wt = _f2(fb, lay, F_LEVEL_SVD_WT, nv, ml)
+    V = _f2(fb, lay, F_LEVEL_SVD_V, ml, ml)
+    s = _f1(fb, lay, F_LEVEL_SVD_S, ml)
+    P1 = _f2(fb, lay, F_PLATT_J1_PINV, nv, ml)
+    P2 = _f2(fb, lay, F_PLATT_J2HAT, nv, ml)
+    N1 = _f2(fb, lay, F_PLATT_N1, nv, nv)
+    N2 = _f2(fb, lay, F_PLATT_N2HAT, nv, nv)
+    AN = _f2(fb, lay, F_PLATT_J2N1, ml, nv)
+    x = _f1(fb, lay, F_QDD, nv)
+    y = _f1(fb, lay, F_SCRATCH_NV_1, nv)
+    z = _f1(fb, lay, F_SCRATCH_NV_2, nv)
     B1 = Bw[:m1]
     B2 = Bw[m1 : m1 + m2]
     _pinv_into(B1, m1, nv, 0.0, rtol, Wt, V, s, P1)
@@ -927,9 +968,9 @@ def tick_platt(fb, lay, ib, q, v, Jj, Mu, nle, rtol, has_beta) -> int:  # type: 
             for k in range(nv):
                 acc += N1[i, k] * z[k]
             x[i] += acc
-    M = _f2(fb, lay, F_M, nv, nv)
+    M = _f2(fb, lay, F_MASS, nv, nv)
     eta = _f1(fb, lay, F_ETA, nv)
-    text = _f1(fb, lay, F_TEXT, nv)
+    text = _f1(fb, lay, F_TAU_EXT, nv)
     tau = _f1(fb, lay, F_TAU, nv)
     for i in range(nv):
         acc = 0.0
@@ -995,24 +1036,25 @@ def _level_multipliers(fb, lay, ib, k, x, ns, rtol) -> int:  # type: ignore[no-u
     ``grad f_k = B_<k^T nu - C_S^T w`` for some ``nu`` (equalities) and active-row
     multipliers ``w``.  With ``Q`` the projector onto the null space of the levels above
     (saved by the unconstrained cascade), ``nu`` drops out: ``Q C_S^T w = -Q g``, solved in
-    the least-squares sense (SVD).  Writes ``w`` to ``F_WS``.  Returns 1 when the system
-    is consistent and ``w`` unique; otherwise (nothing can be certified) -1: no active row
-    reaches the level's remaining gradient, -2: dependent active rows, -3: inconsistent.
+    the least-squares sense (SVD).  Writes ``w`` to ``F_ACTIVE_MULTIPLIERS``.  Returns 1 when
+    the system is consistent and ``w`` unique; otherwise (nothing can be certified) -1: no
+    active row reaches the level's remaining gradient, -2: dependent active rows, -3:
+    inconsistent.
     """
-    nv, nlev, mt = ib[I_NV], ib[I_NLEV], ib[I_MT]
-    Bw = _f2(fb, lay, F_BW, mt, nv)
-    cw = _f1(fb, lay, F_CW, mt)
-    breaks = _i1(ib, I_BREAKS, nlev + 1)
-    Q = _f3(fb, lay, F_PS, nlev + 1, nv, nv)[k]
-    g = _f1(fb, lay, F_G, nv)
-    Qg = _f1(fb, lay, F_QG, nv)
-    QC = _f2(fb, lay, F_QC, nv, nv)
-    Wt = _f2(fb, lay, F_W2, nv, nv)
-    V = _f2(fb, lay, F_V2, nv, nv)
-    sv = _f1(fb, lay, F_S2, nv)
-    w = _f1(fb, lay, F_WS, nv)
-    act = _i1(ib, I_ACT, nv)
-    row = _f1(fb, lay, F_T5, nv)
+    nv, nlev, mt = ib[I_NV], ib[I_N_LEVELS], ib[I_N_TASK_ROWS]
+    Bw = _f2(fb, lay, F_WEIGHTED_J, mt, nv)
+    cw = _f1(fb, lay, F_WEIGHTED_A, mt)
+    breaks = _i1(ib, I_LEVEL_BREAKS, nlev + 1)
+    Q = _f3(fb, lay, F_NULL_PROJECTORS, nlev + 1, nv, nv)[k]
+    g = _f1(fb, lay, F_MULT_GRADIENT, nv)
+    Qg = _f1(fb, lay, F_MULT_PROJ_GRADIENT, nv)
+    QC = _f2(fb, lay, F_MULT_PROJ_ROWS, nv, nv)
+    Wt = _f2(fb, lay, F_MULT_SVD_WT, nv, nv)
+    V = _f2(fb, lay, F_MULT_SVD_V, nv, nv)
+    sv = _f1(fb, lay, F_MULT_SVD_S, nv)
+    w = _f1(fb, lay, F_ACTIVE_MULTIPLIERS, nv)
+    act = _i1(ib, I_ACTIVE_ROWS, nv)
+    row = _f1(fb, lay, F_SCRATCH_NV_2, nv)
     # g, and the scale of its round-off
     if k < nlev:
         for j in range(nv):
@@ -1069,7 +1111,7 @@ def _level_multipliers(fb, lay, ib, k, x, ns, rtol) -> int:  # type: ignore[no-u
             nu += 1
     if nu == 0:
         return -1  # Q g != 0 and no active row reaches it: not an optimum of this level
-    slots = _f1(fb, lay, F_T4, nv)
+    slots = _f1(fb, lay, F_SCRATCH_NV_1, nv)
     for b in range(nu):
         slots[b] = w[b]
     for a in range(ns):
@@ -1083,7 +1125,7 @@ def _level_multipliers(fb, lay, ib, k, x, ns, rtol) -> int:  # type: ignore[no-u
     for a in range(nu):
         if sv[a] <= tol:
             return -2  # dependent active rows: the multipliers are not unique
-    u = _f1(fb, lay, F_G, nv)  # g is no longer needed
+    u = _f1(fb, lay, F_MULT_GRADIENT, nv)  # g is no longer needed
     for b in range(nu):
         u[b] = 0.0
     for a in range(nu):
@@ -1116,36 +1158,37 @@ def tick_active_set(fb, lay, ib, q, v, rtol, max_iter) -> int:  # type: ignore[n
     squares; a violated row joins the guess, a row whose multiplier has the wrong sign at
     some level (priority order) leaves it.  The answer is certified when every row holds
     (relative 1e-9) and each level's optimality conditions hold with unique, sign-correct
-    multipliers: then it is the lexicographic optimum.  Returns 1 (``F_X``, ``F_TAU``,
-    ``I_ACT``/``I_SIDE``/``I_NS`` hold the answer) or a code <= 0 (not certified: use the
-    QPs): -1 an active row not held, -2 too many rows, -3 no convergence, -10 (k + 1) + c
-    level ``k``'s multipliers failed with :func:`_level_multipliers`' code ``c``.
+    multipliers: then it is the lexicographic optimum.  Returns 1 (``F_QDD``, ``F_TAU``,
+    ``I_ACTIVE_ROWS``/``I_ACTIVE_SIDES``/``I_N_ACTIVE`` hold the answer) or a code <= 0 (not
+    certified: use the QPs): -1 an active row not held, -2 too many rows, -3 no convergence,
+    -10 (k + 1) + c level ``k``'s multipliers failed with :func:`_level_multipliers`' code
+    ``c``.
     """
-    nv, nlev, mt, nb = ib[I_NV], ib[I_NLEV], ib[I_MT], ib[I_NB]
-    nr = (nv if ib[I_TORQUE] else 0) + nb
-    ma = max(ib[I_ML], nv)
-    Bw = _f2(fb, lay, F_BW, mt, nv)
-    cw = _f1(fb, lay, F_CW, mt)
-    breaks = _i1(ib, I_BREAKS, nlev + 1)
-    ident = _i1(ib, I_IDENT, nlev)
-    LB = _f1(fb, lay, F_LB, nr)
-    UB = _f1(fb, lay, F_UB, nr)
-    Cx = _f1(fb, lay, F_CXA, nr)
-    x = _f1(fb, lay, F_X, nv)
-    AB = _f2(fb, lay, F_AUGB, nv + mt, nv)
-    AC = _f1(fb, lay, F_AUGC, nv + mt)
-    act = _i1(ib, I_ACT, nv)
-    side = _i1(ib, I_SIDE, nv)
-    abrk = _i1(ib, I_ABRK, nlev + 2)
-    arank = _i1(ib, I_ARANK, nlev + 1)
-    afree = _i1(ib, I_AFREE, nlev + 1)
-    aident = _i1(ib, I_AIDENT, nlev + 1)
-    w = _f1(fb, lay, F_WS, nv)
-    row = _f1(fb, lay, F_T5, nv)
-    free_unc = _f1(fb, lay, F_OUT, 4)[2]
+    nv, nlev, mt, nb = ib[I_NV], ib[I_N_LEVELS], ib[I_N_TASK_ROWS], ib[I_N_BOX]
+    nr = (nv if ib[I_HAS_TORQUE] else 0) + nb
+    ma = max(ib[I_MAX_LEVEL_DIM], nv)
+    Bw = _f2(fb, lay, F_WEIGHTED_J, mt, nv)
+    cw = _f1(fb, lay, F_WEIGHTED_A, mt)
+    breaks = _i1(ib, I_LEVEL_BREAKS, nlev + 1)
+    ident = _i1(ib, I_LEVEL_IDENTITY, nlev)
+    LB = _f1(fb, lay, F_HARD_LB, nr)
+    UB = _f1(fb, lay, F_HARD_UB, nr)
+    Cx = _f1(fb, lay, F_HARD_CX, nr)
+    x = _f1(fb, lay, F_QDD, nv)
+    AB = _f2(fb, lay, F_ACTIVE_B, nv + mt, nv)
+    AC = _f1(fb, lay, F_ACTIVE_C, nv + mt)
+    act = _i1(ib, I_ACTIVE_ROWS, nv)
+    side = _i1(ib, I_ACTIVE_SIDES, nv)
+    abrk = _i1(ib, I_ACTIVE_BREAKS, nlev + 2)
+    arank = _i1(ib, I_ACTIVE_RANK, nlev + 1)
+    afree = _i1(ib, I_ACTIVE_FREEDOM, nlev + 1)
+    aident = _i1(ib, I_ACTIVE_IDENTITY, nlev + 1)
+    w = _f1(fb, lay, F_ACTIVE_MULTIPLIERS, nv)
+    row = _f1(fb, lay, F_SCRATCH_NV_2, nv)
+    free_unc = _f1(fb, lay, F_TICK_STATUS, 4)[2]
     # the guess: last tick's rows (still meaningful rows), then rows violated now
     ns = 0
-    for a in range(ib[I_NS]):
+    for a in range(ib[I_N_ACTIVE]):
         if act[a] < nr:
             act[ns] = act[a]
             side[ns] = side[a]
@@ -1169,7 +1212,7 @@ def tick_active_set(fb, lay, ib, q, v, rtol, max_iter) -> int:  # type: ignore[n
     for k in range(nlev):
         aident[k + 1] = ident[k]
     for it in range(max_iter):
-        ib[I_ITER] = it + 1
+        ib[I_ACTIVE_SET_SOLVES] = it + 1
         # the active rows at their bounds, on top of the task levels
         for a in range(ns):
             _row_into(fb, lay, ib, act[a], row)
@@ -1189,15 +1232,15 @@ def tick_active_set(fb, lay, ib, q, v, rtol, max_iter) -> int:  # type: ignore[n
             abrk,
             rtol,
             x,
-            _f2(fb, lay, F_P, nv, nv),
-            _f2(fb, lay, F_AWA, ma, nv),
-            _f2(fb, lay, F_WTA, nv, ma),
-            _f2(fb, lay, F_VA, ma, ma),
-            _f1(fb, lay, F_SA, ma),
+            _f2(fb, lay, F_LS_PROJECTOR, nv, nv),
+            _f2(fb, lay, F_ACTIVE_SVD_A, ma, nv),
+            _f2(fb, lay, F_ACTIVE_SVD_WT, nv, ma),
+            _f2(fb, lay, F_ACTIVE_SVD_V, ma, ma),
+            _f1(fb, lay, F_ACTIVE_SVD_S, ma),
             arank,
             afree,
             aident,
-            _f3(fb, lay, F_PS, nlev + 1, nv, nv),
+            _f3(fb, lay, F_NULL_PROJECTORS, nlev + 1, nv, nv),
             False,
         )
         # primal feasibility: the most violated row joins the guess
@@ -1213,10 +1256,10 @@ def tick_active_set(fb, lay, ib, q, v, rtol, max_iter) -> int:  # type: ignore[n
         if jw >= 0:
             for a in range(ns):
                 if act[a] == jw:
-                    ib[I_NS] = 0
+                    ib[I_N_ACTIVE] = 0
                     return -1  # an active row that the solve could not hold
             if ns >= nv:
-                ib[I_NS] = 0
+                ib[I_N_ACTIVE] = 0
                 return -2
             act[ns] = jw
             side[ns] = 1 if Cx[jw] > UB[jw] else -1
@@ -1228,7 +1271,7 @@ def tick_active_set(fb, lay, ib, q, v, rtol, max_iter) -> int:  # type: ignore[n
         for k in range(nchk):
             code = _level_multipliers(fb, lay, ib, k, x, ns, rtol)
             if code <= 0:
-                ib[I_NS] = 0
+                ib[I_N_ACTIVE] = 0
                 return -10 * (k + 1) + code
             wmax = 0.0
             for a in range(ns):
@@ -1250,10 +1293,10 @@ def tick_active_set(fb, lay, ib, q, v, rtol, max_iter) -> int:  # type: ignore[n
                 break
         if dropped:
             continue
-        ib[I_NS] = ns
-        M = _f2(fb, lay, F_M, nv, nv)
+        ib[I_N_ACTIVE] = ns
+        M = _f2(fb, lay, F_MASS, nv, nv)
         eta = _f1(fb, lay, F_ETA, nv)
-        text = _f1(fb, lay, F_TEXT, nv)
+        text = _f1(fb, lay, F_TAU_EXT, nv)
         tau = _f1(fb, lay, F_TAU, nv)
         for i in range(nv):
             acc = 0.0
@@ -1262,7 +1305,7 @@ def tick_active_set(fb, lay, ib, q, v, rtol, max_iter) -> int:  # type: ignore[n
             tau[i] = acc + eta[i] - text[i]
         _residuals(fb, lay, ib)
         return 1
-    ib[I_NS] = 0
+    ib[I_N_ACTIVE] = 0
     return -3
 
 
@@ -1490,19 +1533,19 @@ def tick_wholebody(  # type: ignore[no-untyped-def]
     code = tick_rows(fb, lay, ib, q, v, Jj, Mu, nle)
     if code:
         return code
-    nv, mt, nfr = ib[I_NV], ib[I_MT], ib[I_NF]
+    nv, mt, nfr = ib[I_NV], ib[I_N_TASK_ROWS], ib[I_N_FRAMES]
     nb = int(wb[0])
     inv_m = wb[1]
     nc = ci.shape[0]
-    M = _f2(fb, lay, F_M, nv, nv)
+    M = _f2(fb, lay, F_MASS, nv, nv)
     eta = _f1(fb, lay, F_ETA, nv)
-    text = _f1(fb, lay, F_TEXT, nv)
+    text = _f1(fb, lay, F_TAU_EXT, nv)
     tau = _f1(fb, lay, F_TAU, nv)
-    Jf = _f3(fb, lay, F_JF, nfr, 6, nv)
-    fH = _f3(fb, lay, F_FH, nfr, 4, 4)
-    fD = _f2(fb, lay, F_FD, nfr, 6)
-    Bw = _f2(fb, lay, F_BW, mt, nv)
-    cw = _f1(fb, lay, F_CW, mt)
+    Jf = _f3(fb, lay, F_FRAME_JAC, nfr, 6, nv)
+    fH = _f3(fb, lay, F_FRAME_POSE, nfr, 4, 4)
+    fD = _f2(fb, lay, F_FRAME_DRIFT, nfr, 6)
+    Bw = _f2(fb, lay, F_WEIGHTED_J, mt, nv)
+    cw = _f1(fb, lay, F_WEIGHTED_A, mt)
     col = 0
     for i in range(nc):
         slot, d, act = ci[i, 0], ci[i, 1], ci[i, 3]
@@ -1563,10 +1606,10 @@ def tick_wholebody(  # type: ignore[no-untyped-def]
     res[nlev] = np.sqrt(acc)
     # the torque, and the slack of the torque rows (C x = M_i qdd - J_c,i^T f)
     _bounds(fb, lay, ib, q, v)
-    nt = nv if ib[I_TORQUE] else 0
-    nbox = ib[I_NB]
-    LB = _f1(fb, lay, F_LB, nt + nbox)
-    UB = _f1(fb, lay, F_UB, nt + nbox)
+    nt = nv if ib[I_HAS_TORQUE] else 0
+    nbox = ib[I_N_BOX]
+    LB = _f1(fb, lay, F_HARD_LB, nt + nbox)
+    UB = _f1(fb, lay, F_HARD_UB, nt + nbox)
     best = np.inf
     for i in range(nv):
         acc = 0.0
@@ -1579,7 +1622,7 @@ def tick_wholebody(  # type: ignore[no-untyped-def]
             sl = min((UB[i] - acc) / (1.0 + abs(UB[i])), (acc - LB[i]) / (1.0 + abs(LB[i])))
             best = min(best, sl)
     if nbox:
-        bi = _i2(ib, I_BOXI, nbox, 3)
+        bi = _i2(ib, I_BOX_ROWS, nbox, 3)
         for k in range(nbox):
             val = x[bi[k, 1]]
             lo, hi = LB[nt + k], UB[nt + k]

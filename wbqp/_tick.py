@@ -167,70 +167,70 @@ class FusedTick:
             if not isinstance(c, TorqueLimits):
                 self.labels += list(c._labels)  # type: ignore[attr-defined]
         shapes: dict[int, tuple[int, ...]] = {
-            kernels.F_M: (nv, nv),
-            kernels.F_LM: (nv, nv),
+            kernels.F_MASS: (nv, nv),
+            kernels.F_MASS_CHOL: (nv, nv),
             kernels.F_ETA: (nv,),
-            kernels.F_JF: (nf, 6, nv),
-            kernels.F_FH: (nf, 4, 4),
-            kernels.F_FD: (nf, 6),
-            kernels.F_FMASK: (nf, nv),
-            kernels.F_K: (nt, mm, mm),
-            kernels.F_B: (nt, mm, mm),
-            kernels.F_OI: (nt, mm, mm),
-            kernels.F_FW: (nt, mm, mm),
-            kernels.F_TP: (nt, 3),
-            kernels.F_TR: (nt, 3, 3),
-            kernels.F_QREF: (nt, nq),
-            kernels.F_J: (mt, nv),
-            kernels.F_A: (mt,),
-            kernels.F_BW: (mt, nv),
-            kernels.F_CW: (mt,),
-            kernels.F_ERR: (mt,),
-            kernels.F_FORCE: (mt,),
-            kernels.F_TEXT: (nv,),
-            kernels.F_X: (nv,),
-            kernels.F_P: (nv, nv),
-            kernels.F_AW: (ml, nv),
-            kernels.F_WT: (nv, ml),
-            kernels.F_V: (ml, ml),
-            kernels.F_S: (ml,),
-            kernels.F_SM: (mm, mm),
-            kernels.F_XM: (nv, mm),
-            kernels.F_T1: (max(mm, nv),),
-            kernels.F_T2: (max(mm, nv),),
-            kernels.F_T3: (max(mm, nv),),
-            kernels.F_RES: (nlev + 1,),
-            kernels.F_TMIN: (nv,),
-            kernels.F_TMAX: (nv,),
-            kernels.F_BOXF: (nb, 4),
+            kernels.F_FRAME_JAC: (nf, 6, nv),
+            kernels.F_FRAME_POSE: (nf, 4, 4),
+            kernels.F_FRAME_DRIFT: (nf, 6),
+            kernels.F_FRAME_SUPPORT: (nf, nv),
+            kernels.F_TASK_K: (nt, mm, mm),
+            kernels.F_TASK_B: (nt, mm, mm),
+            kernels.F_TASK_OMEGA_INV: (nt, mm, mm),
+            kernels.F_TASK_WEIGHT_FACTOR: (nt, mm, mm),
+            kernels.F_TASK_TARGET_POS: (nt, 3),
+            kernels.F_TASK_TARGET_ROT: (nt, 3, 3),
+            kernels.F_TASK_TARGET_Q: (nt, nq),
+            kernels.F_ROWS_J: (mt, nv),
+            kernels.F_ROWS_A: (mt,),
+            kernels.F_WEIGHTED_J: (mt, nv),
+            kernels.F_WEIGHTED_A: (mt,),
+            kernels.F_ROWS_ERROR: (mt,),
+            kernels.F_ROWS_LOAD: (mt,),
+            kernels.F_TAU_EXT: (nv,),
+            kernels.F_QDD: (nv,),
+            kernels.F_LS_PROJECTOR: (nv, nv),
+            kernels.F_LEVEL_SVD_A: (ml, nv),
+            kernels.F_LEVEL_SVD_WT: (nv, ml),
+            kernels.F_LEVEL_SVD_V: (ml, ml),
+            kernels.F_LEVEL_SVD_S: (ml,),
+            kernels.F_TASK_LAMBDA_INV: (mm, mm),
+            kernels.F_TASK_LINV_JT: (nv, mm),
+            kernels.F_TASK_TWIST: (max(mm, nv),),
+            kernels.F_TASK_NET_FORCE: (max(mm, nv),),
+            kernels.F_ROWS_SOLVE: (max(mm, nv),),
+            kernels.F_LEVEL_RESIDUAL: (nlev + 1,),
+            kernels.F_TAU_MIN: (nv,),
+            kernels.F_TAU_MAX: (nv,),
+            kernels.F_BOX_PARAMS: (nb, 4),
             kernels.F_TAU: (nv,),
-            kernels.F_OUT: (4,),
-            kernels.F_P1: (nv, ml),
-            kernels.F_P2: (nv, ml),
-            kernels.F_N1: (nv, nv),
-            kernels.F_N2: (nv, nv),
-            kernels.F_AN: (ml, nv),
-            kernels.F_T4: (nv,),
-            kernels.F_T5: (nv,),
-            kernels.F_RF: (mm, mm),
-            kernels.F_SMALL: (12,),
-            kernels.F_LB: (nr,),
-            kernels.F_UB: (nr,),
-            kernels.F_CXA: (nr,),
-            kernels.F_PS: (nlev + 1, nv, nv),
-            kernels.F_AUGB: (nv + mt, nv),
-            kernels.F_AUGC: (nv + mt,),
-            kernels.F_G: (nv,),
-            kernels.F_QG: (nv,),
-            kernels.F_QC: (nv, nv),
-            kernels.F_W2: (nv, nv),
-            kernels.F_V2: (nv, nv),
-            kernels.F_S2: (nv,),
-            kernels.F_WS: (nv,),
-            kernels.F_AWA: (ma, nv),
-            kernels.F_WTA: (nv, ma),
-            kernels.F_VA: (ma, ma),
-            kernels.F_SA: (ma,),
+            kernels.F_TICK_STATUS: (4,),
+            kernels.F_PLATT_J1_PINV: (nv, ml),
+            kernels.F_PLATT_J2HAT: (nv, ml),
+            kernels.F_PLATT_N1: (nv, nv),
+            kernels.F_PLATT_N2HAT: (nv, nv),
+            kernels.F_PLATT_J2N1: (ml, nv),
+            kernels.F_SCRATCH_NV_1: (nv,),
+            kernels.F_SCRATCH_NV_2: (nv,),
+            kernels.F_PASSIVE_W_CHOL: (mm, mm),
+            kernels.F_ORIENTATION_ERROR: (12,),
+            kernels.F_HARD_LB: (nr,),
+            kernels.F_HARD_UB: (nr,),
+            kernels.F_HARD_CX: (nr,),
+            kernels.F_NULL_PROJECTORS: (nlev + 1, nv, nv),
+            kernels.F_ACTIVE_B: (nv + mt, nv),
+            kernels.F_ACTIVE_C: (nv + mt,),
+            kernels.F_MULT_GRADIENT: (nv,),
+            kernels.F_MULT_PROJ_GRADIENT: (nv,),
+            kernels.F_MULT_PROJ_ROWS: (nv, nv),
+            kernels.F_MULT_SVD_WT: (nv, nv),
+            kernels.F_MULT_SVD_V: (nv, nv),
+            kernels.F_MULT_SVD_S: (nv,),
+            kernels.F_ACTIVE_MULTIPLIERS: (nv,),
+            kernels.F_ACTIVE_SVD_A: (ma, nv),
+            kernels.F_ACTIVE_SVD_WT: (nv, ma),
+            kernels.F_ACTIVE_SVD_V: (ma, ma),
+            kernels.F_ACTIVE_SVD_S: (ma,),
         }
         sizes = [int(np.prod(shapes[k])) for k in range(kernels.N_FLOAT_FIELDS)]
         self.lay = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
@@ -243,18 +243,18 @@ class FusedTick:
         self.view = view
         # integer workspace: header, then the task table, breaks, rank, freedom, identity, box
         int_parts = {
-            kernels.I_TASKS: nt * kernels.TASK_COLS,
-            kernels.I_BREAKS: nlev + 1,
-            kernels.I_RANK: nlev,
-            kernels.I_FREEDOM: nlev,
-            kernels.I_IDENT: nlev,
-            kernels.I_BOXI: nb * 3,
-            kernels.I_ACT: nv,
-            kernels.I_SIDE: nv,
-            kernels.I_ABRK: nlev + 2,
-            kernels.I_ARANK: nlev + 1,
-            kernels.I_AFREE: nlev + 1,
-            kernels.I_AIDENT: nlev + 1,
+            kernels.I_TASK_TABLE: nt * kernels.TASK_COLS,
+            kernels.I_LEVEL_BREAKS: nlev + 1,
+            kernels.I_LEVEL_RANK: nlev,
+            kernels.I_LEVEL_FREEDOM: nlev,
+            kernels.I_LEVEL_IDENTITY: nlev,
+            kernels.I_BOX_ROWS: nb * 3,
+            kernels.I_ACTIVE_ROWS: nv,
+            kernels.I_ACTIVE_SIDES: nv,
+            kernels.I_ACTIVE_BREAKS: nlev + 2,
+            kernels.I_ACTIVE_RANK: nlev + 1,
+            kernels.I_ACTIVE_FREEDOM: nlev + 1,
+            kernels.I_ACTIVE_IDENTITY: nlev + 1,
         }
         total = kernels.N_INT_HEADER + sum(int_parts.values())
         self.ib = np.zeros(total + 1, dtype=np.int64)
@@ -263,52 +263,62 @@ class FusedTick:
             self.ib[k] = o
             o += n
         ib = self.ib
-        ib[kernels.I_NV], ib[kernels.I_NQ], ib[kernels.I_NF], ib[kernels.I_NT] = nv, nq, nf, nt
-        ib[kernels.I_MM], ib[kernels.I_NLEV], ib[kernels.I_MT], ib[kernels.I_ML] = mm, nlev, mt, ml
-        ib[kernels.I_TORQUE], ib[kernels.I_NB], ib[kernels.I_QVEC] = (
+        ib[kernels.I_NV], ib[kernels.I_NQ], ib[kernels.I_N_FRAMES], ib[kernels.I_N_TASKS] = (
+            nv,
+            nq,
+            nf,
+            nt,
+        )
+        (
+            ib[kernels.I_MAX_TASK_DIM],
+            ib[kernels.I_N_LEVELS],
+            ib[kernels.I_N_TASK_ROWS],
+            ib[kernels.I_MAX_LEVEL_DIM],
+        ) = mm, nlev, mt, ml
+        ib[kernels.I_HAS_TORQUE], ib[kernels.I_N_BOX], ib[kernels.I_Q_IS_V] = (
             torque is not None,
             nb,
             nq == nv,
         )
-        ib[kernels.I_NFK] = len(self.frame_ids)
+        ib[kernels.I_N_KERNEL_FRAMES] = len(self.frame_ids)
 
         def iview(k: int, shape: tuple[int, ...]) -> np.ndarray:
             o = int(ib[k])
             return ib[o : o + int(np.prod(shape))].reshape(shape)
 
-        self.table = iview(kernels.I_TASKS, (nt, kernels.TASK_COLS))
-        self.breaks = iview(kernels.I_BREAKS, (nlev + 1,))
-        self.rank = iview(kernels.I_RANK, (nlev,))
-        self.freedom = iview(kernels.I_FREEDOM, (nlev,))
-        self.act = iview(kernels.I_ACT, (nv,))
-        self.side = iview(kernels.I_SIDE, (nv,))
-        ident = iview(kernels.I_IDENT, (nlev,))
+        self.table = iview(kernels.I_TASK_TABLE, (nt, kernels.TASK_COLS))
+        self.breaks = iview(kernels.I_LEVEL_BREAKS, (nlev + 1,))
+        self.rank = iview(kernels.I_LEVEL_RANK, (nlev,))
+        self.freedom = iview(kernels.I_LEVEL_FREEDOM, (nlev,))
+        self.act = iview(kernels.I_ACTIVE_ROWS, (nv,))
+        self.side = iview(kernels.I_ACTIVE_SIDES, (nv,))
+        ident = iview(kernels.I_LEVEL_IDENTITY, (nlev,))
         self.breaks[:] = np.concatenate([[0], np.cumsum(level_dims)])
         # named views
-        self.M, self.eta = view(kernels.F_M), view(kernels.F_ETA)
+        self.M, self.eta = view(kernels.F_MASS), view(kernels.F_ETA)
         self.J, self.a, self.Bw, self.cw = (
-            view(kernels.F_J),
-            view(kernels.F_A),
-            view(kernels.F_BW),
-            view(kernels.F_CW),
+            view(kernels.F_ROWS_J),
+            view(kernels.F_ROWS_A),
+            view(kernels.F_WEIGHTED_J),
+            view(kernels.F_WEIGHTED_A),
         )
         self.err, self.force, self.tau_ext = (
-            view(kernels.F_ERR),
-            view(kernels.F_FORCE),
-            view(kernels.F_TEXT),
+            view(kernels.F_ROWS_ERROR),
+            view(kernels.F_ROWS_LOAD),
+            view(kernels.F_TAU_EXT),
         )
         self.qdd, self.tau, self.out, self.res = (
-            view(kernels.F_X),
+            view(kernels.F_QDD),
             view(kernels.F_TAU),
-            view(kernels.F_OUT),
-            view(kernels.F_RES),
+            view(kernels.F_TICK_STATUS),
+            view(kernels.F_LEVEL_RESIDUAL),
         )
-        self.fH, self.fD = view(kernels.F_FH), view(kernels.F_FD)
+        self.fH, self.fD = view(kernels.F_FRAME_POSE), view(kernels.F_FRAME_DRIFT)
         if self.com_slot >= 0:
             self.fH[self.com_slot] = np.eye(4)  # (a point: its rotation stays the identity)
-        self.Jf = view(kernels.F_JF)
+        self.Jf = view(kernels.F_FRAME_JAC)
         # frame supports: joint columns that move each frame
-        fmask = view(kernels.F_FMASK)
+        fmask = view(kernels.F_FRAME_SUPPORT)
         for s, fid in enumerate(self.frame_ids):
             parent = model.frames[fid].parentJoint
             for j in model.supports[parent]:
@@ -318,12 +328,12 @@ class FusedTick:
                 fmask[s, jm.idx_v : jm.idx_v + jm.nv] = 1.0
         # constraints
         if torque is not None:
-            tmin, tmax = view(kernels.F_TMIN), view(kernels.F_TMAX)
+            tmin, tmax = view(kernels.F_TAU_MIN), view(kernels.F_TAU_MAX)
             tmin[:], tmax[:] = -np.inf, np.inf
             tmin[torque.dofs], tmax[torque.dofs] = torque.tau_min, torque.tau_max
         if nb:
-            bi = iview(kernels.I_BOXI, (nb, 3))
-            bf = view(kernels.F_BOXF)
+            bi = iview(kernels.I_BOX_ROWS, (nb, 3))
+            bf = view(kernels.F_BOX_PARAMS)
             for r, (kind, iv, iq, p0, p1, p2, dt) in enumerate(self.box):
                 bi[r] = (kind, iv, iq)
                 bf[r] = (p0, p1, p2, dt)
@@ -333,16 +343,16 @@ class FusedTick:
         self._row0: list[int] = []
         for t, task in enumerate(self.tasks):
             tab = self.table[t]
-            tab[kernels.T_ROW0], tab[kernels.T_DIM] = row, task.dim
+            tab[kernels.T_FIRST_ROW], tab[kernels.T_DIM] = row, task.dim
             if isinstance(task, CartesianImpedance):
                 tab[kernels.T_KIND] = kernels.KIND_CARTESIAN
                 com = isinstance(task, CenterOfMass)
-                tab[kernels.T_SLOT] = self.com_slot if com else slot[task.frame]
-                tab[kernels.T_SEL0] = _SEL0[task.axes]
+                tab[kernels.T_FRAME_SLOT] = self.com_slot if com else slot[task.frame]
+                tab[kernels.T_FIRST_AXIS] = _SEL0[task.axes]
             else:
                 tab[kernels.T_KIND] = kernels.KIND_JOINT
-                tab[kernels.T_ERRGIVEN] = nq != nv
-                tab[kernels.T_COL0] = 0 if task._sel is None else int(task._sel[0])
+                tab[kernels.T_ERROR_GIVEN] = nq != nv
+                tab[kernels.T_FIRST_COLUMN] = 0 if task._sel is None else int(task._sel[0])
             self._row0.append(row)
             row += task.dim
         for k, lvl in enumerate(stack):
@@ -363,37 +373,37 @@ class FusedTick:
         m = task.dim
         tab = self.table[t]
         for field, value in (
-            (kernels.F_K, task.K),
-            (kernels.F_B, task.B),
+            (kernels.F_TASK_K, task.K),
+            (kernels.F_TASK_B, task.B),
         ):
             self.view(field)[t, :m, :m] = value
         if isinstance(task, CartesianImpedance):
-            tab[kernels.T_PINERT] = task.passive
+            tab[kernels.T_PASSIVE_INERTIA] = task.passive
             if not task.passive:
-                self.view(kernels.F_OI)[t, :m, :m] = task._omega_inv
+                self.view(kernels.F_TASK_OMEGA_INV)[t, :m, :m] = task._omega_inv
             W = task.W
             if isinstance(W, str):
-                tab[kernels.T_WKIND] = kernels.W_PASSIVE
+                tab[kernels.T_WEIGHT_KIND] = kernels.W_PASSIVE
             elif np.array_equal(W, np.eye(m)):
-                tab[kernels.T_WKIND] = kernels.W_IDENTITY
+                tab[kernels.T_WEIGHT_KIND] = kernels.W_IDENTITY
             else:
-                tab[kernels.T_WKIND] = kernels.W_FIXED
-                self.view(kernels.F_FW)[t, :m, :m] = _weight_factor(W)
+                tab[kernels.T_WEIGHT_KIND] = kernels.W_FIXED
+                self.view(kernels.F_TASK_WEIGHT_FACTOR)[t, :m, :m] = _weight_factor(W)
             target = task._target
             if target is not None:
-                self.view(kernels.F_TP)[t] = target.translation
-                self.view(kernels.F_TR)[t] = target.rotation
+                self.view(kernels.F_TASK_TARGET_POS)[t] = target.translation
+                self.view(kernels.F_TASK_TARGET_ROT)[t] = target.rotation
         else:
-            tab[kernels.T_PINERT] = task._omega_inv is None
+            tab[kernels.T_PASSIVE_INERTIA] = task._omega_inv is None
             if task._omega_inv is not None:
-                self.view(kernels.F_OI)[t, :m, :m] = task._omega_inv
+                self.view(kernels.F_TASK_OMEGA_INV)[t, :m, :m] = task._omega_inv
             if np.array_equal(task.W, np.eye(m)):
-                tab[kernels.T_WKIND] = kernels.W_IDENTITY
+                tab[kernels.T_WEIGHT_KIND] = kernels.W_IDENTITY
             else:
-                tab[kernels.T_WKIND] = kernels.W_FIXED
-                self.view(kernels.F_FW)[t, :m, :m] = _weight_factor(task.W)
+                tab[kernels.T_WEIGHT_KIND] = kernels.W_FIXED
+                self.view(kernels.F_TASK_WEIGHT_FACTOR)[t, :m, :m] = _weight_factor(task.W)
             if task._target is not None:
-                self.view(kernels.F_QREF)[t] = task._target
+                self.view(kernels.F_TASK_TARGET_Q)[t] = task._target
         self._versions[t] = task._version
 
     # -- the tick -----------------------------------------------------------------------------
@@ -487,12 +497,16 @@ class FusedTick:
 
     def hard_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(C x, lb, ub)`` of the hard rows at the kernel's last answer (views)."""
-        return self.view(kernels.F_CXA), self.view(kernels.F_LB), self.view(kernels.F_UB)
+        return (
+            self.view(kernels.F_HARD_CX),
+            self.view(kernels.F_HARD_LB),
+            self.view(kernels.F_HARD_UB),
+        )
 
     @property
     def active_set_solves(self) -> int:
         """How many working sets the last :meth:`active_set` call solved."""
-        return int(self.ib[kernels.I_ITER])
+        return int(self.ib[kernels.I_ACTIVE_SET_SOLVES])
 
     def warn_outside(self) -> None:
         """After a tick whose kernel flagged a state outside a limit: each constraint warns
