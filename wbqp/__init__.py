@@ -31,6 +31,7 @@ from .errors import (
     WBQPError,
     WBQPWarning,
 )
+from .kernel_specs import KernelSpec, declare_kernel, kernel_spec
 from .model_state import FrameQuantities, ModelState
 from .problem import Hierarchy
 from .reports import CascadeReport, LevelReport
@@ -67,6 +68,7 @@ __all__ = [
     "JointImpedance",
     "JointPositionLimits",
     "JointVelocityLimits",
+    "KernelSpec",
     "Level",
     "LevelReport",
     "ModelError",
@@ -90,7 +92,9 @@ __all__ = [
     "available_solvers",
     "check_gains",
     "critical_damping",
+    "declare_kernel",
     "dump_stack",
+    "kernel_spec",
     "laws",
     "load_stack",
     "loads_stack",

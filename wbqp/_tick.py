@@ -10,8 +10,11 @@ the torque, and the smallest relative slack of the hard rows.  Python does only 
 pinocchio calls (mass matrix, nonlinear effects, kinematics, frame poses and drifts) and
 copies no array that the kernel can read in place.
 
-Stacks or constraints of other types (user subclasses) run on the general path; the tests
-hold the two paths to each other.
+Which types run here is declared next to each type (:func:`wbqp.kernel_specs.declare_kernel`)
+and looked up by exact type (:func:`wbqp.kernel_specs.kernel_spec`); the packing reads only
+the public attributes that the spec's kind names (``KernelSpec.reads``).  Stacks or
+constraints of other types (user subclasses) run on the general path; the tests hold the two
+paths to each other.
 """
 
 from __future__ import annotations
@@ -24,23 +27,23 @@ import pinocchio as pin
 
 from . import _kernels as kernels
 from .constraints.base import Constraint
-from .constraints.joint_limits import (
-    JointAccelerationLimits,
-    JointPositionLimits,
-    JointVelocityLimits,
-)
-from .constraints.torque import TorqueLimits
-from .contacts.point import PointContact
-from .contacts.surface import SurfaceContact
+from .contacts.base import RigidContact
+from .kernel_specs import KernelSpec, kernel_spec
 from .model_state import ModelState
 from .robot import Robot
 from .stack import Stack
-from .tasks.cartesian import CartesianImpedance
-from .tasks.joint import JointImpedance
-from .tasks.wholebody import BaseOrientation, CenterOfMass
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-_SEL0 = {"pose": 0, "position": 0, "orientation": 3}
+# the Cartesian kinds' tasks: their rows come from a frame slot's Jacobian, pose and drift
+_CARTESIAN_KINDS = ("cartesian", "center_of_mass")
+
+
+def _spec(obj: object, role: str) -> KernelSpec:
+    """``obj``'s kernel spec, which must be of ``role``; ``TypeError`` if it has none."""
+    spec = kernel_spec(obj)
+    if spec is None or spec.role != role:
+        raise TypeError(f"FusedTick: {type(obj).__name__} has no fused {role} kernel")
+    return spec
 
 
 def supported(
@@ -49,32 +52,27 @@ def supported(
     robot: Any = None,
     contacts: Sequence[Any] = (),
 ) -> bool:
-    """Whether every task, constraint and contact has a fused implementation (exact types
-    only: a subclass may redefine its rows).
-
-    A whole body (a floating base or contacts) adds :class:`CenterOfMass` and
-    :class:`BaseOrientation` to the tasks and the shipped contacts, and takes torque and
-    joint position limits (its other constraints and contact force tasks run on the
-    general path)."""
+    """Whether every task, constraint and contact has a fused implementation on this path:
+    a :class:`~wbqp.kernel_specs.KernelSpec` of its role, declared for its exact type (a
+    subclass may redefine its rows), that runs on a fixed base or on a whole body (a
+    floating base or contacts), and at most one set of torque limits."""
     whole_body = bool(contacts) or (robot is not None and robot.floating_base)
-    tasks: tuple[type, ...] = (CartesianImpedance, JointImpedance)
-    allowed: tuple[type, ...] = (
-        TorqueLimits,
-        JointVelocityLimits,
-        JointPositionLimits,
-        JointAccelerationLimits,
-    )
-    if whole_body:
-        tasks += (CenterOfMass, BaseOrientation)
-        allowed = (TorqueLimits, JointPositionLimits)
-        if not all(type(c) in (SurfaceContact, PointContact) for c in contacts):
-            return False
-    if not all(type(t) in tasks for t in stack.tasks):
+
+    def fused(objs: Sequence[Any], role: str) -> list[str] | None:
+        kinds = []
+        for obj in objs:
+            spec = kernel_spec(obj)
+            if spec is None or spec.role != role or not spec.runs_on(whole_body):
+                return None
+            kinds.append(spec.kind)
+        return kinds
+
+    if whole_body and fused(contacts, "contact") is None:
         return False
-    kinds = [type(c) for c in constraints]
-    if kinds.count(TorqueLimits) > 1:
+    if fused(stack.tasks, "task") is None:
         return False
-    return all(k in allowed for k in kinds)
+    kinds = fused(constraints, "constraint")
+    return kinds is not None and kinds.count("torque_limits") <= 1
 
 
 def _weight_factor(W: np.ndarray) -> np.ndarray:
@@ -104,27 +102,21 @@ class FusedTick:
         self.robot, self.stack, self.state = robot, stack, state
         model = robot.model
         nv, nq = robot.nv, robot.nq
-        self.tasks: list[CartesianImpedance | JointImpedance] = [
-            task for task in stack.tasks if isinstance(task, (CartesianImpedance, JointImpedance))
-        ]
-        if len(self.tasks) != len(stack.tasks):
-            raise TypeError("FusedTick: the stack has task types without a fused kernel")
+        # (typed Any: each task is read through the attributes its spec's kind names)
+        self.tasks: list[Any] = list(stack.tasks)
+        self.kinds = [_spec(task, "task").kind for task in self.tasks]
         # frame slots: the tasks' and the contacts' frames (Jacobians formed by the kernel),
         # then the centre of mass when a task needs it (its Jacobian given by pinocchio)
         frames: list[str] = []
-        for task in self.tasks:
-            if (
-                isinstance(task, CartesianImpedance)
-                and not isinstance(task, CenterOfMass)
-                and task.frame not in frames
-            ):
+        for task, kind in zip(self.tasks, self.kinds, strict=True):
+            if kind == "cartesian" and task.frame not in frames:
                 frames.append(task.frame)
         for f in contact_frames:
             if f not in frames:
                 frames.append(f)
         self.frame_ids = [robot.frame_id(f) for f in frames]
         self.com_slot = -1
-        if any(isinstance(task, CenterOfMass) for task in self.tasks):
+        if "center_of_mass" in self.kinds:
             self.com_slot = len(frames)
         self.slots = {f: i for i, f in enumerate(frames)}
         nf = len(frames) + (self.com_slot >= 0)
@@ -136,36 +128,53 @@ class FusedTick:
         ml = max(level_dims)
         nlev = len(stack)
         self.box: list[tuple[int, int, int, float, float, float, float]] = []
-        torque: TorqueLimits | None = None
+        torque: dict[str, Any] | None = None  # (the torque limits' kernel parameters)
+        box_labels: list[str] = []
+        self.position_limits: list[Any] = []
+        self.velocity_limits: list[Any] = []
         for c in constraints:
-            if isinstance(c, TorqueLimits):
-                torque = c
-            elif isinstance(c, JointVelocityLimits):
+            spec = _spec(c, "constraint")
+            p = spec.read(c)
+            if spec.kind == "torque_limits":
+                torque = p
+                continue
+            box_labels += p["labels"]
+            if spec.kind == "velocity_box":
+                self.velocity_limits.append(c)
+                v_max, A, dt = p["v_max"], p["max_deceleration"], p["dt"]
                 self.box += [
-                    (kernels.BOX_VELOCITY, int(d), 0, c.v_max[i], c.max_deceleration[i], 0.0, c.dt)
-                    for i, d in enumerate(c.dofs)
+                    (kernels.BOX_VELOCITY, int(d), 0, v_max[i], A[i], 0.0, dt)
+                    for i, d in enumerate(p["dofs"])
                 ]
-            elif isinstance(c, JointPositionLimits):
+            elif spec.kind == "position_box":
+                self.position_limits.append(c)
+                dofs, dt = p["dofs"], p["dt"]
+                rows = zip(
+                    dofs,
+                    p["q_indices"],
+                    p["q_min"],
+                    p["q_max"],
+                    p["max_deceleration"][dofs],
+                    strict=True,
+                )
                 self.box += [
-                    (kernels.BOX_POSITION, int(iv), int(iq), lo, hi, A, c.dt)
-                    for iv, iq, lo, hi, A in zip(c._iv, c._iq, c.q_min, c.q_max, c._A, strict=True)
+                    (kernels.BOX_POSITION, int(iv), int(iq), lo, hi, A, dt)
+                    for iv, iq, lo, hi, A in rows
                 ]
-            elif isinstance(c, JointAccelerationLimits):
+            else:  # acceleration_box
+                a_max = p["a_max"]
                 self.box += [
-                    (kernels.BOX_ACCELERATION, i, 0, c.a_max[i], 0.0, 0.0, 1.0) for i in range(nv)
+                    (kernels.BOX_ACCELERATION, i, 0, a_max[i], 0.0, 0.0, 1.0)
+                    for i in range(len(a_max))
                 ]
         nb = len(self.box)
-        self.position_limits = [c for c in constraints if isinstance(c, JointPositionLimits)]
-        self.velocity_limits = [c for c in constraints if isinstance(c, JointVelocityLimits)]
         nr = (nv if torque is not None else 0) + nb
         ma = max(ml, nv)
         # labels of the hard rows in the kernel's order: torque rows, then the box rows
         self.labels: list[str] = []
         if torque is not None:  # (torque rows on every coordinate; a floating base's are free)
-            self.labels = [f"(base {i})" for i in range(robot.n_base)] + list(torque._labels)
-        for c in constraints:
-            if not isinstance(c, TorqueLimits):
-                self.labels += list(c._labels)  # type: ignore[attr-defined]
+            self.labels = [f"(base {i})" for i in range(robot.n_base)] + list(torque["labels"])
+        self.labels += box_labels
         shapes: dict[int, tuple[int, ...]] = {
             kernels.F_MASS: (nv, nv),
             kernels.F_MASS_CHOL: (nv, nv),
@@ -330,39 +339,51 @@ class FusedTick:
         if torque is not None:
             tmin, tmax = view(kernels.F_TAU_MIN), view(kernels.F_TAU_MAX)
             tmin[:], tmax[:] = -np.inf, np.inf
-            tmin[torque.dofs], tmax[torque.dofs] = torque.tau_min, torque.tau_max
+            dofs = torque["dofs"]
+            tmin[dofs], tmax[dofs] = torque["tau_min"], torque["tau_max"]
         if nb:
             bi = iview(kernels.I_BOX_ROWS, (nb, 3))
             bf = view(kernels.F_BOX_PARAMS)
-            for r, (kind, iv, iq, p0, p1, p2, dt) in enumerate(self.box):
-                bi[r] = (kind, iv, iq)
+            for r, (box_kind, iv, iq, p0, p1, p2, dt) in enumerate(self.box):
+                bi[r] = (box_kind, iv, iq)
                 bf[r] = (p0, p1, p2, dt)
         # task rows: static parts
         row = 0
         slot = dict(self.slots)
         self._row0: list[int] = []
-        for t, task in enumerate(self.tasks):
+        for t, (task, kind) in enumerate(zip(self.tasks, self.kinds, strict=True)):
             tab = self.table[t]
             tab[kernels.T_FIRST_ROW], tab[kernels.T_DIM] = row, task.dim
-            if isinstance(task, CartesianImpedance):
+            if kind in _CARTESIAN_KINDS:
                 tab[kernels.T_KIND] = kernels.KIND_CARTESIAN
-                com = isinstance(task, CenterOfMass)
+                com = kind == "center_of_mass"
                 tab[kernels.T_FRAME_SLOT] = self.com_slot if com else slot[task.frame]
-                tab[kernels.T_FIRST_AXIS] = _SEL0[task.axes]
+                tab[kernels.T_FIRST_AXIS] = task.axis_rows.start
             else:
                 tab[kernels.T_KIND] = kernels.KIND_JOINT
                 tab[kernels.T_ERROR_GIVEN] = nq != nv
-                tab[kernels.T_FIRST_COLUMN] = 0 if task._sel is None else int(task._sel[0])
+                cols = task.coordinates
+                tab[kernels.T_FIRST_COLUMN] = 0 if cols is None else int(cols[0])
             self._row0.append(row)
             row += task.dim
         for k, lvl in enumerate(stack):
-            only = lvl.tasks[0] if len(lvl.tasks) == 1 else None
-            ident[k] = isinstance(only, JointImpedance) and bool(np.array_equal(only.W, np.eye(nv)))
+            only: Any = lvl.tasks[0] if len(lvl.tasks) == 1 else None
+            ident[k] = (
+                only is not None
+                and _spec(only, "task").kind == "joint"
+                and bool(np.array_equal(only.W, np.eye(nv)))
+            )
         self._versions = [-1] * nt
         self._zero_a = np.zeros(nv)
         self._loads = False
         self._joint_gives_err = [
-            t for t, task in enumerate(self.tasks) if isinstance(task, JointImpedance) and nq != nv
+            t for t, kind in enumerate(self.kinds) if kind == "joint" and nq != nv
+        ]
+        # the tasks that take a measured load at their frame, and their first rows
+        self._load_rows = [
+            (task, self._row0[t])
+            for t, (task, kind) in enumerate(zip(self.tasks, self.kinds, strict=True))
+            if kind in _CARTESIAN_KINDS
         ]
 
     # -- parameters ---------------------------------------------------------------------------
@@ -370,41 +391,29 @@ class FusedTick:
     def _pack(self, t: int) -> None:
         """Copy task ``t``'s parameters into the workspace (at first use, and after a change)."""
         task = self.tasks[t]
-        m = task.dim
+        p = _spec(task, "task").read(task)
+        m = p["dim"]
         tab = self.table[t]
-        for field, value in (
-            (kernels.F_TASK_K, task.K),
-            (kernels.F_TASK_B, task.B),
-        ):
-            self.view(field)[t, :m, :m] = value
-        if isinstance(task, CartesianImpedance):
-            tab[kernels.T_PASSIVE_INERTIA] = task.passive
-            if not task.passive:
-                self.view(kernels.F_TASK_OMEGA_INV)[t, :m, :m] = task._omega_inv
-            W = task.W
-            if isinstance(W, str):
-                tab[kernels.T_WEIGHT_KIND] = kernels.W_PASSIVE
-            elif np.array_equal(W, np.eye(m)):
-                tab[kernels.T_WEIGHT_KIND] = kernels.W_IDENTITY
-            else:
-                tab[kernels.T_WEIGHT_KIND] = kernels.W_FIXED
-                self.view(kernels.F_TASK_WEIGHT_FACTOR)[t, :m, :m] = _weight_factor(W)
-            target = task._target
-            if target is not None:
-                self.view(kernels.F_TASK_TARGET_POS)[t] = target.translation
-                self.view(kernels.F_TASK_TARGET_ROT)[t] = target.rotation
+        self.view(kernels.F_TASK_K)[t, :m, :m] = p["K"]
+        self.view(kernels.F_TASK_B)[t, :m, :m] = p["B"]
+        tab[kernels.T_PASSIVE_INERTIA] = p["passive"]
+        if not p["passive"]:
+            self.view(kernels.F_TASK_OMEGA_INV)[t, :m, :m] = p["omega_inv"]
+        W = p["W"]
+        if isinstance(W, str):  # (only Cartesian tasks have the passive weight)
+            tab[kernels.T_WEIGHT_KIND] = kernels.W_PASSIVE
+        elif np.array_equal(W, np.eye(m)):
+            tab[kernels.T_WEIGHT_KIND] = kernels.W_IDENTITY
         else:
-            tab[kernels.T_PASSIVE_INERTIA] = task._omega_inv is None
-            if task._omega_inv is not None:
-                self.view(kernels.F_TASK_OMEGA_INV)[t, :m, :m] = task._omega_inv
-            if np.array_equal(task.W, np.eye(m)):
-                tab[kernels.T_WEIGHT_KIND] = kernels.W_IDENTITY
-            else:
-                tab[kernels.T_WEIGHT_KIND] = kernels.W_FIXED
-                self.view(kernels.F_TASK_WEIGHT_FACTOR)[t, :m, :m] = _weight_factor(task.W)
-            if task._target is not None:
-                self.view(kernels.F_TASK_TARGET_Q)[t] = task._target
-        self._versions[t] = task._version
+            tab[kernels.T_WEIGHT_KIND] = kernels.W_FIXED
+            self.view(kernels.F_TASK_WEIGHT_FACTOR)[t, :m, :m] = _weight_factor(W)
+        target = p["target"]
+        if target is not None and self.kinds[t] in _CARTESIAN_KINDS:
+            self.view(kernels.F_TASK_TARGET_POS)[t] = target.translation
+            self.view(kernels.F_TASK_TARGET_ROT)[t] = target.rotation
+        elif target is not None:
+            self.view(kernels.F_TASK_TARGET_Q)[t] = target
+        self._versions[t] = p["version"]
 
     # -- the tick -----------------------------------------------------------------------------
 
@@ -439,26 +448,18 @@ class FusedTick:
         """Latch missing targets, repack changed parameters, set the measured loads."""
         st = self.state
         for t, task in enumerate(self.tasks):
-            if task._target is None:
-                if isinstance(task, CartesianImpedance):
-                    task._target = task._quantities(st).pose.copy()
-                else:
-                    task._target = st.q.copy()
-                task._version += 1
-            if task._version != self._versions[t]:
+            task.latch_target(st)
+            if task.version != self._versions[t]:
                 self._pack(t)
         for t in self._joint_gives_err:
             task = self.tasks[t]
             r0 = self._row0[t]
-            err = -pin.difference(st.model, st.q, task._target)
-            self.err[r0 : r0 + task.dim] = err if task._sel is None else err[task._sel]
+            self.err[r0 : r0 + task.dim] = task.error(st.q)
         if forces:
             self.force[:] = 0.0
-            for t, task in enumerate(self.tasks):
-                if isinstance(task, CartesianImpedance) and task.frame in forces:
-                    r0 = self._row0[t]
-                    sel = task._sel
-                    self.force[r0 : r0 + task.dim] = forces[task.frame][sel]
+            for task, r0 in self._load_rows:
+                if task.frame in forces:
+                    self.force[r0 : r0 + task.dim] = forces[task.frame][task.axis_rows]
             self.tau_ext[:] = tau_ext
             self._loads = True
         elif self._loads:
@@ -537,7 +538,7 @@ class WholeBodyTick(FusedTick):
         stack: Stack,
         constraints: Sequence[Constraint],
         state: ModelState,
-        contacts: Sequence[SurfaceContact | PointContact],
+        contacts: Sequence[RigidContact],
         rows: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
         inv_mass: float,
     ) -> None:
@@ -547,19 +548,18 @@ class WholeBodyTick(FusedTick):
         self.contacts = list(contacts)
         self.ci = np.zeros((nc, 5), dtype=np.int64)  # slot, dim, rotate, active, rows
         self.cf = np.zeros(nc)  # kd
-        nr = max([17 if isinstance(c, SurfaceContact) else 5 for c in contacts], default=1)
+        # a surface contact's force rows act on the wrench in its frame (the kernel rotates
+        # them), a point contact's on the world-aligned force; the last row: the normal force
+        params = [_spec(c, "contact").read(c) for c in contacts]
+        rotates = [int(_spec(c, "contact").kind == "surface") for c in contacts]
+        nr = max([p["force_rows"].shape[0] for p in params], default=1)
         self.cU = np.zeros((nc, nr, 6))
         self.clo = np.full((nc, nr), -np.inf)
         self.chi = np.zeros((nc, nr))
-        for i, contact in enumerate(self.contacts):
-            if isinstance(contact, SurfaceContact):
-                # the wrench cone in the contact frame, then the normal force f_z
-                U = np.vstack([contact._U, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
-                rotate = 1
-            else:
-                U, rotate = contact._F, 0  # (world rows)
+        for i, (p, rotate) in enumerate(zip(params, rotates, strict=True)):
+            U = p["force_rows"]
             self.cU[i, : U.shape[0], : U.shape[1]] = U
-            self.ci[i] = (self.slots[contact.frame], contact.dim, rotate, 1, U.shape[0])
+            self.ci[i] = (self.slots[p["frame"]], p["dim"], rotate, 1, U.shape[0])
         self.wb = np.array([float(robot.n_base), inv_mass])
         nlev = self.breaks_all.shape[0] - 1
         self.x = np.zeros(self.B.shape[1])

@@ -77,6 +77,15 @@ def fixed(name: str, doc: str) -> property:
     return property(lambda self: getattr(self, "_" + name), doc=doc)
 
 
+def row_labels() -> property:
+    """A read-only ``labels`` attribute backed by ``_labels``: one label per row of
+    :meth:`Constraint.inequalities`, in order, fixed at construction (a tuple)."""
+    return property(
+        lambda self: tuple(self._labels),
+        doc="The labels of the rows, in the order of inequalities() (read-only).",
+    )
+
+
 def positive_vector(value: object, size: int, name: str) -> np.ndarray:
     """A limit vector: a scalar or ``size`` values, all finite and > 0."""
     arr = numeric_array(value, f"{name} must be a scalar or {size} numbers")

@@ -10,9 +10,10 @@ import numpy as np
 from .._kernels import position_limit_bounds
 from .._params import frozen, number_param
 from ..errors import InvalidTaskError, ModelError, WBQPWarning
+from ..kernel_specs import KernelSpec, declare_kernel
 from ..model_state import ModelState
 from ..robot import Robot
-from .base import _NO_LIMIT, Constraint, Inequalities, fixed, positive_vector
+from .base import _NO_LIMIT, Constraint, Inequalities, fixed, positive_vector, row_labels
 
 _NO_POSITION_LIMIT = 1e9
 #: A joint past its limit by no more than this (relative) is at it (round-off): no warning.
@@ -35,6 +36,8 @@ def _scalar_dofs(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     return np.array(iv, dtype=int), np.array(iq, dtype=int)
 
 
+# (the fused tick runs it on a fixed base only)
+@declare_kernel(KernelSpec("acceleration_box", whole_body=False))
 class JointAccelerationLimits(Constraint):
     """``-a_max <= qdd <= a_max`` (rad/s^2 or m/s^2).
 
@@ -44,6 +47,7 @@ class JointAccelerationLimits(Constraint):
     """
 
     a_max = fixed("a_max", "Acceleration bounds (read-only).")
+    labels = row_labels()
 
     def __init__(self, robot: Robot, a_max: Any) -> None:
         super().__init__(robot)
@@ -55,6 +59,8 @@ class JointAccelerationLimits(Constraint):
         return Inequalities(C=self._C, lb=-self.a_max, ub=self.a_max.copy(), labels=self._labels)
 
 
+# (the fused tick runs it on a fixed base only)
+@declare_kernel(KernelSpec("velocity_box", whole_body=False))
 class JointVelocityLimits(Constraint):
     """``|v + dt qdd| <= v_max``: the velocity after one control period stays in bounds.
 
@@ -77,6 +83,7 @@ class JointVelocityLimits(Constraint):
     dt = fixed("dt", "Control period (s; read-only).")
     v_max = fixed("v_max", "Velocity bounds of the covered coordinates (read-only).")
     max_deceleration = fixed("max_deceleration", "Deceleration beyond v_max (read-only).")
+    labels = row_labels()
 
     def __init__(
         self,
@@ -137,6 +144,7 @@ class JointVelocityLimits(Constraint):
             )
 
 
+@declare_kernel(KernelSpec("position_box"))
 class JointPositionLimits(Constraint):
     """Position limits made viable: each joint can still stop before its limit.
 
@@ -160,6 +168,9 @@ class JointPositionLimits(Constraint):
     q_max = fixed("q_max", "Upper position limits of the limited joints, margin in (read-only).")
     max_deceleration = fixed("max_deceleration", "Braking deceleration, nv values (read-only).")
     margin = fixed("margin", "Distance kept inside the model's limits (read-only).")
+    dofs = fixed("iv", "Velocity coordinates of the limited joints, one per row (read-only).")
+    q_indices = fixed("iq", "Configuration coordinates of the limited joints (read-only).")
+    labels = row_labels()
 
     def __init__(
         self, robot: Robot, dt: float = 1e-3, max_deceleration: Any = 10.0, margin: float = 0.0
@@ -182,7 +193,8 @@ class JointPositionLimits(Constraint):
         if np.any(lo >= hi):
             bad = [robot.dof_names[i] for i in iv[lo >= hi]]
             raise InvalidTaskError(f"JointPositionLimits: empty range after the margin for {bad}")
-        self._iv, self._iq, self._q_min, self._q_max = iv, iq, frozen(lo), frozen(hi)
+        self._iv, self._iq = frozen(iv), frozen(iq)
+        self._q_min, self._q_max = frozen(lo), frozen(hi)
         self._A = A[iv]
         self._C = np.zeros((iv.size, robot.nv))
         self._C[np.arange(iv.size), iv] = 1.0

@@ -8,11 +8,21 @@ import numpy as np
 
 from .._params import frozen
 from ..errors import InvalidTaskError, ModelError
+from ..kernel_specs import KernelSpec, declare_kernel
 from ..model_state import ModelState
 from ..robot import Robot
-from .base import _NO_LIMIT, Constraint, Inequalities, fixed, numeric_array, positive_vector
+from .base import (
+    _NO_LIMIT,
+    Constraint,
+    Inequalities,
+    fixed,
+    numeric_array,
+    positive_vector,
+    row_labels,
+)
 
 
+@declare_kernel(KernelSpec("torque_limits"))
 class TorqueLimits(Constraint):
     """``tau_min <= tau_a <= tau_max`` with ``tau_a = M qdd + eta - tau_ext``.
 
@@ -32,6 +42,7 @@ class TorqueLimits(Constraint):
 
     tau_max = fixed("tau_max", "Upper torque limits (N m or N; read-only).")
     tau_min = fixed("tau_min", "Lower torque limits (N m or N; read-only).")
+    labels = row_labels()
 
     def __init__(self, robot: Robot, tau_max: Any = None, tau_min: Any = None) -> None:
         super().__init__(robot)

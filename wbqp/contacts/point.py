@@ -8,10 +8,12 @@ import numpy as np
 
 from .._params import vector_state
 from ..errors import InvalidStateError, InvalidTaskError
+from ..kernel_specs import KernelSpec, declare_kernel
 from ..model_state import ModelState
 from .base import ContactRows, RigidContact
 
 
+@declare_kernel(KernelSpec("point", fixed_base=False))
 class PointContact(RigidContact):
     """A rigid point contact: the frame origin's linear motion is held, its force ``f``
     (world-aligned) stays in the friction pyramid ``|f . t_i| <= mu f . n`` (``t_1, t_2``
@@ -66,6 +68,14 @@ class PointContact(RigidContact):
     def normal(self) -> np.ndarray:
         """The environment's outward unit normal in the world (read-only)."""
         return self._normal
+
+    @property
+    def force_rows(self) -> np.ndarray:
+        """The force rows ``F`` of ``lo <= F f <= hi`` (5 x 3, read-only), in the world:
+        the four sides of the friction pyramid, then the normal force ``f . n``."""
+        view = self._F.view()
+        view.flags.writeable = False
+        return view
 
     def rows(self, state: ModelState) -> ContactRows:
         fq = state.frame(self.frame)

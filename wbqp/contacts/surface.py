@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 
 from .._params import number_param
+from ..kernel_specs import KernelSpec, declare_kernel
 from ..model_state import ModelState
 from .base import ContactRows, RigidContact
 
@@ -54,6 +55,7 @@ _CONE_NAMES = [
 ]  # fmt: skip
 
 
+@declare_kernel(KernelSpec("surface", fixed_base=False))
 class SurfaceContact(RigidContact):
     """A rigid rectangular contact (a foot flat on the ground): the frame's 6D motion is held,
     its wrench ``(force; moment)`` at the frame's origin stays in the contact wrench cone
@@ -105,6 +107,13 @@ class SurfaceContact(RigidContact):
     def half_width(self) -> float:
         """Half the rectangle's width along the frame's y (m; read-only)."""
         return self._half_width
+
+    @property
+    def force_rows(self) -> np.ndarray:
+        """The force rows (17 x 6, a new array) on the wrench in the contact frame: the
+        wrench cone (:func:`wrench_cone`), then the normal force ``f_z``.  :meth:`rows`
+        gives them on the world-aligned wrench (``F = force_rows blockdiag(R^T, R^T)``)."""
+        return np.vstack([self._U, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
 
     def bind(self, robot) -> None:  # type: ignore[no-untyped-def]
         self._fid = robot.frame_id(self.frame)

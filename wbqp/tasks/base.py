@@ -88,6 +88,12 @@ class Task(ABC):
             setattr(new, key, value)
         return new
 
+    @property
+    def version(self) -> int:
+        """A counter bumped whenever a parameter or the target changes (read-only; the
+        compiled paths repack a task when it moves)."""
+        return self._version
+
     def _replaceable(self) -> tuple[str, ...]:
         """The parameters :meth:`replace` may change (validated, assignable properties)."""
         return ("K", "B", "W")

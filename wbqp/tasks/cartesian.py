@@ -10,6 +10,7 @@ import pinocchio as pin
 
 from .._params import frozen, matrix_param
 from ..errors import InvalidTaskError
+from ..kernel_specs import KernelSpec, declare_kernel
 from ..model_state import FrameQuantities, ModelState
 from ..robot import Robot
 from .base import Task, TaskRows, weight_matrix
@@ -37,6 +38,7 @@ def _ticks(value: Any, name: str) -> int:
     return int(value)
 
 
+@declare_kernel(KernelSpec("cartesian"))
 class CartesianImpedance(Task):
     """Impedance at a frame: ``Omega xdd + f_star = f`` with ``f_star = B xd + K x_err`` (Eq. 2-5).
 
@@ -161,9 +163,34 @@ class CartesianImpedance(Task):
         return isinstance(self.inertia, str)
 
     @property
+    def axis_rows(self) -> slice:
+        """The rows of the frame's ``[linear; angular]`` 6-row Jacobian (and of a wrench at
+        the frame) that the task uses: ``axes`` as a slice (read-only)."""
+        return self._sel
+
+    @property
+    def omega_inv(self) -> np.ndarray | None:
+        """The inverse desired inertia ``Omega^-1`` (m x m, read-only), ``None`` for the
+        passive inertia (then ``J M^-1 J^T``, formed every tick)."""
+        if self._omega_inv is None:
+            return None
+        view = self._omega_inv.view()
+        view.flags.writeable = False
+        return view
+
+    @property
     def target(self) -> pin.SE3 | None:
         """The reference pose (``None`` until latched or set)."""
         return None if self._target is None else self._target.copy()
+
+    def latch_target(self, state: ModelState) -> bool:
+        """With no target yet, take the pose of this tick's ``state`` as the target (as
+        :meth:`rows` does at the first tick).  Returns whether it did."""
+        if self._target is not None:
+            return False
+        self._target = self._quantities(state).pose.copy()
+        self._version += 1
+        return True
 
     def set_target(self, target: Any, ramp_ticks: int = 0) -> None:
         """Set the reference: ``pin.SE3``, 4x4 matrix, 3-vector (position) or 3x3 (orientation).

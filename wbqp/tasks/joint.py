@@ -10,6 +10,7 @@ import pinocchio as pin
 
 from .._params import frozen, matrix_param, vector_state
 from ..errors import InvalidStateError, InvalidTaskError
+from ..kernel_specs import KernelSpec, declare_kernel
 from ..model_state import ModelState
 from ..robot import Robot
 from .base import Task, TaskRows
@@ -48,6 +49,7 @@ def _check_target_raw(target: Any, name: str) -> np.ndarray:
     return arr
 
 
+@declare_kernel(KernelSpec("joint"))
 class JointImpedance(Task):
     """Joint-space impedance: ``J = I``, ``a = Omega^-1 (Kq (q_ref - q) - Bq v)``.
 
@@ -160,6 +162,52 @@ class JointImpedance(Task):
     def target(self) -> np.ndarray | None:
         """The reference configuration (``None`` until latched or set)."""
         return None if self._target is None else self._target.copy()
+
+    @property
+    def passive(self) -> bool:
+        """Whether the task uses the robot's own inertia (``inertia="passive"``: ``M``)."""
+        return isinstance(self._inertia_raw, str)
+
+    @property
+    def omega_inv(self) -> np.ndarray | None:
+        """The inverse desired inertia ``Omega^-1`` (dim x dim, read-only; the identity for
+        the default unit inertia), ``None`` for the passive inertia (then ``M^-1`` on the
+        task's coordinates, formed every tick)."""
+        self._bound("omega_inv")
+        if self._omega_inv is None:
+            return None
+        view = self._omega_inv.view()
+        view.flags.writeable = False
+        return view
+
+    @property
+    def coordinates(self) -> np.ndarray | None:
+        """The velocity coordinates the task covers (read-only): ``None`` for all of them
+        (a fixed base), else ``robot.actuated`` (a floating base)."""
+        self._bound("coordinates")
+        if self._sel is None:
+            return None
+        view = self._sel.view()
+        view.flags.writeable = False
+        return view
+
+    def latch_target(self, state: ModelState) -> bool:
+        """With no target yet, take this tick's ``state.q`` as the target (as :meth:`rows`
+        does at the first tick).  Returns whether it did."""
+        if self._target is not None:
+            return False
+        self._target = state.q.copy()
+        self._version += 1
+        return True
+
+    def error(self, q: np.ndarray) -> np.ndarray:
+        """The task error ``q - q_ref`` (``-pin.difference(model, q, q_ref)``) on the task's
+        coordinates; zeros before a target is set."""
+        robot = self._bound("error")
+        if self._target is None:
+            return np.zeros(self._nv)
+        err = -pin.difference(robot.model, q, self._target)
+        return err if self._sel is None else err[self._sel]
 
     def bind(self, robot: Robot) -> None:
         # a floating base's coordinates are not joints: the task covers the actuated ones

@@ -9,12 +9,15 @@ import numpy as np
 
 from .._params import frozen, matrix_param
 from ..errors import InvalidTaskError, ModelError
+from ..kernel_specs import KernelSpec, declare_kernel
 from ..model_state import FrameQuantities, ModelState
 from ..robot import Robot
 from .base import Task, TaskRows
 from .cartesian import CartesianImpedance
 
 
+# (the fused tick runs it on a whole body only)
+@declare_kernel(KernelSpec("center_of_mass", fixed_base=False))
 class CenterOfMass(CartesianImpedance):
     """Position impedance of the centre of mass (Eq. 2/4 with ``x`` the CoM position):
     ``J = J_com`` (``pin.jacobianCenterOfMass``), ``dJ v`` the CoM acceleration at
@@ -58,6 +61,8 @@ class CenterOfMass(CartesianImpedance):
         return f"CenterOfMass(name={self.name!r})"
 
 
+# (the fused tick runs it on a whole body only)
+@declare_kernel(KernelSpec("cartesian", fixed_base=False))
 class BaseOrientation(CartesianImpedance):
     """Orientation impedance of a floating base's root body (Eq. 2/4 on its frame, rotation
     rows only): keeps the pelvis or torso upright.
