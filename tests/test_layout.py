@@ -89,3 +89,67 @@ def test_the_workspace_fields_are_distinct():
     assert len(ints) == len(set(ints)) == 26 and max(ints) < k.N_INT_HEADER
     cols = sorted(v for n, v in names.items() if n.startswith("T_"))
     assert cols == list(range(k.TASK_COLS))
+
+
+# Numba's on-disk cache (``@njit(cache=True)``) is keyed on the source file of the cached
+# function only: a cached kernel is not invalidated when a function it calls that lives in
+# another file changes (numba issue 8396), so the stale machine code would keep running.
+# Every cached kernel therefore lives in wbqp/_kernels.py, which calls nothing of the package
+# outside itself: a change anywhere in the compiled code changes that one file, and numba
+# recompiles.
+_JIT_DECORATORS = {"njit", "jit", "vectorize", "guvectorize", "cfunc", "generated_jit"}
+_KERNELS = PACKAGE / "_kernels.py"
+
+
+def cached_jit_calls(source: str) -> list[int]:
+    """The lines of every ``njit``/``jit``/... call with ``cache=True`` in ``source`` (as a
+    decorator, ``numba.njit(...)`` or a plain call wrapping a function)."""
+    lines = []
+    for node in ast.walk(ast.parse(source)):
+        if not isinstance(node, ast.Call):
+            continue
+        f = node.func
+        name = f.id if isinstance(f, ast.Name) else f.attr if isinstance(f, ast.Attribute) else ""
+        if name not in _JIT_DECORATORS:
+            continue
+        for kw in node.keywords:
+            if kw.arg == "cache" and not (
+                isinstance(kw.value, ast.Constant) and kw.value.value is False
+            ):
+                lines.append(node.lineno)
+    return lines
+
+
+def test_every_cached_kernel_lives_in_the_kernels_file():
+    outside = {
+        str(path.relative_to(PACKAGE.parent)): cached_jit_calls(path.read_text())
+        for path in PACKAGE.rglob("*.py")
+        if path != _KERNELS
+    }
+    assert {p: lines for p, lines in outside.items() if lines} == {}
+    assert len(cached_jit_calls(_KERNELS.read_text())) >= 30  # (the walk sees the kernels)
+    # the kernels call nothing of the package outside their file
+    tree = ast.parse(_KERNELS.read_text())
+    relative = [n.lineno for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.level]
+    absolute = [
+        n.lineno
+        for n in ast.walk(tree)
+        if isinstance(n, (ast.Import, ast.ImportFrom))
+        and any(
+            (a.name if isinstance(n, ast.Import) else n.module or "").startswith("wbqp")
+            for a in n.names
+        )
+    ]
+    assert relative == absolute == []
+
+
+def test_the_cache_check_finds_a_cached_kernel():
+    src = (
+        "import numba\nfrom numba import njit\n"
+        "@njit(cache=True)\ndef f(x):\n    return x\n"
+        "@numba.jit(nopython=True, cache=True)\ndef g(x):\n    return x\n"
+        "h = njit(cache=True)(f)\n"
+        "@njit(cache=False)\ndef k(x):\n    return x\n"
+        "@njit\ndef m(x):\n    return x\n"
+    )
+    assert cached_jit_calls(src) == [3, 6, 9]
