@@ -75,6 +75,53 @@ def supported(
     return kinds is not None and kinds.count("torque_limits") <= 1
 
 
+_BoxRow = tuple[int, int, int, float, float, float, float]
+
+
+def _box_rows(
+    constraints: Sequence[Constraint],
+) -> tuple[dict[str, Any] | None, list[_BoxRow], list[str]]:
+    """The constraints' hard rows for the kernel: the torque limits' parameters (or
+    ``None``), the box rows ``(BOX_* kind, velocity index, configuration index, p0, p1, p2,
+    dt)`` in the constraints' order, and the box rows' labels."""
+    torque: dict[str, Any] | None = None
+    box: list[_BoxRow] = []
+    labels: list[str] = []
+    for c in constraints:
+        spec = _spec(c, "constraint")
+        p = spec.read(c)
+        if spec.kind == "torque_limits":
+            torque = p
+            continue
+        labels += p["labels"]
+        if spec.kind == "velocity_box":
+            v_max, A, dt = p["v_max"], p["max_deceleration"], p["dt"]
+            box += [
+                (kernels.BOX_VELOCITY, int(d), 0, v_max[i], A[i], 0.0, dt)
+                for i, d in enumerate(p["dofs"])
+            ]
+        elif spec.kind == "position_box":
+            dofs, dt = p["dofs"], p["dt"]
+            rows = zip(
+                dofs,
+                p["q_indices"],
+                p["q_min"],
+                p["q_max"],
+                p["max_deceleration"][dofs],
+                strict=True,
+            )
+            box += [
+                (kernels.BOX_POSITION, int(iv), int(iq), lo, hi, A, dt)
+                for iv, iq, lo, hi, A in rows
+            ]
+        else:  # acceleration_box
+            a_max = p["a_max"]
+            box += [
+                (kernels.BOX_ACCELERATION, i, 0, a_max[i], 0.0, 0.0, 1.0) for i in range(len(a_max))
+            ]
+    return torque, box, labels
+
+
 def _weight_factor(W: np.ndarray) -> np.ndarray:
     """``F`` with ``F^T F = W``: ``L^T`` of the Cholesky factor ``W = L L^T``."""
     return np.linalg.cholesky(W).T
@@ -127,46 +174,14 @@ class FusedTick:
         mt = int(sum(dims))
         ml = max(level_dims)
         nlev = len(stack)
-        self.box: list[tuple[int, int, int, float, float, float, float]] = []
-        torque: dict[str, Any] | None = None  # (the torque limits' kernel parameters)
-        box_labels: list[str] = []
-        self.position_limits: list[Any] = []
-        self.velocity_limits: list[Any] = []
-        for c in constraints:
-            spec = _spec(c, "constraint")
-            p = spec.read(c)
-            if spec.kind == "torque_limits":
-                torque = p
-                continue
-            box_labels += p["labels"]
-            if spec.kind == "velocity_box":
-                self.velocity_limits.append(c)
-                v_max, A, dt = p["v_max"], p["max_deceleration"], p["dt"]
-                self.box += [
-                    (kernels.BOX_VELOCITY, int(d), 0, v_max[i], A[i], 0.0, dt)
-                    for i, d in enumerate(p["dofs"])
-                ]
-            elif spec.kind == "position_box":
-                self.position_limits.append(c)
-                dofs, dt = p["dofs"], p["dt"]
-                rows = zip(
-                    dofs,
-                    p["q_indices"],
-                    p["q_min"],
-                    p["q_max"],
-                    p["max_deceleration"][dofs],
-                    strict=True,
-                )
-                self.box += [
-                    (kernels.BOX_POSITION, int(iv), int(iq), lo, hi, A, dt)
-                    for iv, iq, lo, hi, A in rows
-                ]
-            else:  # acceleration_box
-                a_max = p["a_max"]
-                self.box += [
-                    (kernels.BOX_ACCELERATION, i, 0, a_max[i], 0.0, 0.0, 1.0)
-                    for i in range(len(a_max))
-                ]
+        torque, self.box, box_labels = _box_rows(constraints)
+        # (the constraints that warn, after a tick that flagged a state outside a limit)
+        self.position_limits: list[Any] = [
+            c for c in constraints if _spec(c, "constraint").kind == "position_box"
+        ]
+        self.velocity_limits: list[Any] = [
+            c for c in constraints if _spec(c, "constraint").kind == "velocity_box"
+        ]
         nb = len(self.box)
         nr = (nv if torque is not None else 0) + nb
         ma = max(ml, nv)
