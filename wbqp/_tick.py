@@ -10,8 +10,11 @@ the torque, and the smallest relative slack of the hard rows.  Python does only 
 pinocchio calls (mass matrix, nonlinear effects, kinematics, frame poses and drifts) and
 copies no array that the kernel can read in place.
 
-Stacks or constraints of other types (user subclasses) run on the general path; the tests
-hold the two paths to each other.
+Which types run here is declared next to each type (:func:`wbqp.kernel_specs.declare_kernel`)
+and looked up by exact type (:func:`wbqp.kernel_specs.kernel_spec`); the packing reads only
+the public attributes that the spec's kind names (``KernelSpec.reads``).  Stacks or
+constraints of other types (user subclasses) run on the general path; the tests hold the two
+paths to each other.
 """
 
 from __future__ import annotations
@@ -24,23 +27,23 @@ import pinocchio as pin
 
 from . import _kernels as kernels
 from .constraints.base import Constraint
-from .constraints.joint_limits import (
-    JointAccelerationLimits,
-    JointPositionLimits,
-    JointVelocityLimits,
-)
-from .constraints.torque import TorqueLimits
-from .contacts.point import PointContact
-from .contacts.surface import SurfaceContact
+from .contacts.base import RigidContact
+from .kernel_specs import KernelSpec, kernel_spec
 from .model_state import ModelState
 from .robot import Robot
 from .stack import Stack
-from .tasks.cartesian import CartesianImpedance
-from .tasks.joint import JointImpedance
-from .tasks.wholebody import BaseOrientation, CenterOfMass
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-_SEL0 = {"pose": 0, "position": 0, "orientation": 3}
+# the Cartesian kinds' tasks: their rows come from a frame slot's Jacobian, pose and drift
+_CARTESIAN_KINDS = ("cartesian", "center_of_mass")
+
+
+def _spec(obj: object, role: str) -> KernelSpec:
+    """``obj``'s kernel spec, which must be of ``role``; ``TypeError`` if it has none."""
+    spec = kernel_spec(obj)
+    if spec is None or spec.role != role:
+        raise TypeError(f"FusedTick: {type(obj).__name__} has no fused {role} kernel")
+    return spec
 
 
 def supported(
@@ -49,32 +52,74 @@ def supported(
     robot: Any = None,
     contacts: Sequence[Any] = (),
 ) -> bool:
-    """Whether every task, constraint and contact has a fused implementation (exact types
-    only: a subclass may redefine its rows).
-
-    A whole body (a floating base or contacts) adds :class:`CenterOfMass` and
-    :class:`BaseOrientation` to the tasks and the shipped contacts, and takes torque and
-    joint position limits (its other constraints and contact force tasks run on the
-    general path)."""
+    """Whether every task, constraint and contact has a fused implementation on this path:
+    a :class:`~wbqp.kernel_specs.KernelSpec` of its role, declared for its exact type (a
+    subclass may redefine its rows), that runs on a fixed base or on a whole body (a
+    floating base or contacts), and at most one set of torque limits."""
     whole_body = bool(contacts) or (robot is not None and robot.floating_base)
-    tasks: tuple[type, ...] = (CartesianImpedance, JointImpedance)
-    allowed: tuple[type, ...] = (
-        TorqueLimits,
-        JointVelocityLimits,
-        JointPositionLimits,
-        JointAccelerationLimits,
-    )
-    if whole_body:
-        tasks += (CenterOfMass, BaseOrientation)
-        allowed = (TorqueLimits, JointPositionLimits)
-        if not all(type(c) in (SurfaceContact, PointContact) for c in contacts):
-            return False
-    if not all(type(t) in tasks for t in stack.tasks):
+
+    def fused(objs: Sequence[Any], role: str) -> list[str] | None:
+        kinds = []
+        for obj in objs:
+            spec = kernel_spec(obj)
+            if spec is None or spec.role != role or not spec.runs_on(whole_body):
+                return None
+            kinds.append(spec.kind)
+        return kinds
+
+    if whole_body and fused(contacts, "contact") is None:
         return False
-    kinds = [type(c) for c in constraints]
-    if kinds.count(TorqueLimits) > 1:
+    if fused(stack.tasks, "task") is None:
         return False
-    return all(k in allowed for k in kinds)
+    kinds = fused(constraints, "constraint")
+    return kinds is not None and kinds.count("torque_limits") <= 1
+
+
+_BoxRow = tuple[int, int, int, float, float, float, float]
+
+
+def _box_rows(
+    constraints: Sequence[Constraint],
+) -> tuple[dict[str, Any] | None, list[_BoxRow], list[str]]:
+    """The constraints' hard rows for the kernel: the torque limits' parameters (or
+    ``None``), the box rows ``(BOX_* kind, velocity index, configuration index, p0, p1, p2,
+    dt)`` in the constraints' order, and the box rows' labels."""
+    torque: dict[str, Any] | None = None
+    box: list[_BoxRow] = []
+    labels: list[str] = []
+    for c in constraints:
+        spec = _spec(c, "constraint")
+        p = spec.read(c)
+        if spec.kind == "torque_limits":
+            torque = p
+            continue
+        labels += p["labels"]
+        if spec.kind == "velocity_box":
+            v_max, A, dt = p["v_max"], p["max_deceleration"], p["dt"]
+            box += [
+                (kernels.BOX_VELOCITY, int(d), 0, v_max[i], A[i], 0.0, dt)
+                for i, d in enumerate(p["dofs"])
+            ]
+        elif spec.kind == "position_box":
+            dofs, dt = p["dofs"], p["dt"]
+            rows = zip(
+                dofs,
+                p["q_indices"],
+                p["q_min"],
+                p["q_max"],
+                p["max_deceleration"][dofs],
+                strict=True,
+            )
+            box += [
+                (kernels.BOX_POSITION, int(iv), int(iq), lo, hi, A, dt)
+                for iv, iq, lo, hi, A in rows
+            ]
+        else:  # acceleration_box
+            a_max = p["a_max"]
+            box += [
+                (kernels.BOX_ACCELERATION, i, 0, a_max[i], 0.0, 0.0, 1.0) for i in range(len(a_max))
+            ]
+    return torque, box, labels
 
 
 def _weight_factor(W: np.ndarray) -> np.ndarray:
@@ -104,27 +149,21 @@ class FusedTick:
         self.robot, self.stack, self.state = robot, stack, state
         model = robot.model
         nv, nq = robot.nv, robot.nq
-        self.tasks: list[CartesianImpedance | JointImpedance] = [
-            task for task in stack.tasks if isinstance(task, (CartesianImpedance, JointImpedance))
-        ]
-        if len(self.tasks) != len(stack.tasks):
-            raise TypeError("FusedTick: the stack has task types without a fused kernel")
+        # (typed Any: each task is read through the attributes its spec's kind names)
+        self.tasks: list[Any] = list(stack.tasks)
+        self.kinds = [_spec(task, "task").kind for task in self.tasks]
         # frame slots: the tasks' and the contacts' frames (Jacobians formed by the kernel),
         # then the centre of mass when a task needs it (its Jacobian given by pinocchio)
         frames: list[str] = []
-        for task in self.tasks:
-            if (
-                isinstance(task, CartesianImpedance)
-                and not isinstance(task, CenterOfMass)
-                and task.frame not in frames
-            ):
+        for task, kind in zip(self.tasks, self.kinds, strict=True):
+            if kind == "cartesian" and task.frame not in frames:
                 frames.append(task.frame)
         for f in contact_frames:
             if f not in frames:
                 frames.append(f)
         self.frame_ids = [robot.frame_id(f) for f in frames]
         self.com_slot = -1
-        if any(isinstance(task, CenterOfMass) for task in self.tasks):
+        if "center_of_mass" in self.kinds:
             self.com_slot = len(frames)
         self.slots = {f: i for i, f in enumerate(frames)}
         nf = len(frames) + (self.com_slot >= 0)
@@ -135,102 +174,87 @@ class FusedTick:
         mt = int(sum(dims))
         ml = max(level_dims)
         nlev = len(stack)
-        self.box: list[tuple[int, int, int, float, float, float, float]] = []
-        torque: TorqueLimits | None = None
-        for c in constraints:
-            if isinstance(c, TorqueLimits):
-                torque = c
-            elif isinstance(c, JointVelocityLimits):
-                self.box += [
-                    (kernels.BOX_VELOCITY, int(d), 0, c.v_max[i], c.max_deceleration[i], 0.0, c.dt)
-                    for i, d in enumerate(c.dofs)
-                ]
-            elif isinstance(c, JointPositionLimits):
-                self.box += [
-                    (kernels.BOX_POSITION, int(iv), int(iq), lo, hi, A, c.dt)
-                    for iv, iq, lo, hi, A in zip(c._iv, c._iq, c.q_min, c.q_max, c._A, strict=True)
-                ]
-            elif isinstance(c, JointAccelerationLimits):
-                self.box += [
-                    (kernels.BOX_ACCELERATION, i, 0, c.a_max[i], 0.0, 0.0, 1.0) for i in range(nv)
-                ]
+        torque, self.box, box_labels = _box_rows(constraints)
+        # (the constraints that warn, after a tick that flagged a state outside a limit)
+        self.position_limits: list[Any] = [
+            c for c in constraints if _spec(c, "constraint").kind == "position_box"
+        ]
+        self.velocity_limits: list[Any] = [
+            c for c in constraints if _spec(c, "constraint").kind == "velocity_box"
+        ]
         nb = len(self.box)
-        self.position_limits = [c for c in constraints if isinstance(c, JointPositionLimits)]
-        self.velocity_limits = [c for c in constraints if isinstance(c, JointVelocityLimits)]
         nr = (nv if torque is not None else 0) + nb
         ma = max(ml, nv)
         # labels of the hard rows in the kernel's order: torque rows, then the box rows
         self.labels: list[str] = []
         if torque is not None:  # (torque rows on every coordinate; a floating base's are free)
-            self.labels = [f"(base {i})" for i in range(robot.n_base)] + list(torque._labels)
-        for c in constraints:
-            if not isinstance(c, TorqueLimits):
-                self.labels += list(c._labels)  # type: ignore[attr-defined]
+            self.labels = [f"(base {i})" for i in range(robot.n_base)] + list(torque["labels"])
+        self.labels += box_labels
         shapes: dict[int, tuple[int, ...]] = {
-            kernels.F_M: (nv, nv),
-            kernels.F_LM: (nv, nv),
+            kernels.F_MASS: (nv, nv),
+            kernels.F_MASS_CHOL: (nv, nv),
             kernels.F_ETA: (nv,),
-            kernels.F_JF: (nf, 6, nv),
-            kernels.F_FH: (nf, 4, 4),
-            kernels.F_FD: (nf, 6),
-            kernels.F_FMASK: (nf, nv),
-            kernels.F_K: (nt, mm, mm),
-            kernels.F_B: (nt, mm, mm),
-            kernels.F_OI: (nt, mm, mm),
-            kernels.F_FW: (nt, mm, mm),
-            kernels.F_TP: (nt, 3),
-            kernels.F_TR: (nt, 3, 3),
-            kernels.F_QREF: (nt, nq),
-            kernels.F_J: (mt, nv),
-            kernels.F_A: (mt,),
-            kernels.F_BW: (mt, nv),
-            kernels.F_CW: (mt,),
-            kernels.F_ERR: (mt,),
-            kernels.F_FORCE: (mt,),
-            kernels.F_TEXT: (nv,),
-            kernels.F_X: (nv,),
-            kernels.F_P: (nv, nv),
-            kernels.F_AW: (ml, nv),
-            kernels.F_WT: (nv, ml),
-            kernels.F_V: (ml, ml),
-            kernels.F_S: (ml,),
-            kernels.F_SM: (mm, mm),
-            kernels.F_XM: (nv, mm),
-            kernels.F_T1: (max(mm, nv),),
-            kernels.F_T2: (max(mm, nv),),
-            kernels.F_T3: (max(mm, nv),),
-            kernels.F_RES: (nlev + 1,),
-            kernels.F_TMIN: (nv,),
-            kernels.F_TMAX: (nv,),
-            kernels.F_BOXF: (nb, 4),
+            kernels.F_FRAME_JAC: (nf, 6, nv),
+            kernels.F_FRAME_POSE: (nf, 4, 4),
+            kernels.F_FRAME_DRIFT: (nf, 6),
+            kernels.F_FRAME_SUPPORT: (nf, nv),
+            kernels.F_TASK_K: (nt, mm, mm),
+            kernels.F_TASK_B: (nt, mm, mm),
+            kernels.F_TASK_OMEGA_INV: (nt, mm, mm),
+            kernels.F_TASK_WEIGHT_FACTOR: (nt, mm, mm),
+            kernels.F_TASK_TARGET_POS: (nt, 3),
+            kernels.F_TASK_TARGET_ROT: (nt, 3, 3),
+            kernels.F_TASK_TARGET_Q: (nt, nq),
+            kernels.F_ROWS_J: (mt, nv),
+            kernels.F_ROWS_A: (mt,),
+            kernels.F_WEIGHTED_J: (mt, nv),
+            kernels.F_WEIGHTED_A: (mt,),
+            kernels.F_ROWS_ERROR: (mt,),
+            kernels.F_ROWS_LOAD: (mt,),
+            kernels.F_TAU_EXT: (nv,),
+            kernels.F_QDD: (nv,),
+            kernels.F_LS_PROJECTOR: (nv, nv),
+            kernels.F_LEVEL_SVD_A: (ml, nv),
+            kernels.F_LEVEL_SVD_WT: (nv, ml),
+            kernels.F_LEVEL_SVD_V: (ml, ml),
+            kernels.F_LEVEL_SVD_S: (ml,),
+            kernels.F_TASK_LAMBDA_INV: (mm, mm),
+            kernels.F_TASK_LINV_JT: (nv, mm),
+            kernels.F_TASK_TWIST: (max(mm, nv),),
+            kernels.F_TASK_NET_FORCE: (max(mm, nv),),
+            kernels.F_ROWS_SOLVE: (max(mm, nv),),
+            kernels.F_LEVEL_RESIDUAL: (nlev + 1,),
+            kernels.F_TAU_MIN: (nv,),
+            kernels.F_TAU_MAX: (nv,),
+            kernels.F_BOX_PARAMS: (nb, 4),
             kernels.F_TAU: (nv,),
-            kernels.F_OUT: (4,),
-            kernels.F_P1: (nv, ml),
-            kernels.F_P2: (nv, ml),
-            kernels.F_N1: (nv, nv),
-            kernels.F_N2: (nv, nv),
-            kernels.F_AN: (ml, nv),
-            kernels.F_T4: (nv,),
-            kernels.F_T5: (nv,),
-            kernels.F_RF: (mm, mm),
-            kernels.F_SMALL: (12,),
-            kernels.F_LB: (nr,),
-            kernels.F_UB: (nr,),
-            kernels.F_CXA: (nr,),
-            kernels.F_PS: (nlev + 1, nv, nv),
-            kernels.F_AUGB: (nv + mt, nv),
-            kernels.F_AUGC: (nv + mt,),
-            kernels.F_G: (nv,),
-            kernels.F_QG: (nv,),
-            kernels.F_QC: (nv, nv),
-            kernels.F_W2: (nv, nv),
-            kernels.F_V2: (nv, nv),
-            kernels.F_S2: (nv,),
-            kernels.F_WS: (nv,),
-            kernels.F_AWA: (ma, nv),
-            kernels.F_WTA: (nv, ma),
-            kernels.F_VA: (ma, ma),
-            kernels.F_SA: (ma,),
+            kernels.F_TICK_STATUS: (4,),
+            kernels.F_PLATT_J1_PINV: (nv, ml),
+            kernels.F_PLATT_J2HAT: (nv, ml),
+            kernels.F_PLATT_N1: (nv, nv),
+            kernels.F_PLATT_N2HAT: (nv, nv),
+            kernels.F_PLATT_J2N1: (ml, nv),
+            kernels.F_SCRATCH_NV_1: (nv,),
+            kernels.F_SCRATCH_NV_2: (nv,),
+            kernels.F_PASSIVE_W_CHOL: (mm, mm),
+            kernels.F_ORIENTATION_ERROR: (12,),
+            kernels.F_HARD_LB: (nr,),
+            kernels.F_HARD_UB: (nr,),
+            kernels.F_HARD_CX: (nr,),
+            kernels.F_NULL_PROJECTORS: (nlev + 1, nv, nv),
+            kernels.F_ACTIVE_B: (nv + mt, nv),
+            kernels.F_ACTIVE_C: (nv + mt,),
+            kernels.F_MULT_GRADIENT: (nv,),
+            kernels.F_MULT_PROJ_GRADIENT: (nv,),
+            kernels.F_MULT_PROJ_ROWS: (nv, nv),
+            kernels.F_MULT_SVD_WT: (nv, nv),
+            kernels.F_MULT_SVD_V: (nv, nv),
+            kernels.F_MULT_SVD_S: (nv,),
+            kernels.F_ACTIVE_MULTIPLIERS: (nv,),
+            kernels.F_ACTIVE_SVD_A: (ma, nv),
+            kernels.F_ACTIVE_SVD_WT: (nv, ma),
+            kernels.F_ACTIVE_SVD_V: (ma, ma),
+            kernels.F_ACTIVE_SVD_S: (ma,),
         }
         sizes = [int(np.prod(shapes[k])) for k in range(kernels.N_FLOAT_FIELDS)]
         self.lay = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
@@ -243,18 +267,18 @@ class FusedTick:
         self.view = view
         # integer workspace: header, then the task table, breaks, rank, freedom, identity, box
         int_parts = {
-            kernels.I_TASKS: nt * kernels.TASK_COLS,
-            kernels.I_BREAKS: nlev + 1,
-            kernels.I_RANK: nlev,
-            kernels.I_FREEDOM: nlev,
-            kernels.I_IDENT: nlev,
-            kernels.I_BOXI: nb * 3,
-            kernels.I_ACT: nv,
-            kernels.I_SIDE: nv,
-            kernels.I_ABRK: nlev + 2,
-            kernels.I_ARANK: nlev + 1,
-            kernels.I_AFREE: nlev + 1,
-            kernels.I_AIDENT: nlev + 1,
+            kernels.I_TASK_TABLE: nt * kernels.TASK_COLS,
+            kernels.I_LEVEL_BREAKS: nlev + 1,
+            kernels.I_LEVEL_RANK: nlev,
+            kernels.I_LEVEL_FREEDOM: nlev,
+            kernels.I_LEVEL_IDENTITY: nlev,
+            kernels.I_BOX_ROWS: nb * 3,
+            kernels.I_ACTIVE_ROWS: nv,
+            kernels.I_ACTIVE_SIDES: nv,
+            kernels.I_ACTIVE_BREAKS: nlev + 2,
+            kernels.I_ACTIVE_RANK: nlev + 1,
+            kernels.I_ACTIVE_FREEDOM: nlev + 1,
+            kernels.I_ACTIVE_IDENTITY: nlev + 1,
         }
         total = kernels.N_INT_HEADER + sum(int_parts.values())
         self.ib = np.zeros(total + 1, dtype=np.int64)
@@ -263,52 +287,62 @@ class FusedTick:
             self.ib[k] = o
             o += n
         ib = self.ib
-        ib[kernels.I_NV], ib[kernels.I_NQ], ib[kernels.I_NF], ib[kernels.I_NT] = nv, nq, nf, nt
-        ib[kernels.I_MM], ib[kernels.I_NLEV], ib[kernels.I_MT], ib[kernels.I_ML] = mm, nlev, mt, ml
-        ib[kernels.I_TORQUE], ib[kernels.I_NB], ib[kernels.I_QVEC] = (
+        ib[kernels.I_NV], ib[kernels.I_NQ], ib[kernels.I_N_FRAMES], ib[kernels.I_N_TASKS] = (
+            nv,
+            nq,
+            nf,
+            nt,
+        )
+        (
+            ib[kernels.I_MAX_TASK_DIM],
+            ib[kernels.I_N_LEVELS],
+            ib[kernels.I_N_TASK_ROWS],
+            ib[kernels.I_MAX_LEVEL_DIM],
+        ) = mm, nlev, mt, ml
+        ib[kernels.I_HAS_TORQUE], ib[kernels.I_N_BOX], ib[kernels.I_Q_IS_V] = (
             torque is not None,
             nb,
             nq == nv,
         )
-        ib[kernels.I_NFK] = len(self.frame_ids)
+        ib[kernels.I_N_KERNEL_FRAMES] = len(self.frame_ids)
 
         def iview(k: int, shape: tuple[int, ...]) -> np.ndarray:
             o = int(ib[k])
             return ib[o : o + int(np.prod(shape))].reshape(shape)
 
-        self.table = iview(kernels.I_TASKS, (nt, kernels.TASK_COLS))
-        self.breaks = iview(kernels.I_BREAKS, (nlev + 1,))
-        self.rank = iview(kernels.I_RANK, (nlev,))
-        self.freedom = iview(kernels.I_FREEDOM, (nlev,))
-        self.act = iview(kernels.I_ACT, (nv,))
-        self.side = iview(kernels.I_SIDE, (nv,))
-        ident = iview(kernels.I_IDENT, (nlev,))
+        self.table = iview(kernels.I_TASK_TABLE, (nt, kernels.TASK_COLS))
+        self.breaks = iview(kernels.I_LEVEL_BREAKS, (nlev + 1,))
+        self.rank = iview(kernels.I_LEVEL_RANK, (nlev,))
+        self.freedom = iview(kernels.I_LEVEL_FREEDOM, (nlev,))
+        self.act = iview(kernels.I_ACTIVE_ROWS, (nv,))
+        self.side = iview(kernels.I_ACTIVE_SIDES, (nv,))
+        ident = iview(kernels.I_LEVEL_IDENTITY, (nlev,))
         self.breaks[:] = np.concatenate([[0], np.cumsum(level_dims)])
         # named views
-        self.M, self.eta = view(kernels.F_M), view(kernels.F_ETA)
+        self.M, self.eta = view(kernels.F_MASS), view(kernels.F_ETA)
         self.J, self.a, self.Bw, self.cw = (
-            view(kernels.F_J),
-            view(kernels.F_A),
-            view(kernels.F_BW),
-            view(kernels.F_CW),
+            view(kernels.F_ROWS_J),
+            view(kernels.F_ROWS_A),
+            view(kernels.F_WEIGHTED_J),
+            view(kernels.F_WEIGHTED_A),
         )
         self.err, self.force, self.tau_ext = (
-            view(kernels.F_ERR),
-            view(kernels.F_FORCE),
-            view(kernels.F_TEXT),
+            view(kernels.F_ROWS_ERROR),
+            view(kernels.F_ROWS_LOAD),
+            view(kernels.F_TAU_EXT),
         )
         self.qdd, self.tau, self.out, self.res = (
-            view(kernels.F_X),
+            view(kernels.F_QDD),
             view(kernels.F_TAU),
-            view(kernels.F_OUT),
-            view(kernels.F_RES),
+            view(kernels.F_TICK_STATUS),
+            view(kernels.F_LEVEL_RESIDUAL),
         )
-        self.fH, self.fD = view(kernels.F_FH), view(kernels.F_FD)
+        self.fH, self.fD = view(kernels.F_FRAME_POSE), view(kernels.F_FRAME_DRIFT)
         if self.com_slot >= 0:
             self.fH[self.com_slot] = np.eye(4)  # (a point: its rotation stays the identity)
-        self.Jf = view(kernels.F_JF)
+        self.Jf = view(kernels.F_FRAME_JAC)
         # frame supports: joint columns that move each frame
-        fmask = view(kernels.F_FMASK)
+        fmask = view(kernels.F_FRAME_SUPPORT)
         for s, fid in enumerate(self.frame_ids):
             parent = model.frames[fid].parentJoint
             for j in model.supports[parent]:
@@ -318,41 +352,53 @@ class FusedTick:
                 fmask[s, jm.idx_v : jm.idx_v + jm.nv] = 1.0
         # constraints
         if torque is not None:
-            tmin, tmax = view(kernels.F_TMIN), view(kernels.F_TMAX)
+            tmin, tmax = view(kernels.F_TAU_MIN), view(kernels.F_TAU_MAX)
             tmin[:], tmax[:] = -np.inf, np.inf
-            tmin[torque.dofs], tmax[torque.dofs] = torque.tau_min, torque.tau_max
+            dofs = torque["dofs"]
+            tmin[dofs], tmax[dofs] = torque["tau_min"], torque["tau_max"]
         if nb:
-            bi = iview(kernels.I_BOXI, (nb, 3))
-            bf = view(kernels.F_BOXF)
-            for r, (kind, iv, iq, p0, p1, p2, dt) in enumerate(self.box):
-                bi[r] = (kind, iv, iq)
+            bi = iview(kernels.I_BOX_ROWS, (nb, 3))
+            bf = view(kernels.F_BOX_PARAMS)
+            for r, (box_kind, iv, iq, p0, p1, p2, dt) in enumerate(self.box):
+                bi[r] = (box_kind, iv, iq)
                 bf[r] = (p0, p1, p2, dt)
         # task rows: static parts
         row = 0
         slot = dict(self.slots)
         self._row0: list[int] = []
-        for t, task in enumerate(self.tasks):
+        for t, (task, kind) in enumerate(zip(self.tasks, self.kinds, strict=True)):
             tab = self.table[t]
-            tab[kernels.T_ROW0], tab[kernels.T_DIM] = row, task.dim
-            if isinstance(task, CartesianImpedance):
+            tab[kernels.T_FIRST_ROW], tab[kernels.T_DIM] = row, task.dim
+            if kind in _CARTESIAN_KINDS:
                 tab[kernels.T_KIND] = kernels.KIND_CARTESIAN
-                com = isinstance(task, CenterOfMass)
-                tab[kernels.T_SLOT] = self.com_slot if com else slot[task.frame]
-                tab[kernels.T_SEL0] = _SEL0[task.axes]
+                com = kind == "center_of_mass"
+                tab[kernels.T_FRAME_SLOT] = self.com_slot if com else slot[task.frame]
+                tab[kernels.T_FIRST_AXIS] = task.axis_rows.start
             else:
                 tab[kernels.T_KIND] = kernels.KIND_JOINT
-                tab[kernels.T_ERRGIVEN] = nq != nv
-                tab[kernels.T_COL0] = 0 if task._sel is None else int(task._sel[0])
+                tab[kernels.T_ERROR_GIVEN] = nq != nv
+                cols = task.coordinates
+                tab[kernels.T_FIRST_COLUMN] = 0 if cols is None else int(cols[0])
             self._row0.append(row)
             row += task.dim
         for k, lvl in enumerate(stack):
-            only = lvl.tasks[0] if len(lvl.tasks) == 1 else None
-            ident[k] = isinstance(only, JointImpedance) and bool(np.array_equal(only.W, np.eye(nv)))
+            only: Any = lvl.tasks[0] if len(lvl.tasks) == 1 else None
+            ident[k] = (
+                only is not None
+                and _spec(only, "task").kind == "joint"
+                and bool(np.array_equal(only.W, np.eye(nv)))
+            )
         self._versions = [-1] * nt
         self._zero_a = np.zeros(nv)
         self._loads = False
         self._joint_gives_err = [
-            t for t, task in enumerate(self.tasks) if isinstance(task, JointImpedance) and nq != nv
+            t for t, kind in enumerate(self.kinds) if kind == "joint" and nq != nv
+        ]
+        # the tasks that take a measured load at their frame, and their first rows
+        self._load_rows = [
+            (task, self._row0[t])
+            for t, (task, kind) in enumerate(zip(self.tasks, self.kinds, strict=True))
+            if kind in _CARTESIAN_KINDS
         ]
 
     # -- parameters ---------------------------------------------------------------------------
@@ -360,41 +406,29 @@ class FusedTick:
     def _pack(self, t: int) -> None:
         """Copy task ``t``'s parameters into the workspace (at first use, and after a change)."""
         task = self.tasks[t]
-        m = task.dim
+        p = _spec(task, "task").read(task)
+        m = p["dim"]
         tab = self.table[t]
-        for field, value in (
-            (kernels.F_K, task.K),
-            (kernels.F_B, task.B),
-        ):
-            self.view(field)[t, :m, :m] = value
-        if isinstance(task, CartesianImpedance):
-            tab[kernels.T_PINERT] = task.passive
-            if not task.passive:
-                self.view(kernels.F_OI)[t, :m, :m] = task._omega_inv
-            W = task.W
-            if isinstance(W, str):
-                tab[kernels.T_WKIND] = kernels.W_PASSIVE
-            elif np.array_equal(W, np.eye(m)):
-                tab[kernels.T_WKIND] = kernels.W_IDENTITY
-            else:
-                tab[kernels.T_WKIND] = kernels.W_FIXED
-                self.view(kernels.F_FW)[t, :m, :m] = _weight_factor(W)
-            target = task._target
-            if target is not None:
-                self.view(kernels.F_TP)[t] = target.translation
-                self.view(kernels.F_TR)[t] = target.rotation
+        self.view(kernels.F_TASK_K)[t, :m, :m] = p["K"]
+        self.view(kernels.F_TASK_B)[t, :m, :m] = p["B"]
+        tab[kernels.T_PASSIVE_INERTIA] = p["passive"]
+        if not p["passive"]:
+            self.view(kernels.F_TASK_OMEGA_INV)[t, :m, :m] = p["omega_inv"]
+        W = p["W"]
+        if isinstance(W, str):  # (only Cartesian tasks have the passive weight)
+            tab[kernels.T_WEIGHT_KIND] = kernels.W_PASSIVE
+        elif np.array_equal(W, np.eye(m)):
+            tab[kernels.T_WEIGHT_KIND] = kernels.W_IDENTITY
         else:
-            tab[kernels.T_PINERT] = task._omega_inv is None
-            if task._omega_inv is not None:
-                self.view(kernels.F_OI)[t, :m, :m] = task._omega_inv
-            if np.array_equal(task.W, np.eye(m)):
-                tab[kernels.T_WKIND] = kernels.W_IDENTITY
-            else:
-                tab[kernels.T_WKIND] = kernels.W_FIXED
-                self.view(kernels.F_FW)[t, :m, :m] = _weight_factor(task.W)
-            if task._target is not None:
-                self.view(kernels.F_QREF)[t] = task._target
-        self._versions[t] = task._version
+            tab[kernels.T_WEIGHT_KIND] = kernels.W_FIXED
+            self.view(kernels.F_TASK_WEIGHT_FACTOR)[t, :m, :m] = _weight_factor(W)
+        target = p["target"]
+        if target is not None and self.kinds[t] in _CARTESIAN_KINDS:
+            self.view(kernels.F_TASK_TARGET_POS)[t] = target.translation
+            self.view(kernels.F_TASK_TARGET_ROT)[t] = target.rotation
+        elif target is not None:
+            self.view(kernels.F_TASK_TARGET_Q)[t] = target
+        self._versions[t] = p["version"]
 
     # -- the tick -----------------------------------------------------------------------------
 
@@ -429,26 +463,18 @@ class FusedTick:
         """Latch missing targets, repack changed parameters, set the measured loads."""
         st = self.state
         for t, task in enumerate(self.tasks):
-            if task._target is None:
-                if isinstance(task, CartesianImpedance):
-                    task._target = task._quantities(st).pose.copy()
-                else:
-                    task._target = st.q.copy()
-                task._version += 1
-            if task._version != self._versions[t]:
+            task.latch_target(st)
+            if task.version != self._versions[t]:
                 self._pack(t)
         for t in self._joint_gives_err:
             task = self.tasks[t]
             r0 = self._row0[t]
-            err = -pin.difference(st.model, st.q, task._target)
-            self.err[r0 : r0 + task.dim] = err if task._sel is None else err[task._sel]
+            self.err[r0 : r0 + task.dim] = task.error(st.q)
         if forces:
             self.force[:] = 0.0
-            for t, task in enumerate(self.tasks):
-                if isinstance(task, CartesianImpedance) and task.frame in forces:
-                    r0 = self._row0[t]
-                    sel = task._sel
-                    self.force[r0 : r0 + task.dim] = forces[task.frame][sel]
+            for task, r0 in self._load_rows:
+                if task.frame in forces:
+                    self.force[r0 : r0 + task.dim] = forces[task.frame][task.axis_rows]
             self.tau_ext[:] = tau_ext
             self._loads = True
         elif self._loads:
@@ -487,12 +513,16 @@ class FusedTick:
 
     def hard_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(C x, lb, ub)`` of the hard rows at the kernel's last answer (views)."""
-        return self.view(kernels.F_CXA), self.view(kernels.F_LB), self.view(kernels.F_UB)
+        return (
+            self.view(kernels.F_HARD_CX),
+            self.view(kernels.F_HARD_LB),
+            self.view(kernels.F_HARD_UB),
+        )
 
     @property
     def active_set_solves(self) -> int:
         """How many working sets the last :meth:`active_set` call solved."""
-        return int(self.ib[kernels.I_ITER])
+        return int(self.ib[kernels.I_ACTIVE_SET_SOLVES])
 
     def warn_outside(self) -> None:
         """After a tick whose kernel flagged a state outside a limit: each constraint warns
@@ -523,7 +553,7 @@ class WholeBodyTick(FusedTick):
         stack: Stack,
         constraints: Sequence[Constraint],
         state: ModelState,
-        contacts: Sequence[SurfaceContact | PointContact],
+        contacts: Sequence[RigidContact],
         rows: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
         inv_mass: float,
     ) -> None:
@@ -533,19 +563,18 @@ class WholeBodyTick(FusedTick):
         self.contacts = list(contacts)
         self.ci = np.zeros((nc, 5), dtype=np.int64)  # slot, dim, rotate, active, rows
         self.cf = np.zeros(nc)  # kd
-        nr = max([17 if isinstance(c, SurfaceContact) else 5 for c in contacts], default=1)
+        # a surface contact's force rows act on the wrench in its frame (the kernel rotates
+        # them), a point contact's on the world-aligned force; the last row: the normal force
+        params = [_spec(c, "contact").read(c) for c in contacts]
+        rotates = [int(_spec(c, "contact").kind == "surface") for c in contacts]
+        nr = max([p["force_rows"].shape[0] for p in params], default=1)
         self.cU = np.zeros((nc, nr, 6))
         self.clo = np.full((nc, nr), -np.inf)
         self.chi = np.zeros((nc, nr))
-        for i, contact in enumerate(self.contacts):
-            if isinstance(contact, SurfaceContact):
-                # the wrench cone in the contact frame, then the normal force f_z
-                U = np.vstack([contact._U, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
-                rotate = 1
-            else:
-                U, rotate = contact._F, 0  # (world rows)
+        for i, (p, rotate) in enumerate(zip(params, rotates, strict=True)):
+            U = p["force_rows"]
             self.cU[i, : U.shape[0], : U.shape[1]] = U
-            self.ci[i] = (self.slots[contact.frame], contact.dim, rotate, 1, U.shape[0])
+            self.ci[i] = (self.slots[p["frame"]], p["dim"], rotate, 1, U.shape[0])
         self.wb = np.array([float(robot.n_base), inv_mass])
         nlev = self.breaks_all.shape[0] - 1
         self.x = np.zeros(self.B.shape[1])
