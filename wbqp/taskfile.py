@@ -1050,13 +1050,9 @@ def _target(ctx: _Ctx, value: Any, key: str, task: Task) -> Any:
 
 
 def _check_target(task: Task, target: Any) -> None:
-    """Parse a target on the task without applying it (events are applied later)."""
-    if isinstance(task, CartesianImpedance):
-        task._parse_target(target)
-    elif isinstance(task, JointImpedance):
-        saved = task._target, task._version
-        task.set_target(target)
-        task._target, task._version = saved
+    """Check a target on a copy of the task (events are applied later; the task itself is
+    not changed)."""
+    task.replace().set_target(target)  # type: ignore[attr-defined]
 
 
 def _constraint(ctx: _Ctx, value: Any, key: str, robot: Robot, dt: float) -> Constraint:
@@ -1556,7 +1552,7 @@ def _dump_task(out: _Writer, t: Task, contact_names: Mapping[int, str]) -> None:
     if type(t) is BaseOrientation:
         out.kv("type", "base_orientation")
         out.kv("name", t.name)
-        if not t._auto_frame:
+        if t.frame_given:
             out.kv("frame", t.frame)
         _dump_impedance(out, t)
         if t.target is not None:
@@ -1589,11 +1585,11 @@ def _dump_task(out: _Writer, t: Task, contact_names: Mapping[int, str]) -> None:
         out.kv("name", t.name)
         out.kv("K", _mat(t.K))
         out.kv("B", _mat(t.B))
-        inertia = t._inertia_raw
+        inertia = t.inertia
         if isinstance(inertia, str):
             out.kv("inertia", inertia)
         elif inertia is not None:
-            out.kv("inertia", _mat(np.linalg.inv(t._omega_inv)))  # type: ignore[arg-type]
+            out.kv("inertia", _mat(inertia))
         if not np.array_equal(t.W, np.eye(t.dim)):
             out.kv("W", _mat(t.W))
         if t.target is not None:

@@ -161,6 +161,17 @@ class JointImpedance(Task):
         """The reference configuration (``None`` until latched or set)."""
         return None if self._target is None else self._target.copy()
 
+    @property
+    def inertia(self) -> np.ndarray | str | None:
+        """The desired inertia as given: ``None`` (unit inertia), ``"passive"`` (the mass
+        matrix ``M``) or the SPD matrix (nv x nv, read-only array; sized by the robot, so a
+        matrix is known once a controller has bound the task)."""
+        raw = self._inertia_raw
+        if raw is None or isinstance(raw, str):
+            return raw
+        self._bound("inertia")
+        return frozen(matrix_param(raw, self._nv, f"{self.name}: inertia", definite=True))
+
     def bind(self, robot: Robot) -> None:
         # a floating base's coordinates are not joints: the task covers the actuated ones
         nv = len(robot.actuated)

@@ -94,6 +94,12 @@ class BaseOrientation(CartesianImpedance):
             name=name,
         )
 
+    @property
+    def frame_given(self) -> bool:
+        """Whether ``frame=`` was given (``False``: the task holds the root body of the
+        floating base, ``robot.base_frame``, found when it is bound)."""
+        return not self._auto_frame
+
     def bind(self, robot: Robot) -> None:
         if self._auto_frame:
             if not robot.floating_base:
