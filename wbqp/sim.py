@@ -4,7 +4,8 @@ The simulator holds each controller torque over one period ``dt`` (zero-order ho
 and integrates ``M qdd = tau_a - eta + sum_i J_i^T f_i`` (``f_i``: contact wrenches)
 with semi-implicit Euler (default) or classical RK4.  Controllers with
 ``uses_force_feedback`` receive the contact wrenches of the current state as the
-measured loads.
+measured loads.  The compliant contacts (:class:`Contact`, :class:`PlaneContact`,
+:class:`SphereContact`) live in :mod:`wbqp.compliant` and are re-exported here.
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ import sys
 import time
 import warnings
 import zipfile
-from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from ._params import number_param, vector_state
+from .compliant import Contact, PlaneContact, SphereContact
 from .errors import (
     InvalidStackError,
     InvalidStateError,
@@ -43,122 +44,6 @@ class TorqueController(Protocol):
     """Anything with ``compute(q, v, wrenches) -> tau_a``."""
 
     def compute(self, q: Any, v: Any, wrenches: Any = None) -> np.ndarray: ...
-
-
-# ----------------------------------------------------------------------------- contacts
-class Contact(ABC):
-    """A compliant contact between a robot frame's origin and a fixed obstacle.
-
-    The force is a unilateral spring-damper along the obstacle's normal, with a
-    regularised Coulomb friction force in the tangent plane.
-
-    Args:
-        frame: the robot frame whose origin touches the obstacle.
-        stiffness: normal stiffness (N/m).
-        damping: normal damping (N s/m); the normal force never pulls.
-        friction: Coulomb coefficient (0 for none).
-        slip_speed: tangential speed (m/s) below which friction grows linearly.
-    """
-
-    def __init__(
-        self,
-        frame: str,
-        *,
-        stiffness: float = 2000.0,
-        damping: float = 20.0,
-        friction: float = 0.0,
-        slip_speed: float = 1e-3,
-    ) -> None:
-        kind = type(self).__name__
-        if not isinstance(frame, str):
-            raise InvalidTaskError(f"{kind}: frame must be a frame name (a string); got {frame!r}")
-        where = f"({kind} at {frame!r})"
-        gains = {
-            name: number_param(value, f"{name} {where}", low=0.0)
-            for name, value in (
-                ("stiffness", stiffness),
-                ("damping", damping),
-                ("friction", friction),
-            )
-        }
-        slip = number_param(slip_speed, f"slip_speed {where}", low=0.0, low_open=True)
-        self.frame = frame
-        self.stiffness = gains["stiffness"]
-        self.damping = gains["damping"]
-        self.friction = gains["friction"]
-        self.slip_speed = slip
-
-    @abstractmethod
-    def penetration(self, p: np.ndarray) -> tuple[float, np.ndarray]:
-        """Penetration depth (m, > 0 in contact) and the outward unit normal at ``p``."""
-
-    def wrench(self, p: np.ndarray, p_dot: np.ndarray) -> np.ndarray:
-        """World-aligned ``[force; moment]`` at the frame origin (the moment is zero)."""
-        depth, n = self.penetration(p)
-        out = np.zeros(6)
-        if depth <= 0.0:
-            return out
-        vn = float(n @ p_dot)
-        fn = max(0.0, self.stiffness * depth - self.damping * vn)
-        force = fn * n
-        if self.friction > 0.0 and fn > 0.0:
-            vt = p_dot - vn * n
-            speed = float(np.linalg.norm(vt))
-            if speed > 0.0:
-                force -= self.friction * fn * min(1.0, speed / self.slip_speed) * vt / speed
-        out[:3] = force
-        return out
-
-
-def _point3(value: Any, name: str, owner: str) -> np.ndarray:
-    """A 3-vector of finite numbers (a point or a direction of a contact obstacle)."""
-    allowed = f"{owner}: {name} must be 3 finite numbers [x, y, z]"
-    if isinstance(value, (str, bytes)):
-        raise InvalidTaskError(f"{allowed}; got {value!r}")
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidTaskError(f"{allowed}; got {value!r}") from None
-    if arr.shape != (3,):
-        shape = f" (shape {arr.shape})" if arr.ndim else ""
-        raise InvalidTaskError(f"{allowed}; got {value!r}{shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidTaskError(f"{allowed}; got {value!r} (not finite)")
-    return arr
-
-
-class PlaneContact(Contact):
-    """A half-space obstacle: the plane through ``point`` with outward ``normal``."""
-
-    def __init__(self, frame: str, point: Sequence[float], normal: Sequence[float], **kw: float):
-        super().__init__(frame, **kw)
-        pt = _point3(point, "point", "PlaneContact")
-        n = _point3(normal, "normal", "PlaneContact")
-        norm = float(np.linalg.norm(n))
-        if not (np.isfinite(norm) and norm > 0):
-            raise InvalidTaskError(
-                f"PlaneContact: normal must be a non-zero 3-vector; got {normal!r}"
-            )
-        self.point = pt
-        self.normal = n / norm
-
-    def penetration(self, p: np.ndarray) -> tuple[float, np.ndarray]:
-        return float(-(p - self.point) @ self.normal), self.normal
-
-
-class SphereContact(Contact):
-    """A fixed spherical object (``center``, ``radius``) that the frame can press on."""
-
-    def __init__(self, frame: str, center: Sequence[float], radius: float, **kw: float):
-        super().__init__(frame, **kw)
-        self.center = _point3(center, "center", "SphereContact")
-        self.radius = number_param(radius, "SphereContact: radius", low=0.0, low_open=True)
-
-    def penetration(self, p: np.ndarray) -> tuple[float, np.ndarray]:
-        d = p - self.center
-        dist = float(np.linalg.norm(d))
-        n = d / dist if dist > 0 else np.array([0.0, 0.0, 1.0])
-        return self.radius - dist, n
 
 
 # ----------------------------------------------------------------------------- log
