@@ -1149,30 +1149,35 @@ for _id, _text, _word in [
 ]:
     add(f"loads_stack/{_id}", (lambda text: lambda e: wbqp.loads_stack(text))(_text), FILE, _word)
 add(
-    "StackFile.controller/None", lambda e: wbqp.loads_stack(GOOD_FILE).controller(None), FILE, "law"
+    "sim_from_file.build_controller/None",
+    lambda e: wbqp.sim_from_file.build_controller(wbqp.loads_stack(GOOD_FILE), None),
+    FILE,
+    "law",
 )
 add(
-    "StackFile.controller/list",
-    lambda e: wbqp.loads_stack(GOOD_FILE).controller(["platt"]),
+    "sim_from_file.build_controller/list",
+    lambda e: wbqp.sim_from_file.build_controller(wbqp.loads_stack(GOOD_FILE), ["platt"]),
     FILE,
     "law",
 )
 add("StackFile.task/None", lambda e: wbqp.loads_stack(GOOD_FILE).task(None), FILE, ("name", "task"))
 add(
-    "StackFile.run/duration=str",
-    lambda e: wbqp.loads_stack(GOOD_FILE).run(duration="x", progress=False),
+    "sim_from_file.run/duration=str",
+    lambda e: wbqp.sim_from_file.run(wbqp.loads_stack(GOOD_FILE), duration="x", progress=False),
     (FILE, TASK),
     "duration",
 )
 add(
-    "StackFile.run/duration=-1",
-    lambda e: wbqp.loads_stack(GOOD_FILE).run(duration=-1.0, progress=False),
+    "sim_from_file.run/duration=-1",
+    lambda e: wbqp.sim_from_file.run(wbqp.loads_stack(GOOD_FILE), duration=-1.0, progress=False),
     (FILE, TASK),
     "duration",
 )
 add(
-    "StackFile.run/log_frames=[unknown]",
-    lambda e: wbqp.loads_stack(GOOD_FILE).run(duration=0.01, log_frames=["thumb"], progress=False),
+    "sim_from_file.run/log_frames=[unknown]",
+    lambda e: wbqp.sim_from_file.run(
+        wbqp.loads_stack(GOOD_FILE), duration=0.01, log_frames=["thumb"], progress=False
+    ),
     FRAME,
     "thumb",
 )

@@ -17,19 +17,20 @@ from hypothesis import strategies as st
 import wbqp
 from wbqp import taskfile
 from wbqp.sim import PlaneContact, SphereContact
+from wbqp.sim_from_file import PushDisturbance, build_controller, run
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_regrasp_file_gives_the_scenarios_trajectory():
     sf = wbqp.load_stack(ROOT / "tasks" / "regrasp.toml")
-    a = sf.run("cascade", duration=1.5, progress=False)
+    a = run(sf, "cascade", duration=1.5, progress=False)
     b = wbqp.scenarios.regrasp("cascade", duration=1.5).run(progress=False)
     assert a.q.shape == b.q.shape
     assert np.abs(a.q - b.q).max() < 1e-9
     assert np.abs(a.tau - b.tau).max() < 1e-6
     # and the closed form from the same file is the scenario's closed form
-    c = sf.run("platt", duration=0.5, progress=False)
+    c = run(sf, "platt", duration=0.5, progress=False)
     d = wbqp.scenarios.regrasp("platt", duration=0.5).run(progress=False)
     assert np.abs(c.q - d.q).max() < 1e-9
 
@@ -38,7 +39,7 @@ def test_regrasp_file_gives_the_scenarios_trajectory():
 def test_every_shipped_file_loads_and_runs(name):
     sf = wbqp.load_stack(name)
     assert sf.path is not None and sf.path.name == f"{name}.toml"
-    log = sf.run("cascade", duration=0.4, progress=False)
+    log = run(sf, "cascade", duration=0.4, progress=False)
     assert np.all(np.isfinite(log.tau))
     for c in sf.constraints:
         if isinstance(c, wbqp.TorqueLimits):  # the cascade holds the file's torque limits
@@ -59,7 +60,7 @@ def test_target_sequence_events_move_the_target_at_their_times():
     task = sf.task("por2:position")
     first = task.target.translation.copy()  # loading applies no event
     assert np.allclose(first, [0.93, 1.00, 0.02])
-    log = sf.run(duration=3.2, progress=False)
+    log = run(sf, duration=3.2, progress=False)
     p2 = log.positions["por2"]
     # after the first event POR 2 heads for the second point: closer to it at 2.9 s than at 1.4 s
     i14, i29 = int(1.4 / sf.dt), int(2.9 / sf.dt)
@@ -118,7 +119,7 @@ def test_a_python_stack_round_trips_through_a_file(arm, tmp_path_factory, seed):
     assert_same_document(tomllib.loads(again), tomllib.loads(text))
     # the same controller: equal torques at random states
     a = wbqp.CascadeQP(arm, stack, constraints, solver="daqp")
-    b = sf.controller("cascade")
+    b = build_controller(sf, "cascade")
     for _ in range(3):
         q = arm.q0 + 0.2 * rng.standard_normal(arm.nv)
         v = 0.3 * rng.standard_normal(arm.nv)
@@ -271,7 +272,7 @@ def test_humanoid_file_gives_the_scenarios_trajectory():
     assert sf.robot.floating_base and sf.solver == "daqp" and sf.substeps == 10
     assert [c.name for c in sf.contacts] == ["left_sole", "right_sole"]
     assert len(sf.ground) == 8 and len(sf.pushes) == 1 and sf.events[0].ramp_ticks == 300
-    a = sf.run("cascade", duration=1.5, progress=False)
+    a = run(sf, "cascade", duration=1.5, progress=False)
     b = wbqp.scenarios.humanoid(duration=1.5).run(progress=False)
     assert a.q.shape == b.q.shape
     assert np.abs(a.q - b.q).max() < 1e-9
@@ -280,7 +281,7 @@ def test_humanoid_file_gives_the_scenarios_trajectory():
 
 def test_the_humanoid_file_dumps_and_reads_back_the_same(tmp_path):
     sf = wbqp.load_stack("humanoid")
-    text = sf.dump(tmp_path / "humanoid.toml")
+    text = taskfile.dump_stackfile(sf, tmp_path / "humanoid.toml")
     back = wbqp.load_stack(tmp_path / "humanoid.toml")
     assert np.array_equal(back.q0, sf.q0)  # the base offset, written out as q
     assert (back.substeps, back.solver, back.dt) == (sf.substeps, sf.solver, sf.dt)
@@ -298,9 +299,9 @@ def test_the_humanoid_file_dumps_and_reads_back_the_same(tmp_path):
     ]
     assert [(e.t, e.task, e.ramp_ticks) for e in back.events] == [(0.5, "left_hand:position", 300)]
     assert np.array_equal(back.events[0].target, sf.events[0].target)
-    assert_same_document(tomllib.loads(back.dump()), tomllib.loads(text))
-    a = sf.run(duration=0.2, progress=False)
-    b = back.run(duration=0.2, progress=False)
+    assert_same_document(tomllib.loads(taskfile.dump_stackfile(back)), tomllib.loads(text))
+    a = run(sf, duration=0.2, progress=False)
+    b = run(back, duration=0.2, progress=False)
     assert np.abs(a.q - b.q).max() < 1e-12
 
 
@@ -386,7 +387,7 @@ def test_a_whole_body_stack_round_trips_through_a_file(humanoid, tmp_path, seed)
     assert_same_document(tomllib.loads(again), tomllib.loads(text))
     # the same controller: equal torques at random states
     a = wbqp.CascadeQP(robot, stack, constraints, solver="daqp", contacts=contacts)
-    b = sf.controller("cascade")
+    b = build_controller(sf, "cascade")
     compared = 0
     for _ in range(3):
         q = pin.integrate(robot.model, q0, 0.03 * rng.standard_normal(robot.nv))
@@ -430,7 +431,7 @@ def test_a_urdf_robot_may_say_floating_base(tmp_path):
     floating = GOOD_WHOLE_TASKS.format(robot='urdf = "body.urdf"\nfloating_base = true')
     sf = wbqp.load_stack(write(tmp_path, floating, "floating.toml"))
     assert sf.robot.floating_base and sf.robot.nv == 30
-    text = sf.dump(tmp_path / "again.toml")
+    text = taskfile.dump_stackfile(sf, tmp_path / "again.toml")
     assert 'urdf = "body.urdf"\nfloating_base = true' in text
     assert wbqp.load_stack(tmp_path / "again.toml").robot.floating_base
     # the shipped model's own URDF: by name when the base matches, else by its path
@@ -540,14 +541,14 @@ def test_the_whole_body_file_loads(tmp_path):
     assert sf.ground[0].stiffness == 4e4 and sf.ground[0].damping == 20.0  # the defaults
     assert sf.pushes == [taskfile.Push("right_hand", sf.pushes[0].force, 1.0, 1.5)]
     assert list(sf.pushes[0].force) == [0.0, -20.0, 0.0]
-    ctrl = sf.controller()
+    ctrl = build_controller(sf)
     assert isinstance(ctrl, wbqp.CascadeQP) and ctrl.contacts == sf.contacts
     with pytest.raises(wbqp.TaskFileError, match="take no contacts"):
-        sf.controller("platt")
+        build_controller(sf, "platt")
 
 
 def test_pushes_act_in_their_interval_and_add_up():
-    pushes = taskfile._Pushes(
+    pushes = PushDisturbance(
         [taskfile.Push("a", [1.0, 0, 0], 0.0, 1.0), taskfile.Push("a", [0, 2.0, 0], 0.5)]
     )
     assert np.array_equal(pushes(0.2, None, None)["a"], [1, 0, 0, 0, 0, 0])

@@ -5,7 +5,7 @@ every control tick with :class:`CascadeQP`; the paper's closed-form laws ship as
 :class:`ClosedForm` and as pure functions in :mod:`wbqp.laws`.
 """
 
-from . import laws, robots, scenarios, sim, taskfile
+from . import laws, robots, scenarios, sim, sim_from_file, taskfile
 from .cascade import CascadeQP
 from .closed_form import LAWS, ClosedForm
 from .constraints import (
@@ -38,7 +38,7 @@ from .robot import Robot
 from .solvers import available_solvers
 from .stack import Level, Stack
 from .switch import Switch
-from .taskfile import StackFile, dump_stack, load_stack, loads_stack
+from .taskfile import StackFile, dump_stack, dump_stackfile, load_stack, loads_stack
 from .tasks import CartesianImpedance, JointImpedance, Task, TaskRows
 from .tasks.checks import check_gains, critical_damping
 from .tasks.wholebody import BaseOrientation, CenterOfMass, ContactForces
@@ -91,11 +91,13 @@ __all__ = [
     "check_gains",
     "critical_damping",
     "dump_stack",
+    "dump_stackfile",
     "laws",
     "load_stack",
     "loads_stack",
     "robots",
     "scenarios",
     "sim",
+    "sim_from_file",
     "taskfile",
 ]

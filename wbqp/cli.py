@@ -260,6 +260,7 @@ def _summary(sf, logs: dict) -> str:  # type: ignore[no-untyped-def]
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from .sim_from_file import run
     from .taskfile import load_stack
 
     sf = load_stack(args.file)
@@ -268,12 +269,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         _live(
             sf.robot,
             sf.stack.tasks,
-            lambda push: sf.run(
-                args.law, duration=duration, progress=True, observer=push, realtime=True
+            lambda push: run(
+                sf, args.law, duration=duration, progress=True, observer=push, realtime=True
             ),
         )
         return 0
-    log = sf.run(args.law, duration=duration, progress=True if args.progress else None)
+    log = run(sf, args.law, duration=duration, progress=True if args.progress else None)
     if args.log is not None:
         args.log.parent.mkdir(parents=True, exist_ok=True)
         print(f"wrote {log.save(args.log)}")
@@ -289,12 +290,13 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_compare_file(args: argparse.Namespace) -> int:
+    from .sim_from_file import run
     from .taskfile import load_stack
 
     sf = load_stack(args.file)
     duration = args.duration if args.duration is not None else sf.duration
     # a progress bar on a terminal for runs over 3 s (the simulator's default)
-    logs = {law: sf.run(law, duration=duration, progress=None) for law in args.laws}
+    logs = {law: run(sf, law, duration=duration, progress=None) for law in args.laws}
     if args.plot is not None:
         from .plots import task_errors
 
@@ -309,12 +311,13 @@ def cmd_compare_file(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from ._timing import time_calls
     from .closed_form import ClosedForm
+    from .sim_from_file import build_controller, run
     from .solvers import native_solvers
-    from .taskfile import load_stack
+    from .taskfile import load_stack, rebuild_stack
 
     sf = load_stack(args.file)
     n = args.ticks
-    log = sf.run("cascade", duration=(n + args.warmup) * sf.dt, progress=False, log_frames=[])
+    log = run(sf, "cascade", duration=(n + args.warmup) * sf.dt, progress=False, log_frames=[])
     Q, V = log.q, log.v
     rows: list[tuple[str, np.ndarray]] = []
 
@@ -325,9 +328,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         rows.append((label, time_calls(tick, n, args.warmup)))
 
     for solver in native_solvers():
-        f = sf.fresh()
-        timed(f"CascadeQP [{solver}]", f.controller(solver=solver))
-    f = sf.fresh()
+        timed(f"CascadeQP [{solver}]", build_controller(rebuild_stack(sf), solver=solver))
+    f = rebuild_stack(sf)
     try:
         timed("ClosedForm platt", ClosedForm(f.robot, f.stack, "platt"))
     except WBQPError as exc:
