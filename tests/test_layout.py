@@ -74,3 +74,86 @@ def test_the_package_has_no_import_cycles():
 
 def test_the_cycle_check_finds_a_cycle():
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def imports_of(path: Path) -> set[str]:
+    """The package's modules and subpackages a file imports, at any depth of the file
+    (relative ``from .x import y``, ``from .. import x`` and absolute ``import wbqp.x``,
+    ``from wbqp.x import y``); a name imported from a module counts as its submodule when
+    it is one."""
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    package = list(parts[:-1])  # (a package's __init__ is in the package itself)
+    out: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names if a.name.split(".")[0] == PACKAGE.name}
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[: len(package) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            elif node.module and node.module.split(".")[0] == PACKAGE.name:
+                target = node.module
+            else:
+                continue
+            out.add(target)
+            out |= {f"{target}.{a.name}" for a in node.names}
+    modules = {
+        ".".join(p.relative_to(PACKAGE.parent).with_suffix("").parts).removesuffix(".__init__")
+        for p in PACKAGE.rglob("*.py")
+    }
+    return out & modules
+
+
+def reachable_from(start: set[str]) -> set[str]:
+    """Every module the ``start`` modules import, directly or through others (packages'
+    ``__init__`` files included: importing a package runs them; the top ``wbqp/__init__.py``
+    left out, since it runs before any module of the package and only re-exports)."""
+    files = {
+        ".".join(p.relative_to(PACKAGE.parent).with_suffix("").parts).removesuffix(".__init__"): p
+        for p in PACKAGE.rglob("*.py")
+    }
+    seen: set[str] = set()
+    todo = list(start)
+    while todo:
+        name = todo.pop()
+        if name in seen or name == PACKAGE.name:
+            continue
+        seen.add(name)
+        todo += imports_of(files[name])
+        # importing a submodule runs its parent packages' __init__ first
+        todo += [".".join(name.split(".")[:i]) for i in range(2, name.count(".") + 1)]
+    return seen
+
+
+THE_SOLVING_SIDE = {"wbqp.cascade", "wbqp.sim", "wbqp.closed_form"}
+
+
+def test_the_task_file_package_imports_no_controller_and_no_simulator():
+    files = sorted((PACKAGE / "taskfile").glob("*.py"))
+    assert {f.name for f in files} >= {"__init__.py", "schema.py", "reader.py", "writer.py"}
+    for f in files:
+        assert not imports_of(f) & THE_SOLVING_SIDE, f.name
+    # nor through another module: the file format stands without the solving side
+    modules = {"wbqp.taskfile", *(f"wbqp.taskfile.{f.stem}" for f in files if f.stem != "__init__")}
+    reached = reachable_from(modules)
+    assert "wbqp.tasks.wholebody" in reached and "wbqp.compliant" in reached  # (the walk works)
+    assert not reached & THE_SOLVING_SIDE
+
+
+def test_the_import_walk_sees_the_solving_side_where_it_is():
+    assert {"wbqp.cascade", "wbqp.sim", "wbqp.closed_form"} <= imports_of(
+        PACKAGE / "sim_from_file.py"
+    )
+    assert "wbqp.sim" in imports_of(PACKAGE / "__init__.py")  # (from . import sim)
+    assert "wbqp.cascade" in reachable_from({"wbqp.scenarios"})
+
+
+def test_the_task_file_package_reads_no_private_attribute_of_other_objects():
+    """The writer writes tasks, constraints and contacts from their public, read-only
+    parameters; nothing in the package reaches into another object's ``_fields``."""
+    for f in sorted((PACKAGE / "taskfile").glob("*.py")):
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Attribute) and node.attr.startswith("_"):
+                private = not node.attr.startswith("__")
+                own = isinstance(node.value, ast.Name) and node.value.id == "self"
+                assert own or not private, f"{f.name}:{node.lineno}: .{node.attr}"
