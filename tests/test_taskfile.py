@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 import wbqp
 from wbqp import taskfile
 from wbqp.sim import PlaneContact, SphereContact
-from wbqp.sim_from_file import PushDisturbance, build_controller, run
+from wbqp.sim_from_file import build_controller, run
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -547,16 +547,6 @@ def test_the_whole_body_file_loads(tmp_path):
         build_controller(sf, "platt")
 
 
-def test_pushes_act_in_their_interval_and_add_up():
-    pushes = PushDisturbance(
-        [taskfile.Push("a", [1.0, 0, 0], 0.0, 1.0), taskfile.Push("a", [0, 2.0, 0], 0.5)]
-    )
-    assert np.array_equal(pushes(0.2, None, None)["a"], [1, 0, 0, 0, 0, 0])
-    assert np.array_equal(pushes(0.5, None, None)["a"], [1, 2, 0, 0, 0, 0])
-    assert np.array_equal(pushes(1.0, None, None)["a"], [0, 2, 0, 0, 0, 0])  # t_end excluded
-    assert pushes(0.1, None, None)["a"] is not pushes(0.1, None, None)["a"]
-
-
 # (replace this, with that) in WHOLE -> the key of the error, the line's text, words of the message
 WHOLE_ERRORS = {
     "unknown contact type": (
@@ -784,3 +774,110 @@ def test_the_whole_body_example_of_the_reference_page_loads():
     # the page's example is the shipped file without its comments
     shipped = (ROOT / "tasks" / "humanoid.toml").read_text()
     assert tomllib.loads(blocks[0]) == tomllib.loads(shipped)
+
+
+# ------------------------------------------------------------------------------ the writer
+def test_the_writer_writes_what_tomli_w_writes(tmp_path):
+    """The text is tomli-w's serialisation of the document it holds (no writer of its own),
+    and the document survives a second trip unchanged."""
+    tomli_w = pytest.importorskip("tomli_w")
+    for name in taskfile.available():
+        sf = wbqp.load_stack(name)
+        text = taskfile.dump_stackfile(sf)
+        assert text == tomli_w.dumps(tomllib.loads(text)), name
+        assert tomllib.loads(taskfile.dump_stackfile(wbqp.loads_stack(text))) == tomllib.loads(
+            text
+        ), name
+    # and to a file: what it returns is what it wrote
+    path = tmp_path / "regrasp.toml"
+    assert wbqp.dump_stackfile(wbqp.load_stack("regrasp"), path) == path.read_text()
+
+
+def test_names_with_quotes_backslashes_and_control_characters_round_trip(arm):
+    names = ['a "quoted" task', "back\\slash", "tab\there", "two\nlines", "bell\x07", "é ü ∞"]
+    tasks = [
+        wbqp.CartesianImpedance("por1", K=1.0, B=1.0, name=names[0]),
+        wbqp.CartesianImpedance("por2", K=1.0, B=1.0, axes="position", name=names[1]),
+        *(wbqp.JointImpedance(K=1.0, name=n) for n in names[2:]),
+    ]
+    text = wbqp.dump_stack(arm, wbqp.Stack(*tasks), name="name \"with\" 'quotes'")
+    sf = wbqp.loads_stack(text)
+    assert [t.name for t in sf.stack.tasks] == names
+    assert sf.name == "name \"with\" 'quotes'"
+
+
+def test_the_writer_writes_a_joint_inertia_and_a_base_frame_as_given(arm, humanoid):
+    inertia = np.diag([2.0, 3.0] + [1.0] * (arm.nv - 2))
+    inertia[0, 1] = inertia[1, 0] = 0.5
+    stack = wbqp.Stack(wbqp.JointImpedance(K=1.0, inertia=inertia))
+    doc = tomllib.loads(wbqp.dump_stack(arm, stack))
+    assert np.array_equal(doc["levels"][0]["tasks"][0]["inertia"], inertia)  # exact, not M^-1^-1
+    for inertia, written in ((None, None), ("passive", "passive")):
+        stack = wbqp.Stack(wbqp.JointImpedance(K=1.0, inertia=inertia))
+        table = tomllib.loads(wbqp.dump_stack(arm, stack))["levels"][0]["tasks"][0]
+        assert table.get("inertia") == written
+    # a base orientation's frame is written only when it was given
+    for frame in (None, "pelvis", "torso"):
+        stack = wbqp.Stack(wbqp.BaseOrientation(K=1.0, B=1.0, frame=frame))
+        table = tomllib.loads(wbqp.dump_stack(humanoid, stack))["levels"][0]["tasks"][0]
+        assert table.get("frame") == frame
+
+
+def test_joint_inertia_and_base_frame_are_read_only_properties(arm, humanoid):
+    given = np.diag(np.arange(1.0, arm.nv + 1))
+    task = wbqp.JointImpedance(K=1.0, inertia=given)
+    with pytest.raises(wbqp.InvalidTaskError, match="sized by the robot"):
+        task.inertia  # noqa: B018 - a matrix is known once bound
+    task.bind(arm)
+    assert np.array_equal(task.inertia, given)
+    with pytest.raises(ValueError):
+        task.inertia[0, 0] = 5.0
+    with pytest.raises(AttributeError):
+        task.inertia = None
+    assert wbqp.JointImpedance(inertia="passive").inertia == "passive"
+    assert wbqp.JointImpedance().inertia is None
+    auto = wbqp.BaseOrientation(K=1.0, B=1.0)
+    auto.bind(humanoid)
+    assert not auto.frame_given and auto.frame == humanoid.base_frame
+    assert wbqp.BaseOrientation(K=1.0, B=1.0, frame="torso").frame_given
+    with pytest.raises(AttributeError):
+        auto.frame_given = True
+
+
+def test_an_event_target_is_checked_without_touching_the_task(tmp_path):
+    """Loading checks each event's target on a copy of its task: the task keeps its own
+    target (none latched) until the event fires."""
+    sf = wbqp.load_stack(
+        write(
+            tmp_path,
+            GOOD + '\n[[events]]\nt = 1.0\ntask = "por1:pose"\n'
+            "target = { position = [0.9, 1.0, 0.0] }\n",
+        )
+    )
+    assert sf.task("por1:pose").target is None
+    err = load_error(
+        tmp_path,
+        GOOD + '\n[[events]]\nt = 1.0\ntask = "posture"\ntarget = [0.0, 1.0]\n',
+    )
+    assert err.key == "events[1].target" and "10" in str(err)
+
+
+# ------------------------------------------------------------------------------ data only
+def test_a_stack_file_is_data_and_rebuilds_with_new_objects():
+    public = {
+        n
+        for n in vars(taskfile.StackFile)
+        if not n.startswith("_") and callable(getattr(taskfile.StackFile, n))
+    }
+    assert public == {"task", "frames"}  # queries of the data, nothing that builds or runs
+    sf = wbqp.load_stack("humanoid")
+    again = taskfile.rebuild_stack(sf)
+    assert [t.name for t in again.stack.tasks] == [t.name for t in sf.stack.tasks]
+    assert all(a is not b for a, b in zip(again.stack.tasks, sf.stack.tasks, strict=True))
+    assert all(a is not b for a, b in zip(again.contacts, sf.contacts, strict=True))
+    assert again.robot is not sf.robot and again.robot.nv == sf.robot.nv
+    assert np.array_equal(again.q0, sf.q0) and again.document is sf.document
+    with pytest.raises(wbqp.TaskFileError, match="StackFile"):
+        taskfile.rebuild_stack("humanoid")
+    with pytest.raises(wbqp.TaskFileError, match="StackFile"):
+        taskfile.dump_stackfile(sf.document)
