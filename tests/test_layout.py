@@ -128,19 +128,29 @@ def reachable_from(start: set[str]) -> set[str]:
 THE_SOLVING_SIDE = {"wbqp.cascade", "wbqp.sim", "wbqp.closed_form"}
 
 
+def solving_side(modules: set[str]) -> set[str]:
+    """The modules of ``modules`` that are, or are inside, the solving side's modules and
+    packages."""
+    return {m for m in modules if any(m == s or m.startswith(f"{s}.") for s in THE_SOLVING_SIDE)}
+
+
 def test_the_task_file_package_imports_no_controller_and_no_simulator():
     files = sorted((PACKAGE / "taskfile").glob("*.py"))
     assert {f.name for f in files} >= {"__init__.py", "schema.py", "reader.py", "writer.py"}
     for f in files:
-        assert not imports_of(f) & THE_SOLVING_SIDE, f.name
+        assert not solving_side(imports_of(f)), f.name
     # nor through another module: the file format stands without the solving side
     modules = {"wbqp.taskfile", *(f"wbqp.taskfile.{f.stem}" for f in files if f.stem != "__init__")}
     reached = reachable_from(modules)
     assert "wbqp.tasks.wholebody" in reached and "wbqp.compliant" in reached  # (the walk works)
-    assert not reached & THE_SOLVING_SIDE
+    assert not solving_side(reached)
 
 
 def test_the_import_walk_sees_the_solving_side_where_it_is():
+    assert solving_side({"wbqp.cascade.controller", "wbqp.simulator", "wbqp.sim"}) == {
+        "wbqp.cascade.controller",
+        "wbqp.sim",
+    }
     assert {"wbqp.cascade", "wbqp.sim", "wbqp.closed_form"} <= imports_of(
         PACKAGE / "sim_from_file.py"
     )
