@@ -5,7 +5,7 @@ every control tick with :class:`CascadeQP`; the paper's closed-form laws ship as
 :class:`ClosedForm` and as pure functions in :mod:`wbqp.laws`.
 """
 
-from . import laws, robots, scenarios, sim, taskfile
+from . import laws, robots, scenarios, sim, sim_from_file, taskfile
 from .cascade import CascadeQP
 from .cascade.reports import CascadeReport, LevelReport
 from .closed_form import LAWS, ClosedForm
@@ -40,7 +40,7 @@ from .robot import Robot
 from .solvers import available_solvers
 from .stack import Level, Stack
 from .switch import Switch
-from .taskfile import StackFile, dump_stack, load_stack, loads_stack
+from .taskfile import StackFile, dump_stack, dump_stackfile, load_stack, loads_stack
 from .tasks import CartesianImpedance, JointImpedance, Task, TaskRows
 from .tasks.checks import check_gains, critical_damping
 from .tasks.wholebody import BaseOrientation, CenterOfMass, ContactForces
@@ -96,6 +96,7 @@ __all__ = [
     "critical_damping",
     "declare_kernel",
     "dump_stack",
+    "dump_stackfile",
     "kernel_spec",
     "laws",
     "load_stack",
@@ -103,5 +104,6 @@ __all__ = [
     "robots",
     "scenarios",
     "sim",
+    "sim_from_file",
     "taskfile",
 ]

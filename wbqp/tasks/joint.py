@@ -209,6 +209,17 @@ class JointImpedance(Task):
         err = -pin.difference(robot.model, q, self._target)
         return err if self._sel is None else err[self._sel]
 
+    @property
+    def inertia(self) -> np.ndarray | str | None:
+        """The desired inertia as given: ``None`` (unit inertia), ``"passive"`` (the mass
+        matrix ``M``) or the SPD matrix (nv x nv, read-only array; sized by the robot, so a
+        matrix is known once a controller has bound the task)."""
+        raw = self._inertia_raw
+        if raw is None or isinstance(raw, str):
+            return raw
+        self._bound("inertia")
+        return frozen(matrix_param(raw, self._nv, f"{self.name}: inertia", definite=True))
+
     def bind(self, robot: Robot) -> None:
         # a floating base's coordinates are not joints: the task covers the actuated ones
         nv = len(robot.actuated)
