@@ -4,9 +4,10 @@
 
 The user's task is ``demos/relative_position.py``'s ``RelativePosition`` (3 rows: the
 fingertips' relative position), at level 1 of a three-level stack on the bifurcated arm with
-torque limits. It runs on the general (numpy) path. The shipped stack swaps it for a
+torque limits. Its own ``rows()`` give its rows inside the fused tick (``last.python_rows``),
+and once more with ``compiled=False`` (the numpy path). The shipped stack swaps it for a
 ``CartesianImpedance`` of the same size (``por2``'s position, 3 rows). It runs compiled, and
-once more with ``compiled=False``. All three are timed on the same recorded states (the demo's
+once more with ``compiled=False``. All four are timed on the same recorded states (the demo's
 closed loop), in turn within one run. Prints the median, p99 and worst tick, and the ratios of
 the medians.
 """
@@ -51,8 +52,11 @@ def main(argv: list[str] | None = None) -> int:
         return wbqp.Stack(same, *[lvl.tasks for lvl in user.levels[1:]])
 
     rows = {
-        "user task (RelativePosition), numpy path": wbqp.CascadeQP(
+        "user task (RelativePosition), its rows in the fused tick": wbqp.CascadeQP(
             robot, demo.make_stack(robot)[0], limits
+        ),
+        "user task (RelativePosition), compiled=False": wbqp.CascadeQP(
+            robot, demo.make_stack(robot)[0], limits, compiled=False
         ),
         "shipped task (CartesianImpedance), compiled": wbqp.CascadeQP(robot, shipped(), limits),
         "shipped task (CartesianImpedance), compiled=False": wbqp.CascadeQP(
@@ -71,11 +75,14 @@ def main(argv: list[str] | None = None) -> int:
         path = "?" if last is None else last.path
         ts = times[name]
         print(
-            f"{name:<50} median {np.median(ts):7.1f} us  p99 {np.percentile(ts, 99):7.1f} us  "
+            f"{name:<55} median {np.median(ts):7.1f} us  p99 {np.percentile(ts, 99):7.1f} us  "
             f"worst {ts.max():8.1f} us  (path {path!r})"
         )
-    user, fast, slow = (np.median(t) for t in times.values())
-    print(f"user / shipped compiled: {user / fast:.2f}; user / shipped numpy: {user / slow:.2f}")
+    user, user_numpy, fast, slow = (np.median(t) for t in times.values())
+    print(
+        f"medians: user task / shipped task, compiled: {user / fast:.2f}; "
+        f"both with compiled=False: {user_numpy / slow:.2f}"
+    )
     return 0
 
 

@@ -12,7 +12,8 @@ those of any impedance task (conventions, Eq. 2/4)::
 
 It is written only against the public contract (``wbqp.Task``, ``wbqp.TaskRows``, the tick's
 ``wbqp.ModelState``), outside the package. ``CascadeQP`` and every ``ClosedForm`` law take
-it. It runs on the general (numpy) path (``cascade.last.path == "numpy"``).
+it. No kernel knows its rows: the fused tick calls its ``rows()`` and takes them as given
+(``cascade.last.python_rows == ("por2-por1",)``).
 
 The demo squeezes the bifurcated arm's two fingertips together, from their initial
 distance to 2 cm less, as the first priority. POR 1 keeps its position second, and a posture

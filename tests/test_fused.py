@@ -337,9 +337,12 @@ def test_fused_path_validates_states_like_the_general_one(arm):
     assert rel_err(tau_list, c.compute(arm.q0, np.zeros(arm.nv))) < 1e-12
 
 
-def test_a_task_subclass_runs_on_the_general_path(arm):
+def test_a_task_subclass_runs_its_own_rows_in_the_fused_tick(arm):
     """A subclass may redefine its rows: the fused kernel, which knows only the shipped
-    rows, must not run it."""
+    rows, must not compute them.  It takes the subclass's own ``rows()`` as given (and says
+    so in ``last.python_rows``), and the torque equals the numpy path's with the same
+    subclass, under binding torque limits too; where nothing binds it differs from the
+    shipped task's."""
 
     class Softer(wbqp.CartesianImpedance):
         def rows(self, state, wrenches):
@@ -347,16 +350,31 @@ def test_a_task_subclass_runs_on_the_general_path(arm):
             r.a = 0.5 * r.a
             return r
 
-    t1 = Softer("por1", K=45, B=25)
-    c = wbqp.CascadeQP(arm, wbqp.Stack(t1))
-    assert c._fused is None
-    c.compute(arm.q0, np.zeros(arm.nv))
-    assert c.last.path == "numpy"  # (and the report says so)
-    c.compute(arm.q0 + 0.1, np.ones(arm.nv))
-    ref = wbqp.CascadeQP(arm, wbqp.Stack(wbqp.CartesianImpedance("por1", K=45, B=25)))
-    ref.compute(arm.q0 + 0.1, np.ones(arm.nv))  # latch the same target
-    q, v = arm.q0 + 0.2, np.ones(arm.nv)
-    assert rel_err(c.compute(q, v), ref.compute(q, v)) > 1e-3
+    def stack(kind):
+        return wbqp.Stack(kind("por1", K=45, B=25), wbqp.JointImpedance(K=1.0, B=2.0))
+
+    free = wbqp.CascadeQP(arm, stack(wbqp.CartesianImpedance)).compute(arm.q0, np.zeros(arm.nv))
+    tight = [wbqp.TorqueLimits(arm, tau_max=np.maximum(0.6 * np.abs(free), 0.05))]
+    compared = binding = 0
+    for limits in ([], tight):
+        c = wbqp.CascadeQP(arm, stack(Softer), limits)
+        ref = wbqp.CascadeQP(arm, stack(Softer), limits, compiled=False)
+        shipped = wbqp.CascadeQP(arm, stack(wbqp.CartesianImpedance), limits)
+        assert c._fused is not None and c._fused.python_names == ("por1:pose",)
+        rng = np.random.default_rng(5)
+        for _ in range(12):
+            q = arm.q0 + rng.uniform(-0.2, 0.2, arm.nv)
+            v = rng.uniform(-1.0, 1.0, arm.nv)
+            tau, tau_ref, tau_shipped = c.compute(q, v), ref.compute(q, v), shipped.compute(q, v)
+            assert c.last.path != "numpy" and c.last.python_rows == ("por1:pose",)
+            assert ref._fused is None and ref.last.python_rows == ()
+            assert rel_err(tau, tau_ref) < 1e-8
+            compared += 1
+            if c.last.active:
+                binding += 1
+            else:  # (where limits bind, both may sit on the same vertex)
+                assert rel_err(tau, tau_shipped) > 1e-3
+    assert compared == 24 and 4 <= binding <= 20, binding
 
 
 @pytest.mark.parametrize("active_set", [True, False], ids=["active-set", "qp"])

@@ -134,6 +134,10 @@ def test_the_registry_drives_supported(arm, monkeypatch):
     # at most one set of torque limits
     torque = [wbqp.TorqueLimits(arm, tau_max=50.0), wbqp.TorqueLimits(arm, tau_max=60.0)]
     assert supported(stack(), torque[:1], arm) and not supported(stack(), torque, arm)
+    # a task without a spec: its own rows() in the fixed base's fused tick, if allowed
+    assert supported(stack(Plain), limits, arm, python_rows=True)
+    robot = wbqp.robots.load("humanoid")
+    assert not supported(wbqp.Stack(Plain("left_hand", K=1.0, B=1.0)), (), robot, (), True)
 
     q, v = arm.q0 + 0.1, np.full(arm.nv, 0.2)
     ref = wbqp.CascadeQP(arm, stack(), limits, compiled=False)

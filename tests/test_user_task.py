@@ -95,7 +95,9 @@ def test_a_user_task_gives_eq18_in_the_cascade_and_the_closed_form(demo):
             if name in ("cascade", "platt"):
                 assert np.abs(tau - ref).max() <= 1e-8 * scale, (name, np.abs(tau - ref).max())
                 checked += 1
-        assert controllers["cascade"].last.path == "numpy"  # (no kernel knows this task)
+        # (no kernel knows this task: its own rows() give its rows in the fused tick)
+        assert controllers["cascade"].last.path == "compiled kernel"
+        assert controllers["cascade"].last.python_rows == (grip.name,)
     assert checked == 10
 
 

@@ -320,7 +320,7 @@ I_ACTIVE_FREEDOM = 26  # nlev + 1: the active set's freedom per level
 I_ACTIVE_IDENTITY = 27  # nlev + 1: I_LEVEL_IDENTITY shifted by the active rows' level
 N_INT_HEADER = 32
 # Columns of the task table (one row per task).
-T_KIND = 0  # KIND_CARTESIAN or KIND_JOINT
+T_KIND = 0  # KIND_CARTESIAN, KIND_JOINT or KIND_GIVEN
 T_FRAME_SLOT = 1  # a Cartesian task's frame slot (the centre of mass: the last slot)
 T_FIRST_AXIS = 2  # a Cartesian task's first row of the 6-row frame Jacobian (0, or 3)
 T_DIM = 3  # the task's rows
@@ -331,6 +331,9 @@ T_ERROR_GIVEN = 7  # 1: a joint task's error comes from Python (pin.difference, 
 T_FIRST_COLUMN = 8  # a joint task's first velocity coordinate (n_base on a floating base)
 TASK_COLS = 9
 KIND_CARTESIAN, KIND_JOINT = 0, 1
+#: A task whose rows Python wrote into F_ROWS_J/F_ROWS_A/F_WEIGHTED_J/F_WEIGHTED_A before the
+#: call (its own ``rows()``: a task type without a kernel spec); tick_rows leaves them.
+KIND_GIVEN = 2
 W_IDENTITY, W_FIXED, W_PASSIVE = 0, 1, 2
 BOX_VELOCITY, BOX_POSITION, BOX_ACCELERATION = 0, 1, 2
 
@@ -560,6 +563,8 @@ def tick_rows(fb, lay, ib, q, v, Jj, Mu, nle) -> int:  # type: ignore[no-untyped
     for t in range(nt):
         kind, slot, sel0, m = T[t, T_KIND], T[t, T_FRAME_SLOT], T[t, T_FIRST_AXIS], T[t, T_DIM]
         pinert, wkind, r0 = T[t, T_PASSIVE_INERTIA], T[t, T_WEIGHT_KIND], T[t, T_FIRST_ROW]
+        if kind == KIND_GIVEN:
+            continue
         if kind == KIND_CARTESIAN:
             for i in range(m):
                 for j in range(nv):

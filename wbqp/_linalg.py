@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg.lapack import dpotrf
 
 #: Relative rank threshold: singular values below ``RANK_RTOL * sigma_max`` count as zero.
 #: The closed-form laws and the cascade use the same value, so they agree on ranks.
@@ -113,3 +114,29 @@ def pinv_spd(
     keep = w > cutoff(wmax, rtol, ref)
     inv = damped_inverse(w[keep], max(wmax, ref or 0.0), damping)
     return (V[:, keep] * inv) @ V[:, keep].T
+
+
+def weight_factor(
+    W: np.ndarray, cache: dict[int, tuple[np.ndarray, np.ndarray, bool]] | None = None
+) -> tuple[np.ndarray, bool]:
+    """``(L, is_identity)`` with ``W = L L^T``.  With a ``cache``, the factor of the same
+    weight array as last time (a task's fixed ``W``; task parameters are read-only) is
+    reused."""
+    if cache is not None:
+        hit = cache.get(id(W))
+        if hit is not None and hit[0] is W:
+            return hit[1], hit[2]
+    n = W.shape[0]
+    identity = bool(np.array_equal(W, np.eye(n)))
+    if identity:
+        L = W
+    else:
+        # LAPACK directly: numpy's cholesky costs ~10x more on these small matrices.
+        L, info = dpotrf(W, lower=1, clean=1)
+        if info != 0:
+            L = sqrtm_spd(W)
+    if cache is not None:
+        if len(cache) > 64:
+            cache.clear()
+        cache[id(W)] = (W, L, identity)  # holding W keeps its id from being reused
+    return L, identity

@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import _kernels as kernels
+from ._linalg import weight_factor
 from .constraints.base import Constraint
 from .contacts.base import RigidContact
 from .kernel_specs import KernelSpec, kernel_spec
@@ -36,6 +37,17 @@ from .stack import Stack
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 # the Cartesian kinds' tasks: their rows come from a frame slot's Jacobian, pose and drift
 _CARTESIAN_KINDS = ("cartesian", "center_of_mass")
+
+
+#: The kind of a task without a kernel spec in the fixed-base fused tick: Python calls its
+#: ``rows()`` each tick and the kernel takes the rows as given.
+PYTHON_ROWS = "python rows"
+
+
+def _task_kind(task: object) -> str:
+    """A task's kernel kind, or :data:`PYTHON_ROWS` when its type has no task spec."""
+    spec = kernel_spec(task)
+    return spec.kind if spec is not None and spec.role == "task" else PYTHON_ROWS
 
 
 def _spec(obj: object, role: str) -> KernelSpec:
@@ -51,17 +63,23 @@ def supported(
     constraints: Sequence[Constraint],
     robot: Any = None,
     contacts: Sequence[Any] = (),
+    python_rows: bool = False,
 ) -> bool:
     """Whether every task, constraint and contact has a fused implementation on this path:
     a :class:`~wbqp.kernel_specs.KernelSpec` of its role, declared for its exact type (a
     subclass may redefine its rows), that runs on a fixed base or on a whole body (a
-    floating base or contacts), and at most one set of torque limits."""
+    floating base or contacts), and at most one set of torque limits.  With
+    ``python_rows`` (a fixed base only), a task without a spec is taken too: its own
+    ``rows()`` give its rows each tick (:data:`PYTHON_ROWS`)."""
     whole_body = bool(contacts) or (robot is not None and robot.floating_base)
 
-    def fused(objs: Sequence[Any], role: str) -> list[str] | None:
+    def fused(objs: Sequence[Any], role: str, others: bool = False) -> list[str] | None:
         kinds = []
         for obj in objs:
             spec = kernel_spec(obj)
+            if spec is None and others:
+                kinds.append(PYTHON_ROWS)
+                continue
             if spec is None or spec.role != role or not spec.runs_on(whole_body):
                 return None
             kinds.append(spec.kind)
@@ -69,7 +87,7 @@ def supported(
 
     if whole_body and fused(contacts, "contact") is None:
         return False
-    if fused(stack.tasks, "task") is None:
+    if fused(stack.tasks, "task", python_rows and not whole_body) is None:
         return False
     kinds = fused(constraints, "constraint")
     return kinds is not None and kinds.count("torque_limits") <= 1
@@ -122,11 +140,6 @@ def _box_rows(
     return torque, box, labels
 
 
-def _weight_factor(W: np.ndarray) -> np.ndarray:
-    """``F`` with ``F^T F = W``: ``L^T`` of the Cholesky factor ``W = L L^T``."""
-    return np.linalg.cholesky(W).T
-
-
 class FusedTick:
     """The workspace and the per-tick calls of the fused path (see the module docstring).
 
@@ -151,7 +164,7 @@ class FusedTick:
         nv, nq = robot.nv, robot.nq
         # (typed Any: each task is read through the attributes its spec's kind names)
         self.tasks: list[Any] = list(stack.tasks)
-        self.kinds = [_spec(task, "task").kind for task in self.tasks]
+        self.kinds = [_task_kind(task) for task in self.tasks]
         # frame slots: the tasks' and the contacts' frames (Jacobians formed by the kernel),
         # then the centre of mass when a task needs it (its Jacobian given by pinocchio)
         frames: list[str] = []
@@ -362,32 +375,22 @@ class FusedTick:
             for r, (box_kind, iv, iq, p0, p1, p2, dt) in enumerate(self.box):
                 bi[r] = (box_kind, iv, iq)
                 bf[r] = (p0, p1, p2, dt)
-        # task rows: static parts
-        row = 0
-        slot = dict(self.slots)
-        self._row0: list[int] = []
-        for t, (task, kind) in enumerate(zip(self.tasks, self.kinds, strict=True)):
-            tab = self.table[t]
-            tab[kernels.T_FIRST_ROW], tab[kernels.T_DIM] = row, task.dim
-            if kind in _CARTESIAN_KINDS:
-                tab[kernels.T_KIND] = kernels.KIND_CARTESIAN
-                com = kind == "center_of_mass"
-                tab[kernels.T_FRAME_SLOT] = self.com_slot if com else slot[task.frame]
-                tab[kernels.T_FIRST_AXIS] = task.axis_rows.start
-            else:
-                tab[kernels.T_KIND] = kernels.KIND_JOINT
-                tab[kernels.T_ERROR_GIVEN] = nq != nv
-                cols = task.coordinates
-                tab[kernels.T_FIRST_COLUMN] = 0 if cols is None else int(cols[0])
-            self._row0.append(row)
-            row += task.dim
+        self._row0 = self._task_table(nq, nv)
         for k, lvl in enumerate(stack):
             only: Any = lvl.tasks[0] if len(lvl.tasks) == 1 else None
             ident[k] = (
                 only is not None
-                and _spec(only, "task").kind == "joint"
+                and _task_kind(only) == "joint"
                 and bool(np.array_equal(only.W, np.eye(nv)))
             )
+        #: the tasks whose rows their own ``rows()`` give (no kernel spec), and their rows
+        self.python_rows = [
+            (task, self._row0[t])
+            for t, (task, kind) in enumerate(zip(self.tasks, self.kinds, strict=True))
+            if kind == PYTHON_ROWS
+        ]
+        self.python_names = tuple(task.name for task, _ in self.python_rows)
+        self._factors: dict[int, tuple[np.ndarray, np.ndarray, bool]] = {}
         self._versions = [-1] * nt
         self._zero_a = np.zeros(nv)
         self._loads = False
@@ -400,6 +403,31 @@ class FusedTick:
             for t, (task, kind) in enumerate(zip(self.tasks, self.kinds, strict=True))
             if kind in _CARTESIAN_KINDS
         ]
+
+    def _task_table(self, nq: int, nv: int) -> list[int]:
+        """The task table's static columns (kind, first row, size, frame slot, first axis or
+        column); returns each task's first row."""
+        row = 0
+        slot = dict(self.slots)
+        row0: list[int] = []
+        for t, (task, kind) in enumerate(zip(self.tasks, self.kinds, strict=True)):
+            tab = self.table[t]
+            tab[kernels.T_FIRST_ROW], tab[kernels.T_DIM] = row, task.dim
+            if kind == PYTHON_ROWS:
+                tab[kernels.T_KIND] = kernels.KIND_GIVEN
+            elif kind in _CARTESIAN_KINDS:
+                tab[kernels.T_KIND] = kernels.KIND_CARTESIAN
+                com = kind == "center_of_mass"
+                tab[kernels.T_FRAME_SLOT] = self.com_slot if com else slot[task.frame]
+                tab[kernels.T_FIRST_AXIS] = task.axis_rows.start
+            else:
+                tab[kernels.T_KIND] = kernels.KIND_JOINT
+                tab[kernels.T_ERROR_GIVEN] = nq != nv
+                cols = task.coordinates
+                tab[kernels.T_FIRST_COLUMN] = 0 if cols is None else int(cols[0])
+            row0.append(row)
+            row += task.dim
+        return row0
 
     # -- parameters ---------------------------------------------------------------------------
 
@@ -421,7 +449,7 @@ class FusedTick:
             tab[kernels.T_WEIGHT_KIND] = kernels.W_IDENTITY
         else:
             tab[kernels.T_WEIGHT_KIND] = kernels.W_FIXED
-            self.view(kernels.F_TASK_WEIGHT_FACTOR)[t, :m, :m] = _weight_factor(W)
+            self.view(kernels.F_TASK_WEIGHT_FACTOR)[t, :m, :m] = weight_factor(W)[0].T
         target = p["target"]
         if target is not None and self.kinds[t] in _CARTESIAN_KINDS:
             self.view(kernels.F_TASK_TARGET_POS)[t] = target.translation
@@ -463,6 +491,8 @@ class FusedTick:
         """Latch missing targets, repack changed parameters, set the measured loads."""
         st = self.state
         for t, task in enumerate(self.tasks):
+            if self.kinds[t] == PYTHON_ROWS:
+                continue
             task.latch_target(st)
             if task.version != self._versions[t]:
                 self._pack(t)
@@ -481,6 +511,28 @@ class FusedTick:
             self.force[:] = 0.0
             self.tau_ext[:] = 0.0
             self._loads = False
+        if self.python_rows:
+            self._python_rows(forces or {})
+
+    def _python_rows(self, forces: dict[str, np.ndarray]) -> None:
+        """The rows of the tasks without a kernel spec, from their own ``rows()`` at this
+        tick's state (``M`` and ``eta`` made current first: the kernel forms them later),
+        weighted ``F J``, ``F a`` with ``F = L^T``, ``W = L L^T``, as the kernel would."""
+        st, d = self.state, self.state.data
+        kernels.symmetrize_upper(d.M, st.M)
+        st.eta[:] = d.nle
+        for task, r0 in self.python_rows:
+            rows = task.rows(st, forces)
+            r1 = r0 + task.dim
+            self.J[r0:r1] = rows.J
+            self.a[r0:r1] = rows.a
+            L, identity = weight_factor(rows.W, self._factors)
+            if identity:
+                self.Bw[r0:r1] = rows.J
+                self.cw[r0:r1] = rows.a
+            else:
+                np.matmul(L.T, rows.J, out=self.Bw[r0:r1])
+                np.matmul(L.T, rows.a, out=self.cw[r0:r1])
 
     def _J(self) -> np.ndarray:
         """pinocchio's joint Jacobians ``data.J`` (6 x nv; a 6-vector when nv = 1), no copy."""

@@ -8,8 +8,11 @@ body).  Each kind reads a fixed set of public, read-only attributes of the objec
 (:attr:`KernelSpec.reads`), and nothing private.
 
 The lookup :func:`kernel_spec` is by exact type: a subclass that does not declare its own
-spec has none, because it may redefine its rows, and runs on the general (numpy) path
-(``CascadeQP.last.path == "numpy"``).
+spec has none, because it may redefine its rows.  A task without a spec gives its rows
+through its own ``rows()``: on a fixed base the fused tick takes them as given
+(``CascadeQP.last.python_rows``), on a floating base the tick runs on the general (numpy)
+path (``CascadeQP.last.path == "numpy"``), as it does for a constraint or contact without
+one.
 """
 
 from __future__ import annotations
@@ -134,7 +137,7 @@ def declare_kernel(spec: KernelSpec) -> Callable[[_T], _T]:
 
 def kernel_spec(obj: Any) -> KernelSpec | None:
     """The kernel spec of an object (or of a type): declared for its exact type, else
-    ``None`` (a subclass that declares none runs on the general path)."""
+    ``None`` (a subclass that declares none has no compiled rows)."""
     cls = obj if isinstance(obj, type) else type(obj)
     return _REGISTRY.get(cls)
 

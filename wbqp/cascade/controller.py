@@ -176,7 +176,9 @@ class CascadeQP(Controller):
         # the fused ticks (the shipped types): steps 2-7 in one compiled call
         self._fused = (
             FusedTick(robot, stack, constraints, self.state)
-            if compiled and not rows.contact_level and supported(stack, constraints, robot)
+            if compiled
+            and not rows.contact_level
+            and supported(stack, constraints, robot, python_rows=True)
             else None
         )
         self._wb = (
@@ -237,6 +239,8 @@ class CascadeQP(Controller):
             self._clip_tau = None
         if self._last is not None and not self._last.path:
             self._last.path = self._path
+            if self._path != "numpy" and self._fused is not None:
+                self._last.python_rows = self._fused.python_names
         return self._last
 
     def _fused_report(self) -> CascadeReport | None:

@@ -109,12 +109,15 @@ class CascadeReport:
             row.
         path: which path computed the tick (one of ``PATHS``): ``"compiled kernel"`` (the arm's
             fused tick, no row binding), ``"whole-body kernel"`` (the fused tick of a floating
-            base or contacts, no row binding), ``"numpy"`` (the general path, for stacks or
-            constraints without a kernel, ``compiled=False`` or measured loads on a floating
-            base; no row binding), ``"compiled active set"`` (a binding tick certified in
-            the fused kernel), ``"exact active set"`` and ``"regularised active set"``
-            (:mod:`wbqp.cascade.active_set`), ``"qp"`` (the QP backends), ``"held"`` and
-            ``"relaxed"`` (the ``on_infeasible`` policies).
+            base or contacts, no row binding), ``"numpy"`` (the general path, for constraints
+            without a kernel spec, tasks without one on a floating base, ``compiled=False``
+            or measured loads on a floating base; no row binding), ``"compiled active set"``
+            (a binding tick certified in the fused kernel), ``"exact active set"`` and
+            ``"regularised active set"`` (:mod:`wbqp.cascade.active_set`), ``"qp"`` (the QP
+            backends), ``"held"`` and ``"relaxed"`` (the ``on_infeasible`` policies).
+        python_rows: on a fixed base's fused tick, the tasks whose type has no kernel spec
+            (a user's task type): their own ``rows()`` gave their rows, which the compiled
+            tick took as given; empty otherwise.
     """
 
     levels: list[LevelReport]
@@ -130,6 +133,7 @@ class CascadeReport:
     x: np.ndarray | None = None
     clipped: float = 0.0
     path: str = ""
+    python_rows: tuple[str, ...] = ()
 
     @property
     def degraded(self) -> bool:

@@ -19,9 +19,8 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from scipy.linalg.lapack import dpotrf
 
-from .._linalg import sqrtm_spd
+from .._linalg import weight_factor
 from ..constraints.base import Constraint
 from ..contacts.base import RigidContact
 from ..errors import InfeasibleError, InvalidStackError
@@ -34,32 +33,6 @@ from ..tasks.wholebody import ContactForces
 from .tolerances import CONTACT_TOL
 
 Inequalities = tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]
-
-
-def weight_factor(
-    W: np.ndarray, cache: dict[int, tuple[np.ndarray, np.ndarray, bool]] | None = None
-) -> tuple[np.ndarray, bool]:
-    """``(L, is_identity)`` with ``W = L L^T``.  With a ``cache``, the factor of the same
-    weight array as last time (a task's fixed ``W``; task parameters are read-only) is
-    reused."""
-    if cache is not None:
-        hit = cache.get(id(W))
-        if hit is not None and hit[0] is W:
-            return hit[1], hit[2]
-    n = W.shape[0]
-    identity = bool(np.array_equal(W, np.eye(n)))
-    if identity:
-        L = W
-    else:
-        # LAPACK directly: numpy's cholesky costs ~10x more on these small matrices.
-        L, info = dpotrf(W, lower=1, clean=1)
-        if info != 0:
-            L = sqrtm_spd(W)
-    if cache is not None:
-        if len(cache) > 64:
-            cache.clear()
-        cache[id(W)] = (W, L, identity)  # holding W keeps its id from being reused
-    return L, identity
 
 
 class ProblemRows:
