@@ -1,4 +1,4 @@
-"""The fused compiled tick (wbqp._tick) against the reference numpy path and pinocchio.
+"""The fused compiled tick (wbqp._fused_tick) against the reference numpy path and pinocchio.
 
 The fused kernel re-implements the tasks' rows, the weights, the constraint check and
 Eq. 15; here each piece is held to its reference: the tasks' ``rows`` (numpy), the

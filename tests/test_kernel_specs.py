@@ -13,7 +13,7 @@ import pytest
 import wbqp
 from wbqp import _kernels as k
 from wbqp import kernel_specs
-from wbqp._tick import supported
+from wbqp._fused_tick import supported
 
 pytestmark = pytest.mark.filterwarnings("ignore::wbqp.errors.WBQPWarning")
 

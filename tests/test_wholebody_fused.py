@@ -1,4 +1,4 @@
-"""The whole body's fused tick (``wbqp._tick.WholeBodyTick``) against the general numpy path
+"""The whole body's fused tick (``wbqp._fused_tick.WholeBodyTick``) against the general numpy path
 (``compiled=False``, the reference), and the null-space-basis kernel against an SVD cascade
 written here in numpy.
 

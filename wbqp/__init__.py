@@ -18,7 +18,7 @@ from .constraints import (
     TorqueLimits,
 )
 from .contacts import PointContact, RigidContact, SurfaceContact
-from .controllers import Controller
+from .controller import Controller
 from .errors import (
     InfeasibleError,
     InvalidOptionError,
@@ -36,7 +36,7 @@ from .errors import (
 from .kernel_specs import KernelSpec, declare_kernel, kernel_spec
 from .model_state import FrameQuantities, ModelState
 from .problem import Hierarchy
-from .robot import Robot
+from .robot_model import Robot
 from .solvers import available_solvers
 from .stack import Level, Stack
 from .switch import Switch

@@ -206,13 +206,13 @@ def lexicographic_ls(
 
 # --------------------------------------------------------------------------------------
 # The fused tick: task rows, weights, the unconstrained cascade, the constraint check and
-# the closed-form law of Eq. 15, on one flat workspace (see wbqp._tick for the layout).
+# the closed-form law of Eq. 15, on one flat workspace (see wbqp._fused_tick for the layout).
 # Every quantity here has a reference implementation in plain numpy (the tasks' ``rows``,
 # the constraints' ``inequalities``, ``wbqp.laws``); the tests hold the two to each other.
 # --------------------------------------------------------------------------------------
 
 # The workspace: every field of the float buffer ``fb`` and of the integer buffer ``ib``,
-# defined here and nowhere else.  ``wbqp._tick.FusedTick`` gives each float field its shape
+# defined here and nowhere else.  ``wbqp._fused_tick.FusedTick`` gives each float field its shape
 # and packs the parameters; a kernel reads field ``k`` at ``fb[lay[k]:]`` (``_f1``/``_f2``/
 # ``_f3``) and integer array ``k`` at ``ib[ib[k]:]`` (``_i1``/``_i2``).  Sizes: ``nv``/``nq``
 # the robot's, ``nf`` frame slots, ``nt`` tasks, ``mm = max(6, task dims)``, ``mt`` task rows

@@ -7,12 +7,12 @@ from typing import Any, Literal
 import numpy as np
 
 from . import laws
+from ._fused_tick import FusedTick, supported
 from ._linalg import RANK_RTOL, check_damping
 from ._params import number_param
-from ._tick import FusedTick, supported
-from .controllers import Controller, Wrenches
+from .controller import Controller, Wrenches
 from .errors import InvalidOptionError, InvalidStackError
-from .robot import Robot
+from .robot_model import Robot
 from .stack import LevelRows, Stack
 from .tasks.base import Task
 from .tasks.joint import JointImpedance
@@ -129,7 +129,7 @@ class ClosedForm(Controller):
             )
         self.uses_force_feedback = law in ("platt", "sentis_khatib")
         self.qdd: np.ndarray | None = None
-        # Eq. 18 runs in the fused kernel (wbqp._tick) when every task type has one.
+        # Eq. 18 runs in the fused kernel (wbqp._fused_tick) when every task type has one.
         self._fused = (
             FusedTick(robot, stack, (), self.state)
             if compiled

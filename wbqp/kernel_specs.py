@@ -1,6 +1,6 @@
 """Which task, constraint and contact types the fused (compiled) tick runs, and what it reads.
 
-A type runs in the fused tick (``wbqp._tick``) when it declares a :class:`KernelSpec` next to
+A type runs in the fused tick (``wbqp._fused_tick``) when it declares a :class:`KernelSpec` next to
 its class with :func:`declare_kernel`.  The spec names the *kernel kind*, the compiled
 implementation of its rows (for example ``"cartesian"``, whose rows
 :func:`wbqp._kernels.tick_rows` computes), and the paths it runs on (a fixed base, a whole

@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 
 from ._kernels import symmetrize_upper
-from .robot import Robot
+from .robot_model import Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: The key of the centre of mass in the per-tick frame cache (not a frame name: it has a space).

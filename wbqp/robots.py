@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ModelError
-from .robot import Robot
+from .robot_model import Robot
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -22,10 +22,10 @@ from ._params import number_param, vector_state
 from .cascade import CascadeQP
 from .closed_form import LAWS, ClosedForm
 from .constraints import TorqueLimits
-from .controllers import Controller
+from .controller import Controller
 from .errors import InvalidStackError, InvalidStateError, InvalidTaskError, ModelError
 from .model_state import ModelState
-from .robot import Robot
+from .robot_model import Robot
 from .sim import Contact, PlaneContact, SimLog, Simulator
 from .stack import Stack
 from .tasks import CartesianImpedance, JointImpedance

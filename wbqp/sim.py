@@ -34,7 +34,7 @@ from .errors import (
     WBQPWarning,
 )
 from .model_state import ModelState
-from .robot import Robot
+from .robot_model import Robot
 from .stack import Stack
 
 Integrator = Literal["semi-implicit", "rk4"]

@@ -34,7 +34,7 @@ import numpy as np
 from ._params import number_param
 from .cascade import CascadeQP
 from .closed_form import LAWS, ClosedForm
-from .controllers import Controller
+from .controller import Controller
 from .errors import TaskFileError
 from .sim import SimLog, Simulator
 from .taskfile import Push, StackFile, rebuild_stack

@@ -9,7 +9,7 @@ import numpy as np
 
 from .errors import InvalidStackError
 from .model_state import ModelState
-from .robot import Robot
+from .robot_model import Robot
 from .tasks.base import Task, TaskRows
 
 

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .controllers import Controller, Wrenches
+from .controller import Controller, Wrenches
 from .errors import InvalidStackError, InvalidTaskError, ModelError
 from .stack import Stack
 

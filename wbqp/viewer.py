@@ -18,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import ModelError
-from .robot import Robot
+from .robot_model import Robot
 from .sim import SimLog
 from .tasks.base import Task
 

@@ -1,6 +1,6 @@
 """The compiled kernels' first run: whether numba's cache holds them, and compiling them.
 
-Kept apart from the tick (``wbqp._tick``) because compiling runs whole controllers
+Kept apart from the tick (``wbqp._fused_tick``) because compiling runs whole controllers
 (``CascadeQP``, ``ClosedForm``), which themselves build on the tick: the tick's module imports
 no controller.
 """

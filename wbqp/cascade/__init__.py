@@ -3,7 +3,7 @@
 A tick's steps, one module each:
 
 - :mod:`~wbqp.cascade.controller`: :class:`CascadeQP`, its checks, and the path of a tick
-  (a fused kernel of :mod:`wbqp._tick` when every type has one, else the general path);
+  (a fused kernel of :mod:`wbqp._fused_tick` when every type has one, else the general path);
 - :mod:`~wbqp.cascade.settings`: the options, checked once (:class:`CascadeSettings`);
 - :mod:`~wbqp.cascade.rows`: the general path's problem, the levels' weighted rows and the
   hard rows over ``x = (qdd, f)`` (a contact level first on a whole body), and the torque;

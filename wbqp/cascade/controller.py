@@ -13,13 +13,13 @@ from typing import Any, cast
 
 import numpy as np
 
+from .._fused_tick import FusedTick, WholeBodyTick, supported
 from .._kernels import clip_torque
 from .._linalg import RANK_RTOL, fro, relative_violation
-from .._tick import FusedTick, WholeBodyTick, supported
 from ..constraints.base import Constraint
 from ..constraints.torque import TorqueLimits
 from ..contacts.base import RigidContact
-from ..controllers import Controller, Wrenches
+from ..controller import Controller, Wrenches
 from ..errors import (
     InfeasibleError,
     InvalidStackError,
@@ -28,7 +28,7 @@ from ..errors import (
     SolverError,
 )
 from ..problem import Hierarchy
-from ..robot import Robot
+from ..robot_model import Robot
 from ..solvers.base import INFEASIBLE
 from ..stack import Stack
 from .binding import WarmActiveSet
@@ -68,7 +68,7 @@ class CascadeQP(Controller):
         rank_rtol: relative singular-value threshold for ranks and null spaces.
         solver_settings: passed to the backend (``eps_abs``, ``max_iter``).
         compiled: compute the task rows, the unconstrained cascade and the constraint check
-            in the fused kernel (:mod:`wbqp._tick`) when every task and constraint type has
+            in the fused kernel (:mod:`wbqp._fused_tick`) when every task and constraint type has
             one (the shipped ones do); ``False`` runs the general numpy path, the reference.
         active_set: on the compiled path, when a limit binds, try the compiled active-set
             answer first (the last tick's active rows at their bounds, corrected by primal

@@ -10,7 +10,7 @@ force rows).  The torque follows from the equation of motion,
 ``tau_a = M qdd + eta - tau_ext - J_c^T f``.
 
 :class:`ProblemRows` keeps these buffers across ticks; the fused kernels
-(:mod:`wbqp._tick`) fill the same ``B``, ``c`` and ``J_c`` of a whole body.
+(:mod:`wbqp._fused_tick`) fill the same ``B``, ``c`` and ``J_c`` of a whole body.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from ..contacts.base import RigidContact
 from ..errors import InfeasibleError, InvalidStackError
 from ..model_state import ModelState
 from ..problem import NO_BOUND
-from ..robot import Robot
+from ..robot_model import Robot
 from ..stack import LevelRows, Stack
 from ..tasks.joint import JointImpedance
 from ..tasks.wholebody import ContactForces

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import InvalidTaskError
 from ..model_state import ModelState
-from ..robot import Robot
+from ..robot_model import Robot
 
 #: Model limits at or beyond this magnitude mean "no limit" (pinocchio's default is 1.8e308).
 _NO_LIMIT = 1e30

@@ -12,7 +12,7 @@ from .._params import frozen, number_param
 from ..errors import InvalidTaskError, ModelError, WBQPWarning
 from ..kernel_specs import KernelSpec, declare_kernel
 from ..model_state import ModelState
-from ..robot import Robot
+from ..robot_model import Robot
 from .base import _NO_LIMIT, Constraint, Inequalities, fixed, positive_vector, row_labels
 
 _NO_POSITION_LIMIT = 1e9

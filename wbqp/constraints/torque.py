@@ -10,7 +10,7 @@ from .._params import frozen
 from ..errors import InvalidTaskError, ModelError
 from ..kernel_specs import KernelSpec, declare_kernel
 from ..model_state import ModelState
-from ..robot import Robot
+from ..robot_model import Robot
 from .base import (
     _NO_LIMIT,
     Constraint,

@@ -10,7 +10,7 @@ import numpy as np
 from .._params import number_param
 from ..errors import InvalidTaskError
 from ..model_state import ModelState
-from ..robot import Robot
+from ..robot_model import Robot
 
 
 @dataclass

@@ -26,7 +26,7 @@ from ..compliant import Contact, PlaneContact
 from ..constraints import Constraint
 from ..contacts import PointContact, RigidContact, SurfaceContact
 from ..errors import TaskFileError
-from ..robot import Robot
+from ..robot_model import Robot
 from ..solvers import available_solvers
 from ..stack import Level, Stack
 from ..tasks import CartesianImpedance, JointImpedance, Task

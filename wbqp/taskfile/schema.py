@@ -38,7 +38,7 @@ from ..constraints import (
 )
 from ..contacts import PointContact, RigidContact, SurfaceContact
 from ..errors import TaskFileError, WBQPError
-from ..robot import Robot
+from ..robot_model import Robot
 from ..stack import Stack
 from ..tasks import CartesianImpedance, JointImpedance, Task
 from ..tasks.wholebody import BaseOrientation, CenterOfMass, ContactForces

@@ -32,7 +32,7 @@ from ..constraints import (
 )
 from ..contacts import PointContact, RigidContact, SurfaceContact
 from ..errors import InvalidStackError, ModelError, TaskFileError, WBQPError
-from ..robot import Robot
+from ..robot_model import Robot
 from ..solvers import available_solvers
 from ..stack import Stack
 from ..tasks import CartesianImpedance, JointImpedance, Task

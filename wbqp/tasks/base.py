@@ -13,7 +13,7 @@ from scipy.linalg.lapack import dpotrf, dpotri
 
 from ..errors import InvalidTaskError
 from ..model_state import ModelState
-from ..robot import Robot
+from ..robot_model import Robot
 
 
 @dataclass

@@ -12,7 +12,7 @@ from .._params import frozen, matrix_param
 from ..errors import InvalidTaskError
 from ..kernel_specs import KernelSpec, declare_kernel
 from ..model_state import FrameQuantities, ModelState
-from ..robot import Robot
+from ..robot_model import Robot
 from .base import Task, TaskRows, weight_matrix
 
 Axes = Literal["pose", "position", "orientation"]

@@ -11,7 +11,7 @@ from .._linalg import sqrtm_spd
 from .._params import number_param
 from ..errors import InvalidStackError, InvalidTaskError, ModelError, WBQPWarning
 from ..model_state import ModelState
-from ..robot import Robot
+from ..robot_model import Robot
 from ..stack import Stack
 from .cartesian import CartesianImpedance
 from .joint import JointImpedance

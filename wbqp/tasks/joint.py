@@ -12,7 +12,7 @@ from .._params import frozen, matrix_param, vector_state
 from ..errors import InvalidStateError, InvalidTaskError
 from ..kernel_specs import KernelSpec, declare_kernel
 from ..model_state import ModelState
-from ..robot import Robot
+from ..robot_model import Robot
 from .base import Task, TaskRows
 from .cartesian import _ticks
 

@@ -11,7 +11,7 @@ from .._params import frozen, matrix_param
 from ..errors import InvalidTaskError, ModelError
 from ..kernel_specs import KernelSpec, declare_kernel
 from ..model_state import FrameQuantities, ModelState
-from ..robot import Robot
+from ..robot_model import Robot
 from .base import Task, TaskRows
 from .cartesian import CartesianImpedance
 

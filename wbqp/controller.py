@@ -11,7 +11,7 @@ import numpy as np
 from ._params import vector_state
 from .errors import InvalidStackError, InvalidStateError, ModelError, SolverError
 from .model_state import ModelState
-from .robot import Robot
+from .robot_model import Robot
 from .stack import LevelRows, Stack
 
 Wrenches = Mapping[str, Any]

@@ -31,7 +31,7 @@ from .constraints.base import Constraint
 from .contacts.base import RigidContact
 from .kernel_specs import KernelSpec, kernel_spec
 from .model_state import ModelState
-from .robot import Robot
+from .robot_model import Robot
 from .stack import Stack
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
