@@ -19,7 +19,7 @@ Two tables:
   (this also covers a target ramp in progress).
 
 Cases already covered in ``test_errors.py``, ``test_hardening.py``, ``test_taskfile.py``,
-``test_fused.py`` and ``test_sim.py`` are not repeated.
+``test_fused_tick.py`` and ``test_sim.py`` are not repeated.
 """
 
 from __future__ import annotations

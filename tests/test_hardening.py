@@ -314,7 +314,7 @@ def test_closed_form_damping_option_and_the_near_singular_flag(arm):
 
 
 def test_a_tick_time_limit_bounds_the_qp_levels(arm):
-    from test_fused import tight_limits
+    from test_fused_tick import tight_limits
 
     with pytest.raises(wbqp.InvalidOptionError, match="time_limit_s"):
         wbqp.CascadeQP(arm, paper_stack(), time_limit_s=0.0)
@@ -474,7 +474,7 @@ def test_marginal_infeasibility_is_an_infeasible_error_and_marginal_feasibility_
 
 def binding_states(arm, n, margin=3.0, seed=11):
     """States at which, under tight torque limits, some QP level needs its backend."""
-    from test_fused import tight_limits
+    from test_fused_tick import tight_limits
 
     rng = np.random.default_rng(seed)
     found = []
@@ -498,8 +498,8 @@ def test_levels_without_an_optimality_certificate_are_flagged(arm, monkeypatch):
     """With the exact active-set step and the QP certificates switched off, a level that the
     backend solved against a row is reported ``certified=False`` (and in
     ``last.uncertified``), never as a proven optimum.  (Whether certified levels are
-    optimal is ``test_fused.test_constrained_levels_are_lexicographically_optimal``.)"""
-    from test_fused import tight_limits
+    optimal is ``test_fused_tick.test_constrained_levels_are_lexicographically_optimal``.)"""
+    from test_fused_tick import tight_limits
 
     import wbqp.cascade.qp_levels as cascade
 
@@ -527,7 +527,7 @@ def test_levels_without_an_optimality_certificate_are_flagged(arm, monkeypatch):
 def test_level_solver_time_counts_every_screening_round(arm, monkeypatch):
     """The QPs of a tick may run several screening rounds (rows join when a round's answer
     violates them): each level's ``time_s`` and ``iterations`` add them all up."""
-    from test_fused import tight_limits
+    from test_fused_tick import tight_limits
 
     import wbqp.cascade.qp_levels as cascade
 

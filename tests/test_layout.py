@@ -248,3 +248,46 @@ def test_the_task_file_package_reads_no_private_attribute_of_other_objects():
                 private = not node.attr.startswith("__")
                 own = isinstance(node.value, ast.Name) and node.value.id == "self"
                 assert own or not private, f"{f.name}:{node.lineno}: .{node.attr}"
+
+
+#: Test files that check behaviour across modules, each with what it covers.
+CROSS_CUTTING = {
+    "test_bad_input.py": "every public call with bad input, and that a failed call changes nothing",
+    "test_bench.py": "the benchmark scripts run and write every row",
+    "test_docs.py": "the documentation's examples and tables against the code",
+    "test_exact_limits.py": "the returned torque inside its limits on every path",
+    "test_facts_on_robot.py": "the conventions page's facts on the shipped robots",
+    "test_fuzz.py": "random trees, stacks and states through every path",
+    "test_hardening.py": "time limits, infeasibility policies, ramps and warnings",
+    "test_layout.py": "the package's shape",
+    "test_readme.py": "the README's examples",
+    "test_scenario_humanoid.py": "the humanoid's closed loops, judged on every tick",
+    "test_singular.py": "singular configurations on every law and path",
+    "test_soak.py": "long runs",
+    "test_user_task.py": "a user's task type through every law",
+    "test_wholebody.py": "contacts and whole-body tasks on the general path",
+}
+
+
+def test_tests_mirror_the_modules():
+    """Each test file is named for the module it tests (``tests/<package>/test_<module>.py``
+    for a subpackage's module), or is a cross-cutting suite listed above."""
+    modules = {
+        p.relative_to(PACKAGE).with_suffix("").as_posix().lstrip("_")
+        for p in PACKAGE.rglob("*.py")
+        if p.name != "__init__.py"
+    }
+    modules |= {p.parent.relative_to(PACKAGE).as_posix() for p in PACKAGE.rglob("__init__.py")}
+    tests = Path(__file__).resolve().parent
+    found = sorted(tests.rglob("test_*.py"))
+    assert len(found) >= 30
+    stray = []
+    for path in found:
+        rel = path.relative_to(tests).with_suffix("").as_posix()
+        name = "/".join([*rel.split("/")[:-1], rel.split("/")[-1].removeprefix("test_")])
+        if path.name in CROSS_CUTTING:
+            continue
+        if not any(name == m or name.startswith(f"{m}_") for m in modules):
+            stray.append(rel)
+    assert stray == []
+    assert set(CROSS_CUTTING) <= {p.name for p in found}  # (no stale entries)
