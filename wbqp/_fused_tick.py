@@ -140,6 +140,136 @@ def _box_rows(
     return torque, box, labels
 
 
+def _float_shapes(
+    nv: int, nq: int, nf: int, nt: int, mm: int, mt: int, ml: int, nlev: int, nr: int, nb: int
+) -> dict[int, tuple[int, ...]]:
+    """The shape of every float field of the fused tick's workspace (``wbqp._kernels``
+    defines the fields): ``nf`` frame slots, ``nt`` tasks of at most ``mm`` rows, ``mt``
+    task rows, ``ml`` rows in the largest level, ``nlev`` levels, ``nr`` hard rows, ``nb``
+    box rows."""
+    ma = max(ml, nv)
+    return {
+        kernels.F_MASS: (nv, nv),
+        kernels.F_MASS_CHOL: (nv, nv),
+        kernels.F_ETA: (nv,),
+        kernels.F_FRAME_JAC: (nf, 6, nv),
+        kernels.F_FRAME_POSE: (nf, 4, 4),
+        kernels.F_FRAME_DRIFT: (nf, 6),
+        kernels.F_FRAME_SUPPORT: (nf, nv),
+        kernels.F_TASK_K: (nt, mm, mm),
+        kernels.F_TASK_B: (nt, mm, mm),
+        kernels.F_TASK_OMEGA_INV: (nt, mm, mm),
+        kernels.F_TASK_WEIGHT_FACTOR: (nt, mm, mm),
+        kernels.F_TASK_TARGET_POS: (nt, 3),
+        kernels.F_TASK_TARGET_ROT: (nt, 3, 3),
+        kernels.F_TASK_TARGET_Q: (nt, nq),
+        kernels.F_ROWS_J: (mt, nv),
+        kernels.F_ROWS_A: (mt,),
+        kernels.F_WEIGHTED_J: (mt, nv),
+        kernels.F_WEIGHTED_A: (mt,),
+        kernels.F_ROWS_ERROR: (mt,),
+        kernels.F_ROWS_LOAD: (mt,),
+        kernels.F_TAU_EXT: (nv,),
+        kernels.F_QDD: (nv,),
+        kernels.F_LS_PROJECTOR: (nv, nv),
+        kernels.F_LEVEL_SVD_A: (ml, nv),
+        kernels.F_LEVEL_SVD_WT: (nv, ml),
+        kernels.F_LEVEL_SVD_V: (ml, ml),
+        kernels.F_LEVEL_SVD_S: (ml,),
+        kernels.F_TASK_LAMBDA_INV: (mm, mm),
+        kernels.F_TASK_LINV_JT: (nv, mm),
+        kernels.F_TASK_TWIST: (max(mm, nv),),
+        kernels.F_TASK_NET_FORCE: (max(mm, nv),),
+        kernels.F_ROWS_SOLVE: (max(mm, nv),),
+        kernels.F_LEVEL_RESIDUAL: (nlev + 1,),
+        kernels.F_TAU_MIN: (nv,),
+        kernels.F_TAU_MAX: (nv,),
+        kernels.F_BOX_PARAMS: (nb, 4),
+        kernels.F_TAU: (nv,),
+        kernels.F_TICK_STATUS: (4,),
+        kernels.F_PLATT_J1_PINV: (nv, ml),
+        kernels.F_PLATT_J2HAT: (nv, ml),
+        kernels.F_PLATT_N1: (nv, nv),
+        kernels.F_PLATT_N2HAT: (nv, nv),
+        kernels.F_PLATT_J2N1: (ml, nv),
+        kernels.F_SCRATCH_NV_1: (nv,),
+        kernels.F_SCRATCH_NV_2: (nv,),
+        kernels.F_PASSIVE_W_CHOL: (mm, mm),
+        kernels.F_ORIENTATION_ERROR: (12,),
+        kernels.F_HARD_LB: (nr,),
+        kernels.F_HARD_UB: (nr,),
+        kernels.F_HARD_CX: (nr,),
+        kernels.F_NULL_PROJECTORS: (nlev + 1, nv, nv),
+        kernels.F_ACTIVE_B: (nv + mt, nv),
+        kernels.F_ACTIVE_C: (nv + mt,),
+        kernels.F_MULT_GRADIENT: (nv,),
+        kernels.F_MULT_PROJ_GRADIENT: (nv,),
+        kernels.F_MULT_PROJ_ROWS: (nv, nv),
+        kernels.F_MULT_SVD_WT: (nv, nv),
+        kernels.F_MULT_SVD_V: (nv, nv),
+        kernels.F_MULT_SVD_S: (nv,),
+        kernels.F_ACTIVE_MULTIPLIERS: (nv,),
+        kernels.F_ACTIVE_SVD_A: (ma, nv),
+        kernels.F_ACTIVE_SVD_WT: (nv, ma),
+        kernels.F_ACTIVE_SVD_V: (ma, ma),
+        kernels.F_ACTIVE_SVD_S: (ma,),
+    }
+
+
+def _int_workspace(
+    nv: int,
+    nq: int,
+    nf: int,
+    nt: int,
+    mm: int,
+    mt: int,
+    ml: int,
+    nlev: int,
+    nb: int,
+    torque: bool,
+    kernel_frames: int,
+) -> np.ndarray:
+    """The fused tick's integer workspace: the header (sizes, and each array's offset), then
+    the task table, the level breaks, ranks, freedoms and identity flags, the box rows and
+    the active set's arrays (``wbqp._kernels`` defines the fields)."""
+    int_parts = {
+        kernels.I_TASK_TABLE: nt * kernels.TASK_COLS,
+        kernels.I_LEVEL_BREAKS: nlev + 1,
+        kernels.I_LEVEL_RANK: nlev,
+        kernels.I_LEVEL_FREEDOM: nlev,
+        kernels.I_LEVEL_IDENTITY: nlev,
+        kernels.I_BOX_ROWS: nb * 3,
+        kernels.I_ACTIVE_ROWS: nv,
+        kernels.I_ACTIVE_SIDES: nv,
+        kernels.I_ACTIVE_BREAKS: nlev + 2,
+        kernels.I_ACTIVE_RANK: nlev + 1,
+        kernels.I_ACTIVE_FREEDOM: nlev + 1,
+        kernels.I_ACTIVE_IDENTITY: nlev + 1,
+    }
+    ib = np.zeros(kernels.N_INT_HEADER + sum(int_parts.values()) + 1, dtype=np.int64)
+    o = kernels.N_INT_HEADER
+    for k, n in int_parts.items():
+        ib[k] = o
+        o += n
+    header = {
+        kernels.I_NV: nv,
+        kernels.I_NQ: nq,
+        kernels.I_N_FRAMES: nf,
+        kernels.I_N_TASKS: nt,
+        kernels.I_MAX_TASK_DIM: mm,
+        kernels.I_N_LEVELS: nlev,
+        kernels.I_N_TASK_ROWS: mt,
+        kernels.I_MAX_LEVEL_DIM: ml,
+        kernels.I_HAS_TORQUE: torque,
+        kernels.I_N_BOX: nb,
+        kernels.I_Q_IS_V: nq == nv,
+        kernels.I_N_KERNEL_FRAMES: kernel_frames,
+    }
+    for k, value in header.items():
+        ib[k] = value
+    return ib
+
+
 class FusedTick:
     """The workspace and the per-tick calls of the fused path (see the module docstring).
 
@@ -197,78 +327,12 @@ class FusedTick:
         ]
         nb = len(self.box)
         nr = (nv if torque is not None else 0) + nb
-        ma = max(ml, nv)
         # labels of the hard rows in the kernel's order: torque rows, then the box rows
         self.labels: list[str] = []
         if torque is not None:  # (torque rows on every coordinate; a floating base's are free)
             self.labels = [f"(base {i})" for i in range(robot.n_base)] + list(torque["labels"])
         self.labels += box_labels
-        shapes: dict[int, tuple[int, ...]] = {
-            kernels.F_MASS: (nv, nv),
-            kernels.F_MASS_CHOL: (nv, nv),
-            kernels.F_ETA: (nv,),
-            kernels.F_FRAME_JAC: (nf, 6, nv),
-            kernels.F_FRAME_POSE: (nf, 4, 4),
-            kernels.F_FRAME_DRIFT: (nf, 6),
-            kernels.F_FRAME_SUPPORT: (nf, nv),
-            kernels.F_TASK_K: (nt, mm, mm),
-            kernels.F_TASK_B: (nt, mm, mm),
-            kernels.F_TASK_OMEGA_INV: (nt, mm, mm),
-            kernels.F_TASK_WEIGHT_FACTOR: (nt, mm, mm),
-            kernels.F_TASK_TARGET_POS: (nt, 3),
-            kernels.F_TASK_TARGET_ROT: (nt, 3, 3),
-            kernels.F_TASK_TARGET_Q: (nt, nq),
-            kernels.F_ROWS_J: (mt, nv),
-            kernels.F_ROWS_A: (mt,),
-            kernels.F_WEIGHTED_J: (mt, nv),
-            kernels.F_WEIGHTED_A: (mt,),
-            kernels.F_ROWS_ERROR: (mt,),
-            kernels.F_ROWS_LOAD: (mt,),
-            kernels.F_TAU_EXT: (nv,),
-            kernels.F_QDD: (nv,),
-            kernels.F_LS_PROJECTOR: (nv, nv),
-            kernels.F_LEVEL_SVD_A: (ml, nv),
-            kernels.F_LEVEL_SVD_WT: (nv, ml),
-            kernels.F_LEVEL_SVD_V: (ml, ml),
-            kernels.F_LEVEL_SVD_S: (ml,),
-            kernels.F_TASK_LAMBDA_INV: (mm, mm),
-            kernels.F_TASK_LINV_JT: (nv, mm),
-            kernels.F_TASK_TWIST: (max(mm, nv),),
-            kernels.F_TASK_NET_FORCE: (max(mm, nv),),
-            kernels.F_ROWS_SOLVE: (max(mm, nv),),
-            kernels.F_LEVEL_RESIDUAL: (nlev + 1,),
-            kernels.F_TAU_MIN: (nv,),
-            kernels.F_TAU_MAX: (nv,),
-            kernels.F_BOX_PARAMS: (nb, 4),
-            kernels.F_TAU: (nv,),
-            kernels.F_TICK_STATUS: (4,),
-            kernels.F_PLATT_J1_PINV: (nv, ml),
-            kernels.F_PLATT_J2HAT: (nv, ml),
-            kernels.F_PLATT_N1: (nv, nv),
-            kernels.F_PLATT_N2HAT: (nv, nv),
-            kernels.F_PLATT_J2N1: (ml, nv),
-            kernels.F_SCRATCH_NV_1: (nv,),
-            kernels.F_SCRATCH_NV_2: (nv,),
-            kernels.F_PASSIVE_W_CHOL: (mm, mm),
-            kernels.F_ORIENTATION_ERROR: (12,),
-            kernels.F_HARD_LB: (nr,),
-            kernels.F_HARD_UB: (nr,),
-            kernels.F_HARD_CX: (nr,),
-            kernels.F_NULL_PROJECTORS: (nlev + 1, nv, nv),
-            kernels.F_ACTIVE_B: (nv + mt, nv),
-            kernels.F_ACTIVE_C: (nv + mt,),
-            kernels.F_MULT_GRADIENT: (nv,),
-            kernels.F_MULT_PROJ_GRADIENT: (nv,),
-            kernels.F_MULT_PROJ_ROWS: (nv, nv),
-            kernels.F_MULT_SVD_WT: (nv, nv),
-            kernels.F_MULT_SVD_V: (nv, nv),
-            kernels.F_MULT_SVD_S: (nv,),
-            kernels.F_ACTIVE_MULTIPLIERS: (nv,),
-            kernels.F_ACTIVE_SVD_A: (ma, nv),
-            kernels.F_ACTIVE_SVD_WT: (nv, ma),
-            kernels.F_ACTIVE_SVD_V: (ma, ma),
-            kernels.F_ACTIVE_SVD_S: (ma,),
-        }
+        shapes = _float_shapes(nv, nq, nf, nt, mm, mt, ml, nlev, nr, nb)
         sizes = [int(np.prod(shapes[k])) for k in range(kernels.N_FLOAT_FIELDS)]
         self.lay = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
         self.fb = np.zeros(int(sum(sizes)) + 1)
@@ -278,46 +342,9 @@ class FusedTick:
             return self.fb[o : o + sizes[k]].reshape(shapes[k])
 
         self.view = view
-        # integer workspace: header, then the task table, breaks, rank, freedom, identity, box
-        int_parts = {
-            kernels.I_TASK_TABLE: nt * kernels.TASK_COLS,
-            kernels.I_LEVEL_BREAKS: nlev + 1,
-            kernels.I_LEVEL_RANK: nlev,
-            kernels.I_LEVEL_FREEDOM: nlev,
-            kernels.I_LEVEL_IDENTITY: nlev,
-            kernels.I_BOX_ROWS: nb * 3,
-            kernels.I_ACTIVE_ROWS: nv,
-            kernels.I_ACTIVE_SIDES: nv,
-            kernels.I_ACTIVE_BREAKS: nlev + 2,
-            kernels.I_ACTIVE_RANK: nlev + 1,
-            kernels.I_ACTIVE_FREEDOM: nlev + 1,
-            kernels.I_ACTIVE_IDENTITY: nlev + 1,
-        }
-        total = kernels.N_INT_HEADER + sum(int_parts.values())
-        self.ib = np.zeros(total + 1, dtype=np.int64)
-        o = kernels.N_INT_HEADER
-        for k, n in int_parts.items():
-            self.ib[k] = o
-            o += n
-        ib = self.ib
-        ib[kernels.I_NV], ib[kernels.I_NQ], ib[kernels.I_N_FRAMES], ib[kernels.I_N_TASKS] = (
-            nv,
-            nq,
-            nf,
-            nt,
+        self.ib = ib = _int_workspace(
+            nv, nq, nf, nt, mm, mt, ml, nlev, nb, torque is not None, len(self.frame_ids)
         )
-        (
-            ib[kernels.I_MAX_TASK_DIM],
-            ib[kernels.I_N_LEVELS],
-            ib[kernels.I_N_TASK_ROWS],
-            ib[kernels.I_MAX_LEVEL_DIM],
-        ) = mm, nlev, mt, ml
-        ib[kernels.I_HAS_TORQUE], ib[kernels.I_N_BOX], ib[kernels.I_Q_IS_V] = (
-            torque is not None,
-            nb,
-            nq == nv,
-        )
-        ib[kernels.I_N_KERNEL_FRAMES] = len(self.frame_ids)
 
         def iview(k: int, shape: tuple[int, ...]) -> np.ndarray:
             o = int(ib[k])
