@@ -419,6 +419,10 @@ class FusedTick:
         self.python_names = tuple(task.name for task, _ in self.python_rows)
         self._factors: dict[int, tuple[np.ndarray, np.ndarray, bool]] = {}
         self._versions = [-1] * nt
+        #: the tasks the kernel computes (a spec), with their indices
+        self._spec_tasks = [
+            (t, task) for t, task in enumerate(self.tasks) if self.kinds[t] != PYTHON_ROWS
+        ]
         self._zero_a = np.zeros(nv)
         self._loads = False
         self._joint_gives_err = [
@@ -517,11 +521,10 @@ class FusedTick:
     def prepare(self, forces: dict[str, np.ndarray] | None, tau_ext: np.ndarray | None) -> None:
         """Latch missing targets, repack changed parameters, set the measured loads."""
         st = self.state
-        for t, task in enumerate(self.tasks):
-            if self.kinds[t] == PYTHON_ROWS:
-                continue
-            task.latch_target(st)
-            if task.version != self._versions[t]:
+        versions = self._versions
+        for t, task in self._spec_tasks:
+            if task.version != versions[t]:  # (new, or changed since it was packed)
+                task.latch_target(st)  # (a task without a target takes this tick's)
                 self._pack(t)
         for t in self._joint_gives_err:
             task = self.tasks[t]

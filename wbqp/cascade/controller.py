@@ -391,7 +391,7 @@ class CascadeQP(Controller):
         self._rows = None
         self._sigma_pending = None
         self._last, self._lazy = None, False
-        limit = self.time_limit_s
+        limit = self.settings.time_limit_s
         self._qp.deadline = None if limit is None else time.perf_counter() + limit
         if self._wb is not None and not wrenches:
             done = self._whole_body_tick(self._wb, q, v)
@@ -449,7 +449,8 @@ class CascadeQP(Controller):
         active set certifies an answer; else the tick's rows (kept in ``_rows``), its
         unconstrained answer and reports."""
         tau_ext = self._fused_begin(fused, q, v, wrenches)
-        code = fused.cascade(self.rank_rtol, *self.settings.damping_pair)
+        s = self.settings
+        code = fused.cascade(s.rank_rtol, *s.damping_pair)
         if code:
             self._kernel_failure(code)
         if fused.out[3]:
@@ -464,7 +465,6 @@ class CascadeQP(Controller):
         # Some row binds: first the compiled active-set answer (warm-started with the last
         # tick's rows), used only when every level's optimality conditions certify it.
         x_u = fused.qdd.copy()  # the unconstrained solution (the active set overwrites it)
-        s = self.settings
         if (
             s.active_set
             and s.damping is None
