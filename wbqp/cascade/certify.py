@@ -2,7 +2,7 @@
 point of the level's least-distance problem, or proof that it is not one.
 
 A level of the cascade is, in its scaled coordinates, ``min 1/2 ||y - y0||^2`` under
-``lo <= C y <= hi`` (see :mod:`wbqp.cascade`).  Its optimum is the projection of ``y0`` on
+``lo <= C y <= hi`` (see :mod:`wbqp.cascade.qp_levels`).  Its optimum is the projection of ``y0`` on
 the polyhedron: on the active set (the rows held at their bounds) it is ``y0`` minus a
 combination of those rows whose multipliers have the signs of their sides (found by an
 NNLS), which certifies it.
