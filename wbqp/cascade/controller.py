@@ -275,16 +275,7 @@ class CascadeQP(Controller):
     def _whole_body_report(self) -> CascadeReport:
         """The report of a tick the whole body's fused kernel finished (built when read)."""
         wb = cast(WholeBodyTick, self._wb)
-        rows = self._build
-        reports = kernel_reports(
-            self._names,
-            rows.breaks,
-            rows.nx,
-            wb.rank_all,
-            wb.freedom_all,
-            wb.res_all,
-            int(wb.wout[1]),
-        )
+        reports = self._whole_body_levels(wb)
         status = (
             "unconstrained optimum meets every constraint"
             if np.isfinite(wb.wout[0])  # (some hard row exists)
@@ -292,7 +283,7 @@ class CascadeQP(Controller):
         )
         for rep in reports:
             rep.backend_status = status
-        _sigma_ratios(rows.B, rows.breaks, self.rank_rtol, reports)
+        _sigma_ratios(self._build.B, self._build.breaks, self.rank_rtol, reports)
         return CascadeReport(reports, wb.x.copy(), wb.tau.copy(), [], -float(wb.wout[0]))
 
     def problem(self) -> Hierarchy:
@@ -431,7 +422,12 @@ class CascadeQP(Controller):
             return wb.tau.copy()
         self._rows = (rows.B, rows.c, rows.breaks, tau_ext)
         rows.refresh_contact_rows()
-        reports = kernel_reports(
+        return wb.x.copy(), self._whole_body_levels(wb)
+
+    def _whole_body_levels(self, wb: WholeBodyTick) -> list[LevelReport]:
+        """The level reports of the whole body's unconstrained kernel solve."""
+        rows = self._build
+        return kernel_reports(
             self._names,
             rows.breaks,
             rows.nx,
@@ -440,7 +436,6 @@ class CascadeQP(Controller):
             wb.res_all,
             int(wb.wout[1]),
         )
-        return wb.x.copy(), reports
 
     def _fused_tick(
         self, fused: FusedTick, q: Any, v: Any, wrenches: Wrenches | None
