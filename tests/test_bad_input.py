@@ -606,7 +606,7 @@ for _v in (NAN, -1.0, INF, 1.0, "x", None):
     add(
         f"ClosedForm/rank_rtol={_v!r}",
         (lambda val: lambda e: closed(e.arm, rank_rtol=val))(_v),
-        (STACK, TASK),
+        OPTION,
         "rank_rtol",
     )
 add(

@@ -7,11 +7,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import wbqp
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow  # (a subprocess that records the trajectories: 14 s)
 def test_bench_quick_writes_every_row(tmp_path):
     out = tmp_path / "results.md"
     proc = subprocess.run(

@@ -432,3 +432,66 @@ def test_the_kernel_cache_check_looks_where_numba_writes(tmp_path, monkeypatch):
     assert not _tick.kernels_cached()  # the whole body's kernel is not there yet
     (tmp_path / "wbqp" / "_kernels.tick_wholebody-1400.py311.nbi").write_bytes(b"")
     assert _tick.kernels_cached()
+
+
+def test_a_user_tasks_rows_are_checked_before_the_kernel_takes_them(arm):
+    """Rows the kernel takes as given (a task type without a spec) are checked first: a
+    non-finite ``J``, ``a`` or ``W`` raises a ``SolverError``, a wrong shape an
+    ``InvalidTaskError`` naming the task; never a NaN torque (a review found NaN torques)."""
+
+    def task_with(field, value):
+        class Broken(wbqp.CartesianImpedance):
+            def rows(self, state, wrenches):
+                r = super().rows(state, wrenches)
+                setattr(r, field, value(getattr(r, field)))
+                return r
+
+        return Broken("por1", K=45, B=25, axes="position")
+
+    def nan_at(x):
+        x = x.copy()
+        x.flat[0] = np.nan
+        return x
+
+    q, v = arm.q0 + 0.1, np.full(arm.nv, 0.2)
+    cases = [
+        ("J", nan_at, wbqp.SolverError),
+        ("J", lambda x: x.copy() * np.inf, wbqp.SolverError),
+        ("a", nan_at, wbqp.SolverError),
+        ("W", nan_at, wbqp.SolverError),
+        ("J", lambda x: x[:1], wbqp.InvalidTaskError),
+        ("a", lambda x: x[:2], wbqp.InvalidTaskError),
+        ("W", lambda x: np.eye(2), wbqp.InvalidTaskError),
+    ]
+    for compiled in (True, False):  # (the numpy path checks the same)
+        for limits in ([], [wbqp.TorqueLimits(arm)]):
+            for field, value, error in cases:
+                stack = wbqp.Stack(task_with(field, value))
+                c = wbqp.CascadeQP(arm, stack, limits, compiled=compiled)
+                assert (c._fused is not None) == compiled
+                with pytest.raises(error, match="por1"):
+                    c.compute(q, v)
+
+
+def test_a_lone_joint_tasks_new_weight_reaches_the_fused_tick(arm):
+    """A joint task alone in its level with ``W = I`` skips the level's SVD in the kernel;
+    a new ``W`` assigned after the controller is built must end that shortcut (a review
+    found the fused torque 17 % off the numpy path's), and restoring ``W = I`` brings it
+    back."""
+
+    def stack():
+        return wbqp.Stack(
+            wbqp.CartesianImpedance("por1", K=45, B=25, axes="position"),
+            wbqp.JointImpedance(K=1.0, B=2.0),
+        )
+
+    fused, ref = wbqp.CascadeQP(arm, stack()), wbqp.CascadeQP(arm, stack(), compiled=False)
+    rng = np.random.default_rng(7)
+    W = np.diag(np.linspace(1.0, 50.0, arm.nv))
+    for weight in (None, W, np.eye(arm.nv)):
+        for c in (fused, ref):
+            if weight is not None:
+                c.stack.tasks[1].W = weight
+        for _ in range(3):
+            q, v = arm.q0 + rng.uniform(-0.2, 0.2, arm.nv), rng.uniform(-0.5, 0.5, arm.nv)
+            assert rel_err(fused.compute(q, v), ref.compute(q, v)) < 1e-10

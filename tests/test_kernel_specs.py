@@ -108,12 +108,25 @@ def test_the_new_public_attributes_are_read_only(arm, humanoid):
 
 
 def test_a_spec_names_a_known_kind_and_a_path():
-    with pytest.raises(ValueError, match="unknown kernel kind"):
+    """Bad specs and declarations are ``InvalidOptionError``s, and a type that declares a
+    kind whose parameters it lacks is an ``InvalidTaskError`` naming them (a review found
+    raw ``AttributeError``s and ``ValueError``s)."""
+    with pytest.raises(wbqp.InvalidOptionError, match="unknown kernel kind"):
         wbqp.KernelSpec("spline")
-    with pytest.raises(ValueError, match="fixed base, the whole body"):
+    with pytest.raises(wbqp.InvalidOptionError, match="fixed base, the whole body"):
         wbqp.KernelSpec("joint", fixed_base=False, whole_body=False)
-    with pytest.raises(TypeError, match="already has a kernel spec"):
+    with pytest.raises(wbqp.InvalidOptionError, match="fixed_base must be True or False"):
+        wbqp.KernelSpec("joint", fixed_base="x")  # type: ignore[arg-type]
+    with pytest.raises(wbqp.InvalidOptionError, match="already has a kernel spec"):
         kernel_specs.declare_kernel(wbqp.KernelSpec("joint"))(wbqp.JointImpedance)
+    with pytest.raises(wbqp.InvalidOptionError, match="takes a KernelSpec"):
+        kernel_specs.declare_kernel(1)  # type: ignore[arg-type]
+
+    class NoFrame:  # (declares the Cartesian kind without the Cartesian parameters)
+        dim = 3
+
+    with pytest.raises(wbqp.InvalidTaskError, match="it has no frame, axis_rows"):
+        wbqp.KernelSpec("cartesian").read(NoFrame())
 
 
 def test_the_registry_drives_supported(arm, monkeypatch):

@@ -33,6 +33,7 @@ from .kernel_specs import KernelSpec, kernel_spec
 from .model_state import ModelState
 from .robot_model import Robot
 from .stack import Stack
+from .tasks.base import check_task_rows
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 # the Cartesian kinds' tasks: their rows come from a frame slot's Jacobian, pose and drift
@@ -403,13 +404,8 @@ class FusedTick:
                 bi[r] = (box_kind, iv, iq)
                 bf[r] = (p0, p1, p2, dt)
         self._row0 = self._task_table(nq, nv)
-        for k, lvl in enumerate(stack):
-            only: Any = lvl.tasks[0] if len(lvl.tasks) == 1 else None
-            ident[k] = (
-                only is not None
-                and _task_kind(only) == "joint"
-                and bool(np.array_equal(only.W, np.eye(nv)))
-            )
+        self._ident = ident
+        self._alone = self._lone_joint_tasks(stack)
         #: the tasks whose rows their own ``rows()`` give (no kernel spec), and their rows
         self.python_rows = [
             (task, self._row0[t])
@@ -434,6 +430,17 @@ class FusedTick:
             for t, (task, kind) in enumerate(zip(self.tasks, self.kinds, strict=True))
             if kind in _CARTESIAN_KINDS
         ]
+
+    def _lone_joint_tasks(self, stack: Stack) -> dict[int, int]:
+        """Task index -> level of each joint task alone in its level: with ``W = I`` such a
+        level needs no SVD (``I_LEVEL_IDENTITY``, set by :meth:`_pack` from its ``W``)."""
+        alone: dict[int, int] = {}
+        t = 0
+        for k, lvl in enumerate(stack):
+            if len(lvl.tasks) == 1 and self.kinds[t] == "joint":
+                alone[t] = k
+            t += len(lvl.tasks)
+        return alone
 
     def _task_table(self, nq: int, nv: int) -> list[int]:
         """The task table's static columns (kind, first row, size, frame slot, first axis or
@@ -474,6 +481,9 @@ class FusedTick:
         if not p["passive"]:
             self.view(kernels.F_TASK_OMEGA_INV)[t, :m, :m] = p["omega_inv"]
         W = p["W"]
+        level = self._alone.get(t)
+        if level is not None:  # (a joint task alone in its level: J = I)
+            self._ident[level] = bool(np.array_equal(W, np.eye(self.robot.nv)))
         if isinstance(W, str):  # (only Cartesian tasks have the passive weight)
             tab[kernels.T_WEIGHT_KIND] = kernels.W_PASSIVE
         elif np.array_equal(W, np.eye(m)):
@@ -551,9 +561,11 @@ class FusedTick:
         st, d = self.state, self.state.data
         kernels.symmetrize_upper(d.M, st.M)
         st.eta[:] = d.nle
+        nv = self.robot.nv
         for task, r0 in self.python_rows:
             rows = task.rows(st, forces)
             r1 = r0 + task.dim
+            check_task_rows(rows, task.name, task.dim, nv)
             self.J[r0:r1] = rows.J
             self.a[r0:r1] = rows.a
             L, identity = weight_factor(rows.W, self._factors)

@@ -80,7 +80,13 @@ class ClosedForm(Controller):
         damping = check_damping(damping, InvalidOptionError)
         self.damping = damping
         self.rank_rtol = number_param(
-            rank_rtol, "rank_rtol", low=0.0, high=1.0, low_open=True, high_open=True
+            rank_rtol,
+            "rank_rtol",
+            low=0.0,
+            high=1.0,
+            low_open=True,
+            high_open=True,
+            error=InvalidOptionError,
         )
         if not isinstance(stack, Stack):
             raise InvalidStackError(f"expected a wbqp.Stack; got {type(stack).__name__}")

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any, TypeVar
 
+from .errors import InvalidOptionError, InvalidTaskError
+
 #: The kernel kinds: kind -> (role, the public attributes its packing reads).
 KERNEL_KINDS: Mapping[str, tuple[str, tuple[str, ...]]] = MappingProxyType(
     {
@@ -84,13 +86,20 @@ class KernelSpec:
     whole_body: bool = True
 
     def __post_init__(self) -> None:
-        if self.kind not in KERNEL_KINDS:
-            raise ValueError(
+        if not isinstance(self.kind, str) or self.kind not in KERNEL_KINDS:
+            raise InvalidOptionError(
                 f"KernelSpec: unknown kernel kind {self.kind!r}; the kinds are "
                 f"{', '.join(sorted(KERNEL_KINDS))}"
             )
+        for name in ("fixed_base", "whole_body"):
+            if not isinstance(getattr(self, name), bool):
+                raise InvalidOptionError(
+                    f"KernelSpec: {name} must be True or False; got {getattr(self, name)!r}"
+                )
         if not (self.fixed_base or self.whole_body):
-            raise ValueError("KernelSpec: a spec runs on the fixed base, the whole body, or both")
+            raise InvalidOptionError(
+                "KernelSpec: a spec runs on the fixed base, the whole body, or both"
+            )
 
     @property
     def role(self) -> str:
@@ -108,7 +117,18 @@ class KernelSpec:
 
     def read(self, obj: Any) -> dict[str, Any]:
         """The object's kernel parameters: ``{name: obj.name}`` for each name in
-        :attr:`reads` (methods as bound methods)."""
+        :attr:`reads` (methods as bound methods).
+
+        Raises:
+            InvalidTaskError: the object lacks one of them (its type declares a kind whose
+                parameters it does not have).
+        """
+        missing = [name for name in self.reads if not hasattr(obj, name)]
+        if missing:
+            raise InvalidTaskError(
+                f"{type(obj).__name__} declares kernel kind {self.kind!r}, which reads "
+                f"{', '.join(self.reads)}; it has no {', '.join(missing)}"
+            )
         return {name: getattr(obj, name) for name in self.reads}
 
 
@@ -123,12 +143,15 @@ def declare_kernel(spec: KernelSpec) -> Callable[[_T], _T]:
     to ``rows()``).
 
     Raises:
-        TypeError: the class already has a spec.
+        InvalidOptionError: ``spec`` is not a :class:`KernelSpec`, or the class already has
+            a spec.
     """
+    if not isinstance(spec, KernelSpec):
+        raise InvalidOptionError(f"declare_kernel takes a KernelSpec; got {spec!r}")
 
     def register(cls: _T) -> _T:
         if cls in _REGISTRY:
-            raise TypeError(f"declare_kernel: {cls.__name__} already has a kernel spec")
+            raise InvalidOptionError(f"declare_kernel: {cls.__name__} already has a kernel spec")
         _REGISTRY[cls] = spec
         return cls
 

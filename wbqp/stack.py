@@ -10,7 +10,7 @@ import numpy as np
 from .errors import InvalidStackError
 from .model_state import ModelState
 from .robot_model import Robot
-from .tasks.base import Task, TaskRows
+from .tasks.base import Task, TaskRows, check_task_rows
 
 
 @dataclass
@@ -50,6 +50,9 @@ class Level:
 
     def rows(self, state: ModelState, wrenches: Mapping[str, np.ndarray]) -> LevelRows:
         parts = [t.rows(state, wrenches) for t in self.tasks]
+        nv = state.robot.nv
+        for t, p in zip(self.tasks, parts, strict=True):
+            check_task_rows(p, t.name, t.dim, nv)
         if len(parts) == 1:
             p = parts[0]
             return LevelRows(J=p.J, a=p.a, W=p.W, tasks=parts)

@@ -720,3 +720,46 @@ def test_the_report_names_the_path_each_tick_took(arm):
     sc = wbqp.scenarios.humanoid(duration=0.0, robot=body)
     sc.controller.compute(body.q0, np.zeros(body.nv))
     assert sc.controller.last.path == "whole-body kernel"
+
+
+def test_options_assigned_after_construction_are_checked_and_take_effect(arm):
+    """``c.<option> = value`` is checked as the constructor checks it (an
+    ``InvalidOptionError``, the old value kept) and reaches every path; the backend, made
+    at construction, cannot be swapped (a review found any value accepted)."""
+    free = wbqp.CascadeQP(arm, paper_stack()).compute(arm.q0 + 0.2, np.full(arm.nv, 0.5))
+    limits = [wbqp.TorqueLimits(arm, tau_max=np.maximum(0.5 * np.abs(free), 0.05))]
+    q, v = arm.q0 + 0.2, np.full(arm.nv, 0.5)
+    bad = {
+        "regularization": [5.0, -1.0, "x"],
+        "damping": [(-1.0, 2.0), "x"],
+        "rank_rtol": [-1.0, 2.0],
+        "on_infeasible": ["bogus"],
+        "hold_ticks": [0, 2.5],
+        "time_limit_s": [-1.0],
+        "active_set": ["no"],
+        "null_weight": [0.0],
+        "prox_iterations": [0],
+    }
+    checked = 0
+    for name, values in bad.items():
+        c = wbqp.CascadeQP(arm, paper_stack(), limits)
+        before = getattr(c, name)
+        for value in values:
+            with pytest.raises(wbqp.InvalidOptionError, match=name):
+                setattr(c, name, value)
+            assert getattr(c, name) == before
+            checked += 1
+    assert checked == 14
+    for name, value in (("solver_name", "osqp"), ("solver_settings", {"max_iter": 5})):
+        with pytest.raises(wbqp.InvalidOptionError, match="built"):
+            setattr(wbqp.CascadeQP(arm, paper_stack(), limits), name, value)
+    # a binding tick: regularised when set after construction, as when given to it
+    for compiled in (True, False):
+        given = wbqp.CascadeQP(arm, paper_stack(), limits, compiled=compiled, regularization=0.1)
+        later = wbqp.CascadeQP(arm, paper_stack(), limits, compiled=compiled)
+        later.regularization = 0.1
+        tau_given, tau_later = given.compute(q, v), later.compute(q, v)
+        assert later.last.path == given.last.path == "regularised active set"
+        assert np.array_equal(tau_given, tau_later)
+        with pytest.raises(wbqp.InvalidOptionError, match="active_set=True"):
+            later.active_set = False  # (the regularization needs the active set)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from dataclasses import fields
 from typing import Any, cast
 
 import numpy as np
@@ -22,6 +23,7 @@ from ..contacts.base import RigidContact
 from ..controller import Controller, Wrenches
 from ..errors import (
     InfeasibleError,
+    InvalidOptionError,
     InvalidStackError,
     InvalidStateError,
     InvalidTaskError,
@@ -43,13 +45,25 @@ from .tolerances import ACTIVE_TOL, CONTACT_TOL, RESTORE_RTOL, VIOLATION_TOL
 
 
 def _setting(name: str, doc: str) -> Any:
-    """An attribute of the controller that reads and writes ``settings.<name>``."""
+    """An attribute of the controller that reads ``settings.<name>`` and writes it, checked
+    as at construction (the backend, made at construction, cannot change).
+
+    Raises (on assignment):
+        InvalidOptionError: the value is out of its range, or the option is the backend's.
+    """
 
     def get(self: CascadeQP) -> Any:
         return getattr(self.settings, name)
 
     def put(self: CascadeQP, value: Any) -> None:
-        setattr(self.settings, name, value)
+        if name in ("solver", "solver_settings"):
+            raise InvalidOptionError(
+                f"{name} is set when the controller is built (its backends are made then); "
+                "build a new CascadeQP for another"
+            )
+        options = {f.name: getattr(self.settings, f.name) for f in fields(CascadeSettings)}
+        options[name] = value
+        setattr(self.settings, name, getattr(CascadeSettings.checked(**options), name))
 
     return property(get, put, doc=doc)
 
@@ -210,6 +224,7 @@ class CascadeQP(Controller):
 
     # the settings, readable and writable as attributes (one object the solvers share)
     solver_name = _setting("solver", "The QP backend's name.")
+    solver_settings = _setting("solver_settings", "The QP backend's settings.")
     null_weight = _setting("null_weight", "The tie-breaker's relative weight.")
     prox_iterations = _setting("prox_iterations", "A QP level's proximal steps, at most.")
     rank_rtol = _setting("rank_rtol", "The relative singular-value threshold.")

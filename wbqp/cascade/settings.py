@@ -53,6 +53,8 @@ class CascadeSettings:
             InvalidOptionError: an option out of its range (the message says which, and
                 what is allowed).
         """
+        if not isinstance(active_set, bool):
+            raise InvalidOptionError(f"active_set must be True or False; got {active_set!r}")
         damping = check_damping(damping, InvalidOptionError)
         if regularization is not None:
             regularization = number_param(

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from typing import Any
 
 from .._params import number_param
-from ..errors import InvalidTaskError, UnknownSolverError
+from ..errors import InvalidOptionError, UnknownSolverError
 from .base import QPResult, QPSolver
 
 _NATIVE: dict[str, Callable[..., QPSolver]] = {}
@@ -69,17 +69,27 @@ def make_solver(name: str, **settings: Any) -> QPSolver:
         )
     unknown = sorted(set(settings) - {"eps_abs", "max_iter"})
     if unknown:
-        raise InvalidTaskError(
+        raise InvalidOptionError(
             f"solver_settings: unknown key(s) {', '.join(map(repr, unknown))}; every backend "
             "takes 'eps_abs' (absolute tolerance, > 0) and 'max_iter' (iteration cap, >= 1)"
         )
     if "eps_abs" in settings:
         settings["eps_abs"] = number_param(
-            settings["eps_abs"], "solver_settings['eps_abs']", low=0.0, low_open=True
+            settings["eps_abs"],
+            "solver_settings['eps_abs']",
+            low=0.0,
+            low_open=True,
+            error=InvalidOptionError,
         )
     if "max_iter" in settings:
         settings["max_iter"] = int(
-            number_param(settings["max_iter"], "solver_settings['max_iter']", low=1, integer=True)
+            number_param(
+                settings["max_iter"],
+                "solver_settings['max_iter']",
+                low=1,
+                integer=True,
+                error=InvalidOptionError,
+            )
         )
     if name in _NATIVE:
         return _NATIVE[name](**settings)

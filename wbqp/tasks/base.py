@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg.lapack import dpotrf, dpotri
 
-from ..errors import InvalidTaskError
+from ..errors import InvalidTaskError, SolverError
 from ..model_state import ModelState
 from ..robot_model import Robot
 
@@ -45,6 +45,30 @@ class TaskRows:
     a: np.ndarray
     passive: bool
     error: np.ndarray
+
+
+def check_task_rows(rows: Any, name: str, dim: int, nv: int) -> None:
+    """A task's rows as its level needs them: ``J`` (dim x nv), ``a`` (dim,) and ``W``
+    (dim x dim), all finite.
+
+    Raises:
+        InvalidTaskError: a shape is wrong (a user's ``rows()``), naming the task.
+        SolverError: a value is not finite at this state (status ``"non-finite"``).
+    """
+    for field, shape in (("J", (dim, nv)), ("a", (dim,)), ("W", (dim, dim))):
+        value = getattr(rows, field, None)
+        if not isinstance(value, np.ndarray) or value.shape != shape:
+            got = getattr(value, "shape", type(value).__name__)
+            raise InvalidTaskError(
+                f"{name}: rows() gave {field} of shape {got}; expected {shape} (the task has "
+                f"{dim} rows, the robot {nv} velocity coordinates)"
+            )
+        if not np.isfinite(value).all():
+            raise SolverError(
+                f"{name}: rows() gave a non-finite {field} at this state; no torque returned",
+                solver="task rows",
+                status="non-finite",
+            )
 
 
 class Task(ABC):
