@@ -385,6 +385,8 @@ class CascadeQP(Controller):
             exc, self._rows, self._build, self.constraints, self._qp, self.settings
         )
         self._path = "relaxed"
+        if self._fused is not None:  # (the fused tick began it: the rows it took as given)
+            self._last.python_rows = self._fused.python_names
         self._held = 0
         self._exact_torque(tau, self._last.relaxed)
         if self._build.contact_level:

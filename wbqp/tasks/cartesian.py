@@ -96,11 +96,13 @@ class CartesianImpedance(Task):
                 raise InvalidTaskError(
                     f"{self.name}: inertia must be 'passive' or an SPD matrix; got {inertia!r}"
                 )
-            self.inertia: np.ndarray | str = "passive"
+            self._inertia: np.ndarray | str = "passive"
             self._omega_inv: np.ndarray | None = None
         else:
-            self.inertia = matrix_param(inertia, self._dim, f"{self.name}: inertia", definite=True)
-            self._omega_inv = np.linalg.inv(self.inertia)
+            self._inertia = frozen(
+                matrix_param(inertia, self._dim, f"{self.name}: inertia", definite=True)
+            )
+            self._omega_inv = np.linalg.inv(self._inertia)
         self.W = W
         self._no_force = np.zeros(self._dim)
         self._no_force.flags.writeable = False
@@ -160,7 +162,14 @@ class CartesianImpedance(Task):
     @property
     def passive(self) -> bool:
         """Whether the task uses the robot's own inertia (``Omega = Lambda``)."""
-        return isinstance(self.inertia, str)
+        return isinstance(self._inertia, str)
+
+    @property
+    def inertia(self) -> np.ndarray | str:
+        """The desired inertia as given: ``"passive"`` or the SPD matrix ``Omega`` (m x m,
+        read-only).  Fixed at construction (the compiled tick packs it once); for another,
+        build a new task (``task.replace`` does not take it)."""
+        return self._inertia
 
     @property
     def axis_rows(self) -> slice:
