@@ -92,3 +92,91 @@ def test_identity_level_shortcut(seed, n):
     x_ref, ranks_ref, free_ref = svd_reference(B, c, breaks)
     assert free == free_ref == 0 and list(rank) == ranks_ref
     assert np.linalg.norm(x - x_ref) <= 1e-9 * max(1.0, np.linalg.norm(x_ref))
+
+
+# ------------------------------------------------ the small kernels both paths call
+
+
+@given(seed=st.integers(0, 2**31), n=st.integers(1, 12))
+def test_clip_torque_puts_a_near_torque_on_its_limits_and_leaves_a_far_one(seed, n):
+    """``clip_torque`` against numpy: entries outside ``[lo, hi]`` by at most ``rtol (1 +
+    max(|lo|, |hi|))`` land exactly on the bound, others are unchanged; the change reported
+    is the largest one made."""
+    from wbqp._kernels import clip_torque
+
+    rng = np.random.default_rng(seed)
+    nv = n + 2
+    dofs = np.sort(rng.choice(nv, n, replace=False)).astype(np.int64)
+    hi = rng.uniform(0.5, 50.0, n)
+    lo = -rng.uniform(0.5, 50.0, n)
+    rtol = 1e-6
+    tau = rng.uniform(-60.0, 60.0, nv)
+    near = rng.uniform(size=n) < 0.5  # some entries just past a bound
+    side = rng.uniform(size=n) < 0.5
+    slop = rng.uniform(0.0, 0.9, n) * rtol * (1.0 + np.maximum(np.abs(lo), np.abs(hi)))
+    tau[dofs[near & side]] = (hi + slop)[near & side]
+    tau[dofs[near & ~side]] = (lo - slop)[near & ~side]
+    expected = tau.copy()
+    t = tau[dofs]
+    tol = rtol * (1.0 + np.maximum(np.abs(lo), np.abs(hi)))
+    fix_hi, fix_lo = (t > hi) & (t - hi <= tol), (t < lo) & (lo - t <= tol)
+    expected[dofs[fix_hi]] = hi[fix_hi]
+    expected[dofs[fix_lo]] = lo[fix_lo]
+    changes = np.concatenate([(t - hi)[fix_hi], (lo - t)[fix_lo]])
+    change = clip_torque(tau, dofs, lo, hi, rtol)
+    assert np.array_equal(tau, expected)
+    assert change == (changes.max() if changes.size else 0.0)
+
+
+@given(seed=st.integers(0, 2**31), n=st.integers(1, 9))
+def test_symmetrize_upper_mirrors_the_upper_triangle(seed, n):
+    from wbqp._kernels import symmetrize_upper
+
+    rng = np.random.default_rng(seed)
+    U = rng.standard_normal((n, n))
+    out = np.full((n, n), np.nan)
+    symmetrize_upper(U, out)
+    upper = np.triu(U)
+    assert np.array_equal(out, upper + np.triu(U, 1).T)
+
+
+@given(seed=st.integers(0, 2**31))
+def test_position_limit_bounds_are_the_largest_viable_accelerations(seed):
+    """``position_limit_bounds`` against its definition, by stepping: at the bound, one
+    semi-implicit Euler step ends at or inside the limit and the joint can still brake at
+    ``A`` before it (``v1^2 <= 2 A (q_max - q1)``); a little more acceleration breaks one of
+    the two, unless the bound is ``-A`` (the most braking asked, also for a joint too fast to
+    stop); the lower side mirrors it.  A joint past its limit heads back at least at
+    ``min(sqrt(2 A |D|), |D| / dt)``."""
+    from wbqp._kernels import position_limit_bounds
+
+    rng = np.random.default_rng(seed)
+    n = 40
+    q_min, q_max = -rng.uniform(0.5, 2.0, n), rng.uniform(0.5, 2.0, n)
+    q = rng.uniform(q_min - 0.05, q_max + 0.05)
+    v = rng.uniform(-3.0, 3.0, n)
+    A = rng.uniform(5.0, 60.0, n)
+    dt = 1e-3
+    lb, ub = np.empty(n), np.empty(n)
+    position_limit_bounds(q, v, q_min, q_max, A, dt, lb, ub)
+    tight = 0
+    for i in range(n):
+        for bound, limit, sign in ((ub[i], q_max[i], 1.0), (lb[i], q_min[i], -1.0)):
+            room = sign * (limit - q[i])  # distance to this side's limit
+            braking = bool(np.isclose(sign * bound, -A[i], rtol=1e-12))  # the most asked
+            if room < 0.0:  # past it: the next speed heads back at least this fast
+                back = min(np.sqrt(2.0 * A[i] * -room), -room / dt)
+                assert sign * (v[i] + dt * bound) <= -back + 1e-9 or braking
+                continue
+
+            def viable(a, i=i, limit=limit, sign=sign):
+                v1 = v[i] + dt * a
+                q1 = q[i] + dt * v1
+                gap = sign * (limit - q1)
+                return gap >= -1e-12 and (sign * v1 <= 0.0 or v1**2 <= 2 * A[i] * gap + 1e-12)
+
+            assert viable(bound) or braking  # (a joint too fast to stop brakes at A)
+            if not braking:
+                assert not viable(bound + sign * 1e-6 * (1.0 + abs(bound)))
+                tight += 1
+    assert tight >= 40  # (most joints checked for maximality, not only viability)

@@ -1459,38 +1459,6 @@ def lexicographic_ls_basis(  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def level_null_bases(B, breaks, rank, out) -> int:  # type: ignore[no-untyped-def]
-    """Orthonormal bases of the null spaces the levels leave, with the ranks the cascade
-    found: ``out[k, :, :f_k]`` spans the null space of levels ``0 .. k-1`` (``f_k`` the
-    freedom of level ``k``; ``out[nlev]`` after the last level).  A level of full row rank
-    takes the complete QR of its rows (LAPACK), another its SVD.  Returns ``f_nlev``."""
-    n = B.shape[1]
-    nlev = breaks.shape[0] - 1
-    Z = np.eye(n)
-    free = n
-    for k in range(nlev):
-        out[k, :, :free] = Z
-        r0 = breaks[k]
-        m = breaks[k + 1] - r0
-        r = rank[k]
-        if free == 0 or r == 0:
-            continue
-        A = np.ascontiguousarray(B[r0 : r0 + m]) @ Z
-        if r == m and m < free:
-            P = np.empty((free, free))
-            tau = np.empty(m)
-            _complete_qr(A, P, tau)
-            _ORGQR(_KIND_D, free, free, m, P.ctypes, free, tau.ctypes)  # type: ignore[call-overload]
-            Z = Z @ np.ascontiguousarray(P[m:].T)
-        else:
-            _, _, Vt = np.linalg.svd(A)
-            Z = Z @ np.ascontiguousarray(Vt[r:].T)
-        free -= r
-    out[nlev, :, :free] = Z
-    return free
-
-
-@njit(cache=True)
 def tick_wholebody(  # type: ignore[no-untyped-def]
     fb,
     lay,
