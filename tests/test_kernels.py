@@ -180,3 +180,26 @@ def test_position_limit_bounds_are_the_largest_viable_accelerations(seed):
                 assert not viable(bound + sign * 1e-6 * (1.0 + abs(bound)))
                 tight += 1
     assert tight >= 40  # (most joints checked for maximality, not only viability)
+
+
+@given(seed=st.integers(0, 2**31))
+def test_velocity_limit_bounds_keep_the_next_speed_in_bounds_or_brake_at_A(seed):
+    """``velocity_limit_bounds`` against its definition: at either bound the speed after one
+    period is within ``v_max`` (exactly at it: the bound is the largest such), or the joint,
+    beyond ``v_max``, brakes at ``A`` (never asked more)."""
+    from wbqp._kernels import velocity_limit_bounds
+
+    rng = np.random.default_rng(seed)
+    n, dt = 40, 1e-3
+    v_max, A = rng.uniform(0.5, 3.0, n), rng.uniform(5.0, 60.0, n)
+    v = rng.uniform(-1.2, 1.2, n) * v_max
+    lb, ub = np.empty(n), np.empty(n)
+    velocity_limit_bounds(v, v_max, A, dt, lb, ub)
+    for i in range(n):
+        for bound, sign in ((ub[i], 1.0), (lb[i], -1.0)):
+            v1 = v[i] + dt * bound
+            if sign * bound == -A[i] and sign * v[i] > v_max[i]:  # beyond: braking at A
+                assert sign * v1 > v_max[i] - dt * A[i] - 1e-12
+            else:
+                assert np.isclose(sign * v1, v_max[i], rtol=1e-12, atol=1e-12)
+    assert np.all(lb <= A) and np.all(ub >= -A)

@@ -487,6 +487,21 @@ def _upper_acc(D: float, v: float, dt: float, A: float) -> float:
 
 
 @njit(cache=True)
+def _velocity_bounds(v: float, v_max: float, A: float, dt: float) -> tuple[float, float]:
+    """``(lb, ub)`` on a joint's ``qdd`` that keep ``|v + dt qdd| <= v_max`` after one
+    period, never asking more than ``A`` of braking of a joint already beyond ``v_max``."""
+    return min((-v_max - v) / dt, A), max((v_max - v) / dt, -A)
+
+
+@njit(cache=True)
+def velocity_limit_bounds(v, v_max, A, dt, lb, ub) -> None:  # type: ignore[no-untyped-def]
+    """``JointVelocityLimits``' rows on the numpy path: ``lb, ub`` on ``qdd`` of each joint
+    (:func:`_velocity_bounds`, as the fused tick's)."""
+    for i in range(v.shape[0]):
+        lb[i], ub[i] = _velocity_bounds(v[i], v_max[i], A[i], dt)
+
+
+@njit(cache=True)
 def position_limit_bounds(q, v, q_min, q_max, A, dt, lb, ub) -> None:  # type: ignore[no-untyped-def]
     """``JointPositionLimits``' rows on the numpy path: ``lb, ub`` on ``qdd`` of each joint
     (:func:`_upper_acc` for both sides)."""
@@ -711,8 +726,7 @@ def _bounds(fb, lay, ib, q, v) -> None:  # type: ignore[no-untyped-def]
             kind, iv, iq = bi[r, 0], bi[r, 1], bi[r, 2]
             if kind == BOX_VELOCITY:
                 vmax, A, dt = bf[r, 0], bf[r, 1], bf[r, 3]
-                lb = min((-vmax - v[iv]) / dt, A)
-                ub = max((vmax - v[iv]) / dt, -A)
+                lb, ub = _velocity_bounds(v[iv], vmax, A, dt)
                 if abs(v[iv]) > vmax:
                     outside |= 2
             elif kind == BOX_POSITION:

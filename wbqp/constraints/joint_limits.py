@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .._kernels import position_limit_bounds
+from .._kernels import position_limit_bounds, velocity_limit_bounds
 from .._params import frozen, number_param
 from ..errors import InvalidTaskError, ModelError, WBQPWarning
 from ..kernel_specs import KernelSpec, declare_kernel
@@ -117,15 +117,12 @@ class JointVelocityLimits(Constraint):
 
     def inequalities(self, state: ModelState, tau_ext: np.ndarray) -> Inequalities:
         v = state.v[self.dofs]
-        A = self.max_deceleration
         if np.any(np.abs(v) > self.v_max * (1.0 + _ROUND_OFF)):
             self.warn_outside(state.v)
-        return Inequalities(
-            C=self._C,
-            lb=np.minimum((-self.v_max - v) / self.dt, A),
-            ub=np.maximum((self.v_max - v) / self.dt, -A),
-            labels=self._labels,
-        )
+        lb, ub = np.empty(v.shape[0]), np.empty(v.shape[0])
+        # (the fused tick's formula, one compiled function for both paths)
+        velocity_limit_bounds(v, self.v_max, self.max_deceleration, self.dt, lb, ub)
+        return Inequalities(C=self._C, lb=lb, ub=ub, labels=self._labels)
 
     def warn_outside(self, v: np.ndarray) -> None:
         """Warn that joints are faster than their limits (``v``: nv): once per joint, the
