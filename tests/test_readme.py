@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
 ENV = {
@@ -16,6 +18,7 @@ ENV = {
 }
 
 
+@pytest.mark.slow  # (the README's examples: closed-loop runs, 8 s)
 def test_readme_example_runs():
     blocks = re.findall(r"```python\n(.*?)```", README, flags=re.S)
     assert blocks, "the README has a python example"

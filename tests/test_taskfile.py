@@ -267,6 +267,7 @@ def test_a_stack_without_a_urdf_cannot_be_written(arm):
 
 
 # ------------------------------------------------------------------------------ whole body
+@pytest.mark.slow  # (two humanoid closed loops)
 def test_humanoid_file_gives_the_scenarios_trajectory():
     sf = wbqp.load_stack(ROOT / "tasks" / "humanoid.toml")
     assert sf.robot.floating_base and sf.solver == "daqp" and sf.substeps == 10

@@ -592,6 +592,7 @@ def test_contact_ramp_moves_the_load_without_jumps(com_over_left):
 
 
 # ------------------------------------------------------------------- 7. the scenario
+@pytest.mark.slow  # (a 2 s humanoid closed loop)
 def test_humanoid_scenario_balances_holds_and_reaches():
     """2.5 s of wbqp.scenarios.humanoid: the 20 N push on the right hand at 1.0-1.5 s and the
     left hand's reach from 0.5 s."""
