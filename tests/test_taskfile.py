@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+import tomli_w
 import tomllib
 from conftest import random_spd
 from hypothesis import given
@@ -781,7 +782,6 @@ def test_the_whole_body_example_of_the_reference_page_loads():
 def test_the_writer_writes_what_tomli_w_writes(tmp_path):
     """The text is tomli-w's serialisation of the document it holds (no writer of its own),
     and the document survives a second trip unchanged."""
-    tomli_w = pytest.importorskip("tomli_w")
     for name in taskfile.available():
         sf = wbqp.load_stack(name)
         text = taskfile.dump_stackfile(sf)
