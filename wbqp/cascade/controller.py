@@ -35,7 +35,7 @@ from ..solvers.base import INFEASIBLE
 from ..stack import Stack
 from .binding import WarmActiveSet
 from .infeasibility import least_violation, raise_infeasible
-from .lexicographic import Unconstrained, kernel_reports
+from .lexicographic import MEETS_EVERY_ROW, UNCONSTRAINED, Unconstrained, kernel_reports
 from .policies import TickRows, held_report, relax
 from .qp_levels import QPLevels, nearest_feasible
 from .reports import CascadeReport, LevelReport, _sigma_ratios, active_rows
@@ -275,11 +275,7 @@ class CascadeQP(Controller):
             )
             worst = float(relative_violation(cx, lb, ub).max(initial=-np.inf))
         else:
-            status = (
-                "unconstrained optimum meets every constraint"
-                if self.constraints
-                else "unconstrained (compiled kernel)"
-            )
+            status = MEETS_EVERY_ROW if self.constraints else UNCONSTRAINED
             worst = -float(f.out[0]) if self.constraints else -np.inf
         for rep in reports:
             rep.backend_status = status
@@ -291,11 +287,8 @@ class CascadeQP(Controller):
         """The report of a tick the whole body's fused kernel finished (built when read)."""
         wb = cast(WholeBodyTick, self._wb)
         reports = self._whole_body_levels(wb)
-        status = (
-            "unconstrained optimum meets every constraint"
-            if np.isfinite(wb.wout[0])  # (some hard row exists)
-            else "unconstrained (compiled kernel)"
-        )
+        # (wout[0], the smallest slack, is finite when some hard row exists)
+        status = MEETS_EVERY_ROW if np.isfinite(wb.wout[0]) else UNCONSTRAINED
         for rep in reports:
             rep.backend_status = status
         _sigma_ratios(self._build.B, self._build.breaks, self.rank_rtol, reports)
@@ -510,7 +503,7 @@ class CascadeQP(Controller):
             slack = -relative_violation(C @ x, lb, ub)
             if np.all(slack > ACTIVE_TOL):  # no row active: nothing can bind
                 for rep in reports:
-                    rep.backend_status = "unconstrained optimum meets every constraint"
+                    rep.backend_status = MEETS_EVERY_ROW
                 viol = -slack
             else:
                 found = (
@@ -570,14 +563,7 @@ class CascadeQP(Controller):
             raise_infeasible(C, lb, ub, labels, None, "")
         dist = float(np.linalg.norm(d)) if d is not None else np.inf
         if dist > RESTORE_RTOL * (1.0 + float(np.linalg.norm(x))):
-            viol = relative_violation(C @ x, lb, ub)
-            worst = labels[int(np.argmax(viol))]
-            raise SolverError(
-                f"solver {self.solver_name!r} returned a solution that violates {worst} "
-                f"(relative violation {last.max_violation:.3g}); no torque returned",
-                solver=self.solver_name,
-                status="constraint violated",
-            )
+            self._violated(relative_violation(C @ x, lb, ub), labels)
         x_r = x + cast(np.ndarray, d)
         viol = relative_violation(C @ x_r, lb, ub)
         for k, rep in enumerate(last.levels[: len(self._names)]):
@@ -593,14 +579,19 @@ class CascadeQP(Controller):
             restored=dist,
         )
         if self._last.max_violation > VIOLATION_TOL:
-            worst = labels[int(np.argmax(viol))]
-            raise SolverError(
-                f"solver {self.solver_name!r} returned a solution that violates {worst} "
-                f"(relative violation {self._last.max_violation:.3g}); no torque returned",
-                solver=self.solver_name,
-                status="constraint violated",
-            )
+            self._violated(viol, labels)
         return tau
+
+    def _violated(self, viol: np.ndarray, labels: list[str]) -> None:
+        """Raise the ``SolverError`` of an answer that leaves a hard row (``viol``: each
+        row's relative violation), naming the worst row."""
+        worst = int(np.argmax(viol))
+        raise SolverError(
+            f"solver {self.solver_name!r} returned a solution that violates {labels[worst]} "
+            f"(relative violation {float(viol[worst]):.3g}); no torque returned",
+            solver=self.solver_name,
+            status="constraint violated",
+        )
 
     # ------------------------------------------------------------------ step 7
     def _exact_torque(self, tau: np.ndarray, relaxed: dict[str, float] | None = None) -> None:

@@ -23,6 +23,8 @@ from .settings import CascadeSettings
 
 #: The backend status of a level the unconstrained kernel solved.
 UNCONSTRAINED = "unconstrained (compiled kernel)"
+#: ... and of every level when that answer also meets every hard row with room.
+MEETS_EVERY_ROW = "unconstrained optimum meets every constraint"
 
 
 def kernel_reports(
