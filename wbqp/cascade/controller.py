@@ -181,7 +181,6 @@ class CascadeQP(Controller):
             self.uses_force_feedback = False  # the contact forces are decision variables
         # the steps of a tick on the general path (module per step: see wbqp.cascade)
         rows = self._build = ProblemRows(robot, stack, self.state, contacts)
-        self._names = rows.names
         self._unconstrained = Unconstrained(
             self.settings, rows.names, rows.nx, rows.max_rows, rows.contact_level
         )
@@ -254,7 +253,9 @@ class CascadeQP(Controller):
             self._clip_tau = None
         if self._last is not None and not self._last.path:
             self._last.path = self._path
-            if self._path != "numpy" and self._fused is not None:
+            # (every tick of a fixed base's fused tick took those rows as given; a held one
+            # computed none)
+            if self._fused is not None and self._path not in ("numpy", "held"):
                 self._last.python_rows = self._fused.python_names
         return self._last
 
@@ -264,7 +265,7 @@ class CascadeQP(Controller):
         if f is None:  # (never: the path names the fused tick only when there is one)
             return None
         reports = kernel_reports(
-            self._names, f.breaks, self.robot.nv, f.rank, f.freedom, f.res, int(f.out[2])
+            self._build.names, f.breaks, self.robot.nv, f.rank, f.freedom, f.res, int(f.out[2])
         )
         active: list[str] = []
         if self._path == "compiled active set":
@@ -319,7 +320,7 @@ class CascadeQP(Controller):
             B=np.array(B, dtype=float),
             c=np.array(c, dtype=float),
             breaks=np.array(breaks, dtype=np.int64),
-            level_names=tuple(self._names),
+            level_names=tuple(self._build.names),
             C=np.array(C, dtype=float),
             lb=np.array(lb, dtype=float),
             ub=np.array(ub, dtype=float),
@@ -378,8 +379,6 @@ class CascadeQP(Controller):
             exc, self._rows, self._build, self.constraints, self._qp, self.settings
         )
         self._path = "relaxed"
-        if self._fused is not None:  # (the fused tick began it: the rows it took as given)
-            self._last.python_rows = self._fused.python_names
         self._held = 0
         self._exact_torque(tau, self._last.relaxed)
         if self._build.contact_level:
@@ -438,7 +437,7 @@ class CascadeQP(Controller):
         """The level reports of the whole body's unconstrained kernel solve."""
         rows = self._build
         return kernel_reports(
-            self._names,
+            self._build.names,
             rows.breaks,
             rows.nx,
             wb.rank_all,
@@ -480,7 +479,7 @@ class CascadeQP(Controller):
             return fused.tau.copy()
         self._rows = (fused.Bw, fused.cw, fused.breaks, tau_ext)
         reports = kernel_reports(
-            self._names,
+            self._build.names,
             fused.breaks,
             self.robot.nv,
             fused.rank,
@@ -566,7 +565,7 @@ class CascadeQP(Controller):
             self._violated(relative_violation(C @ x, lb, ub), labels)
         x_r = x + cast(np.ndarray, d)
         viol = relative_violation(C @ x_r, lb, ub)
-        for k, rep in enumerate(last.levels[: len(self._names)]):
+        for k, rep in enumerate(last.levels[: len(self._build.names)]):
             r0, r1 = breaks[k], breaks[k + 1]
             rep.residual = fro(B[r0:r1] @ x_r - c[r0:r1])
         tau = rows.torque(x_r, tau_ext)

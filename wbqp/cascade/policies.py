@@ -28,7 +28,6 @@ def held_report(exc: Exception, last_valid: np.ndarray, held: int) -> CascadeRep
     nv = last_valid.shape[0]
     report = CascadeReport([], np.full(nv, np.nan), last_valid.copy(), [], np.nan)
     report.held, report.error = held, f"{type(exc).__name__}: {exc}"
-    report.path = "held"
     return report
 
 
@@ -86,7 +85,6 @@ def relax(
     )
     report.relaxed = {labels[i]: float(room[i]) for i in np.flatnonzero(gives)}
     report.error = f"{type(exc).__name__}: {exc}"
-    report.path = "relaxed"
     return tau, report
 
 
