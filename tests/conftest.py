@@ -24,6 +24,15 @@ settings.load_profile("wbqp")
 SOLVERS = wbqp.solvers.native_solvers()
 
 
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels():
+    """Every kernel compiled (or loaded from numba's cache) before the first test, so that
+    each controller runs its compiled path from its first tick, as after ``wbqp.warm_up()``
+    (a fresh environment otherwise runs the general path until a background build is done;
+    ``tests/test_warmup.py`` checks that)."""
+    wbqp.warm_up()
+
+
 def random_spd(rng: np.random.Generator, n: int, cond: float = 50.0) -> np.ndarray:
     """A random SPD matrix with eigenvalues in [1, cond]."""
     Q, _ = np.linalg.qr(rng.standard_normal((n, n)))

@@ -38,7 +38,7 @@ def wbqp(*args):
 def test_help_explains_every_command():
     out = wbqp("--help")
     assert out.returncode == 0
-    for cmd in ("demo", "run", "compare", "bench", "robots"):
+    for cmd in ("demo", "run", "compare", "bench", "robots", "compile"):
         assert cmd in out.stdout
         sub = wbqp(cmd, "--help")
         assert sub.returncode == 0 and "usage" in sub.stdout
@@ -80,6 +80,8 @@ def test_bench_and_robots_commands():
     assert "CascadeQP [proxqp]" in out.stdout and "ClosedForm platt" in out.stdout
     out = wbqp("robots")
     assert out.returncode == 0 and "bifurcated: 10 joints" in out.stdout and "por2" in out.stdout
+    out = wbqp("compile")  # (the session's kernels are cached: loaded, not compiled)
+    assert out.returncode == 0 and "kernels are loaded" in out.stdout, out.stdout + out.stderr
 
 
 def test_a_bad_file_is_an_error_on_stderr(tmp_path):

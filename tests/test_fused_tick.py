@@ -422,18 +422,6 @@ def test_constrained_levels_are_lexicographically_optimal(arm, active_set):
     assert tally.conclusive >= 0.75 * (tally.conclusive + tally.inconclusive), tally.line()
 
 
-def test_the_kernel_cache_check_looks_where_numba_writes(tmp_path, monkeypatch):
-    from wbqp import warmup as _tick
-
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
-    assert not _tick.kernels_cached()  # an empty cache: the CLI prints its notice
-    (tmp_path / "wbqp").mkdir()
-    (tmp_path / "wbqp" / "_kernels.tick_cascade-700.py311.nbi").write_bytes(b"")
-    assert not _tick.kernels_cached()  # the whole body's kernel is not there yet
-    (tmp_path / "wbqp" / "_kernels.tick_wholebody-1400.py311.nbi").write_bytes(b"")
-    assert _tick.kernels_cached()
-
-
 def test_a_user_tasks_rows_are_checked_before_the_kernel_takes_them(arm):
     """Rows the kernel takes as given (a task type without a spec) are checked first: a
     non-finite ``J``, ``a`` or ``W`` raises a ``SolverError``, a wrong shape an

@@ -44,6 +44,7 @@ from .taskfile import StackFile, dump_stack, dump_stackfile, load_stack, loads_s
 from .tasks import CartesianImpedance, JointImpedance, Task, TaskRows
 from .tasks.checks import check_gains, critical_damping
 from .tasks.wholebody import BaseOrientation, CenterOfMass, ContactForces
+from .warmup import kernels_ready, warm_up
 
 __version__ = "0.1.0"
 
@@ -98,6 +99,7 @@ __all__ = [
     "dump_stack",
     "dump_stackfile",
     "kernel_spec",
+    "kernels_ready",
     "laws",
     "load_stack",
     "loads_stack",
@@ -106,4 +108,5 @@ __all__ = [
     "sim",
     "sim_from_file",
     "taskfile",
+    "warm_up",
 ]

@@ -92,6 +92,15 @@ def _row_svd(A: np.ndarray, m: int, n: int, Wt: np.ndarray, V: np.ndarray, s: np
 
 
 @njit(cache=True)
+def _copy_square(src: np.ndarray, dst: np.ndarray) -> None:
+    """``dst[:, :] = src`` as loops: a slice assignment from an array compiles numba's
+    shape-mismatch message (string formatting, about 3 s of every cold compile)."""
+    for i in range(src.shape[0]):
+        for j in range(src.shape[1]):
+            dst[i, j] = src[i, j]
+
+
+@njit(cache=True)
 def lexicographic_ls(
     B: np.ndarray,
     c: np.ndarray,
@@ -139,7 +148,7 @@ def lexicographic_ls(
     nlev = breaks.shape[0] - 1
     for k in range(nlev):
         if save:
-            Ps[k, :, :] = P
+            _copy_square(P, Ps[k])
         r0 = breaks[k]
         m = breaks[k + 1] - r0
         freedom[k] = free
@@ -200,7 +209,7 @@ def lexicographic_ls(
                     P[a, b] -= wa * Wt[b, j]
         free -= rank[k]
     if save:
-        Ps[nlev, :, :] = P
+        _copy_square(P, Ps[nlev])
     return free
 
 
@@ -1041,8 +1050,10 @@ def copy_state(q: np.ndarray, v: np.ndarray, q_out: np.ndarray, v_out: np.ndarra
     for i in range(v.shape[0]):
         if not np.isfinite(v[i]):
             return False
-    q_out[:] = q
-    v_out[:] = v
+    for i in range(q.shape[0]):
+        q_out[i] = q[i]
+    for i in range(v.shape[0]):
+        v_out[i] = v[i]
     return True
 
 

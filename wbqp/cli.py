@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -466,29 +467,64 @@ def build_parser() -> argparse.ArgumentParser:
         description="The shipped robot models with their joints and frames.",
     )
     rob.set_defaults(func=cmd_robots)
+
+    comp = sub.add_parser(
+        "compile",
+        help="compile the control kernels now (once per install; e.g. in an image build)",
+        description="Compile every control kernel into numba's cache now (about 30-60 s in a "
+        "fresh environment, under a second once cached), so that even the first ticks of "
+        "the next runs are compiled. Without it the first run compiles them in the "
+        "background while its first ticks take the general path.",
+    )
+    comp.set_defaults(func=cmd_compile)
     return parser
 
 
-def _prepare_kernels() -> None:
-    """Compile the tick kernels before anything runs in real time (once per install)."""
+def _prepare_kernels(wait: bool) -> None:
+    """The tick kernels before a command runs: compiled now (``wait``: for timings),
+    or, when numba's cache lacks them, built in the background while the first ticks take
+    the general path (:func:`wbqp.kernels_ready`); a notice says which."""
     from .warmup import kernels_cached, warm_up
 
-    if not kernels_cached():
+    if kernels_cached():
+        return  # (the controllers load them from numba's cache on their first tick)
+    if wait:
         print(
-            "wbqp: compiling the control kernels (first run after installing: about 40 s; "
+            "wbqp: compiling the control kernels (first run after installing: about 30-60 s; "
             "cached afterwards)",
             file=sys.stderr,
             flush=True,
         )
+        warm_up()
+        return
+    print(
+        "wbqp: the control kernels compile in the background (first run after installing: "
+        "about 30-60 s, cached afterwards); until then the controllers take the general path "
+        "(the same torques, slower ticks)",
+        file=sys.stderr,
+        flush=True,
+    )
+    warnings.filterwarnings("ignore", message="wbqp: the compiled control kernels are not in")
+
+
+def cmd_compile(args: argparse.Namespace) -> int:
+    """``wbqp compile``: compile (or load) every tick kernel now, e.g. once after installing."""
+    from .warmup import kernels_cached, warm_up
+
+    cached = kernels_cached()
+    t0 = time.perf_counter()
     warm_up()
+    took = time.perf_counter() - t0
+    print(f"wbqp: the control kernels are {'loaded' if cached else 'compiled'} ({took:.1f} s)")
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        if args.command != "robots":
-            _prepare_kernels()
+        if args.command not in ("robots", "compile"):
+            _prepare_kernels(wait=args.command == "bench")
         return int(args.func(args))
     except WBQPError as exc:
         print(f"wbqp: error: {exc}", file=sys.stderr)

@@ -8,6 +8,7 @@ import numpy as np
 
 from . import laws
 from ._fused_tick import FusedTick, supported
+from ._kernel_build import kernels_ready
 from ._linalg import RANK_RTOL, check_damping
 from ._params import number_param
 from .controller import Controller, Wrenches
@@ -57,7 +58,8 @@ class ClosedForm(Controller):
             law as printed); when set, the law runs on the numpy path.
         compiled: run ``"platt"`` in the fused kernel (:func:`wbqp._kernels.tick_platt`, Eq. 15
             on compiled task rows); ``False`` evaluates :mod:`wbqp.laws` on the tasks' numpy
-            rows (the reference the tests compare it with).
+            rows (the reference the tests compare it with).  In a fresh environment the
+            kernels compile in the background first (:func:`wbqp.kernels_ready`).
 
     Raises:
         InvalidStackError: the stack does not have that shape, the law needs passive
@@ -135,18 +137,25 @@ class ClosedForm(Controller):
             )
         self.uses_force_feedback = law in ("platt", "sentis_khatib")
         self.qdd: np.ndarray | None = None
-        # Eq. 18 runs in the fused kernel (wbqp._fused_tick) when every task type has one.
-        self._fused = (
-            FusedTick(robot, stack, (), self.state)
-            if compiled
+        # Eq. 18 runs in the fused kernel (wbqp._fused_tick) when every task type has one,
+        # once the kernels are compiled (wbqp.kernels_ready; until then wbqp.laws)
+        self._fused: FusedTick | None = None
+        self._kernels_due = (
+            compiled
             and damping is None
             and law == "platt"
             and not robot.floating_base
             and supported(stack, (), robot)
-            else None
         )
-        if self._fused is not None:
-            self.state.M, self.state.eta = self._fused.M, self._fused.eta
+        self._attach_kernels()
+
+    def _attach_kernels(self) -> None:
+        """Build the fused tick once the compiled kernels can run without compiling here."""
+        if self._kernels_due and kernels_ready():
+            self._kernels_due = False
+            fused = self._fused = FusedTick(self.robot, self.stack, (), self.state)
+            fused.M[:], fused.eta[:] = self.state.M, self.state.eta  # (the last tick's)
+            self.state.M, self.state.eta = fused.M, fused.eta
 
     def compute(self, q: Any, v: Any, wrenches: Wrenches | None = None) -> np.ndarray:
         """Actuator torques ``tau_a`` (nv,) of the chosen law.
@@ -165,6 +174,13 @@ class ClosedForm(Controller):
                 self._kernel_failure(code)
             self.qdd = fused.qdd.copy()
             return fused.tau.copy()
+        tau = self._numpy_law(q, v, wrenches)
+        if self._kernels_due:  # (the next tick on the fused kernel, once it is compiled)
+            self._attach_kernels()
+        return tau
+
+    def _numpy_law(self, q: Any, v: Any, wrenches: Wrenches | None) -> np.ndarray:
+        """The chosen law on the tasks' numpy rows (:mod:`wbqp.laws`)."""
         w6, tau_ext = self._begin(q, v, wrenches if self.uses_force_feedback else None)
         rows = self.level_rows(w6)
         l1, l2 = rows[0], rows[1]

@@ -1,5 +1,7 @@
-"""The compiled kernels' first run: whether numba's cache holds them, and compiling them.
+"""The compiled kernels' first run: compiling (or loading) them all now, :func:`warm_up`.
 
+Without it, the first run in a fresh environment builds them in the background while the
+controllers take the general path (:mod:`wbqp._kernel_build`, :func:`wbqp.kernels_ready`).
 Kept apart from the tick (``wbqp._fused_tick``) because compiling runs whole controllers
 (``CascadeQP``, ``ClosedForm``), which themselves build on the tick: the tick's module imports
 no controller.
@@ -9,33 +11,29 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import _kernels
+from ._kernel_build import _BUILD, kernels_cached, kernels_ready
 from .stack import Stack
 from .tasks.cartesian import CartesianImpedance
 from .tasks.joint import JointImpedance
 
-
-def kernels_cached() -> bool:
-    """Whether numba's on-disk cache already holds the tick kernels (so no compile is due).
-
-    Looks for the cache index files numba writes (``_kernels.tick_cascade-<line>.py*.nbi``)
-    next to the module, or under ``NUMBA_CACHE_DIR`` when set); a miss only means a notice.
-    """
-    import os
-    from pathlib import Path
-
-    user = os.environ.get("NUMBA_CACHE_DIR")  # numba then caches only there
-    roots = [Path(user)] if user else [Path(_kernels.__file__).parent / "__pycache__"]
-    names = ("tick_cascade", "tick_wholebody")
-    return all(
-        any(any(r.rglob(f"_kernels.{name}-*.nbi")) for r in roots if r.is_dir()) for name in names
-    )
+__all__ = ["kernels_cached", "kernels_ready", "warm_up"]
 
 
 def warm_up() -> None:
-    """Compile (or load from numba's cache) every tick kernel: on the shipped arm a tick
-    without and one with a binding limit, and the closed form; on the shipped humanoid a
-    standing tick on both feet (the whole body's kernel)."""
+    """Compile (or load from numba's cache) every tick kernel now, in this process: on the
+    shipped arm a tick without and one with a binding limit, and the closed form; on the
+    shipped humanoid a standing tick on both feet (the whole body's kernel).  About 30-60 s
+    in a fresh environment, under a second once cached."""
+    local = _BUILD.local
+    local.foreground = True  # (this thread's controllers compile their kernels now)
+    try:
+        _warm_up()
+    finally:
+        local.foreground = False
+    _BUILD.state = "ready"  # (every kernel is loaded in this process now)
+
+
+def _warm_up() -> None:
     from .cascade import CascadeQP
     from .closed_form import ClosedForm
     from .constraints.torque import TorqueLimits
@@ -68,3 +66,10 @@ def warm_up() -> None:
     levels = Stack([CenterOfMass(K=100.0, B=20.0)], [JointImpedance(K=1.0, B=2.0)])
     standing = CascadeQP(body, levels, [TorqueLimits(body)], contacts=feet)
     standing.compute(body.q0, np.zeros(body.nv))
+
+
+_BUILD.loader = warm_up  # (the background build's thread loads the kernels with it)
+
+
+if __name__ == "__main__":  # the background build's process (wbqp._kernel_build)
+    warm_up()

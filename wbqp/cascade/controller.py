@@ -15,6 +15,7 @@ from typing import Any, cast
 import numpy as np
 
 from .._fused_tick import FusedTick, WholeBodyTick, supported
+from .._kernel_build import kernels_ready
 from .._kernels import clip_torque
 from .._linalg import RANK_RTOL, fro, relative_violation
 from ..constraints.base import Constraint
@@ -84,6 +85,8 @@ class CascadeQP(Controller):
         compiled: compute the task rows, the unconstrained cascade and the constraint check
             in the fused kernel (:mod:`wbqp._fused_tick`) when every task and constraint type has
             one (the shipped ones do); ``False`` runs the general numpy path, the reference.
+            In a fresh environment the kernels compile in the background first, and the
+            ticks until then take the general path (:func:`wbqp.kernels_ready`).
         active_set: on the compiled path, when a limit binds, try the compiled active-set
             answer first (the last tick's active rows at their bounds, corrected by primal
             and dual checks) and use it only when every level's KKT conditions certify it;
@@ -186,30 +189,16 @@ class CascadeQP(Controller):
         )
         self._qp = QPLevels(self.settings, rows.names, rows.contact_level)
         self._exact = WarmActiveSet(self.settings, rows)
-        # the fused ticks (the shipped types): steps 2-7 in one compiled call
-        self._fused = (
-            FusedTick(robot, stack, constraints, self.state)
-            if compiled
-            and not rows.contact_level
-            and supported(stack, constraints, robot, python_rows=True)
-            else None
+        # the fused ticks (the shipped types): steps 2-7 in one compiled call, attached once
+        # the kernels are compiled (wbqp.kernels_ready; until then the general path)
+        self._fused: FusedTick | None = None
+        self._wb: WholeBodyTick | None = None
+        self._kernels_due = compiled and (
+            supported(stack, constraints, robot, contacts)
+            if rows.contact_level
+            else supported(stack, constraints, robot, python_rows=True)
         )
-        self._wb = (
-            WholeBodyTick(
-                robot,
-                stack,
-                constraints,
-                self.state,
-                contacts,  # type: ignore[arg-type]
-                (rows.B, rows.c, rows.breaks, rows.Jc),
-                rows.inv_mass,
-            )
-            if compiled and rows.contact_level and supported(stack, constraints, robot, contacts)
-            else None
-        )
-        for fused in (self._fused, self._wb):
-            if fused is not None:
-                self.state.M, self.state.eta = fused.M, fused.eta
+        self._attach_kernels()
         # the tick's state
         self._rows: TickRows | None = None  # the tick's problem (None: a kernel finished it)
         self._path = "numpy"  # CascadeReport.path of the last tick
@@ -220,6 +209,29 @@ class CascadeQP(Controller):
         self._clip_tau: np.ndarray | None = None
         self._held = 0
         self._last_valid: np.ndarray | None = None
+
+    def _attach_kernels(self) -> None:
+        """Build the fused tick (fixed base) or the whole body's, once the compiled kernels
+        can run without compiling on this thread (:func:`wbqp.kernels_ready`)."""
+        if not (self._kernels_due and kernels_ready()):
+            return
+        self._kernels_due = False
+        robot, stack, constraints, rows = self.robot, self.stack, self.constraints, self._build
+        fused: FusedTick
+        if rows.contact_level:
+            fused = self._wb = WholeBodyTick(
+                robot,
+                stack,
+                constraints,
+                self.state,
+                self.contacts,  # type: ignore[arg-type]
+                (rows.B, rows.c, rows.breaks, rows.Jc),
+                rows.inv_mass,
+            )
+        else:
+            fused = self._fused = FusedTick(robot, stack, constraints, self.state)
+        fused.M[:], fused.eta[:] = self.state.M, self.state.eta  # (the last tick's)
+        self.state.M, self.state.eta = fused.M, fused.eta
 
     # the settings, readable and writable as attributes (one object the solvers share)
     solver_name = _setting("solver", "The QP backend's name.")
@@ -359,6 +371,8 @@ class CascadeQP(Controller):
         self._last_valid = tau.copy()
         if self._build.contact_level:
             self._split_forces()
+        if self._kernels_due:  # (the next tick on the fused kernel, once it is compiled)
+            self._attach_kernels()
         return tau
 
     def _infeasible(self, exc: InfeasibleError | SolverError) -> np.ndarray:
