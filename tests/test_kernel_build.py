@@ -154,9 +154,8 @@ COLD_RUN = textwrap.dedent(
     t0 = time.perf_counter()
     import numpy as np
     import wbqp
-    from wbqp import _kernel_build as build_mod
-from wbqp import warmup
-    out = {"cached_before": build_mod.kernels_cached()}
+    from wbqp import _kernel_build
+    out = {"cached_before": _kernel_build.kernels_cached()}
     arm = wbqp.robots.load("bifurcated")
     def stack():
         return wbqp.Stack(
@@ -186,7 +185,7 @@ from wbqp import warmup
     out["paths"] = {p: paths.count(p) for p in set(paths)}
     out["first_path"] = paths[0]
     out["worst_difference"] = worst
-    out["cached_after"] = build_mod.kernels_cached()
+    out["cached_after"] = _kernel_build.kernels_cached()
     print(json.dumps(out))
     """
 )
