@@ -1648,3 +1648,983 @@ def tick_wholebody(  # type: ignore[no-untyped-def]
     wout[2] = worst
     wout[3] = 1.0 + scale
     return 0
+
+
+# --------------------------------------------------------------------------------------
+# The exact hierarchical active set (wbqp.cascade.active_set): Lawson & Hanson's LDP for a
+# feasible start, then per level a null-space primal active set in the level's reduced
+# coordinates (an orthonormal basis Z of what the levels above leave).  Hand-written
+# Householder QR and one-sided Jacobi SVD only (no np.linalg: it costs seconds to compile),
+# on one preallocated float and one int workspace (hier_workspace_size gives their sizes).
+# --------------------------------------------------------------------------------------
+
+#: Codes of :func:`hier_active_set` (and :func:`ldp`).
+HIER_OK, HIER_INFEASIBLE, HIER_NNLS_CAP, HIER_DEAD_ROW, HIER_WORKSPACE = 0, 1, 2, 3, 4
+#: A unit row whose part in the free space is below this counts as dependent on the rows that
+#: fix it (the equalities and the working set); as ``wbqp.cascade.active_set._DEPENDENT``.
+_HIER_DEPENDENT = 1e-8
+#: Columns of the per-level table of :func:`hier_active_set`.
+LEV_FREEDOM, LEV_RANK, LEV_SOLVED, LEV_CHANGES = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def hier_workspace_size(n: int, nr: int, ml: int) -> tuple[int, int]:
+    """Float and int workspace sizes of :func:`hier_active_set` for ``n`` variables, ``nr``
+    hard rows and ``ml`` rows in the largest level (the layout is :func:`_hier_layout`'s)."""
+    mg = 2 * ml + n
+    nc = 2 * nr
+    floats = (
+        3 * nr * n  # Cn, CZ, (spare)
+        + 4 * nr  # lbn, ubn, Cd, Cx
+        + 6 * n * n  # Z, Z2, U, CW, Qw, basis
+        + ml * n  # A
+        + (ml + n) * n  # Lr
+        + (ml + n)  # t
+        + 2 * mg * n  # G, Gt
+        + mg  # rhs
+        + mg * n  # svd Wt
+        + n * n  # svd V
+        + 14 * n  # s, tau, diag, tau2, diag2, y, dr, d, xz, g, gz, lam, col, xs
+        + mg  # scratch of the level's residual
+        + (n + 1) * nc  # LDP: E
+        + 2 * (n + 1) * (n + 1)  # NNLS: Q, R
+        + 4 * (n + 1)  # e, resid, s, v
+        + nc  # w
+        + 64
+    )
+    ints = 8 * nr + n + 8
+    return floats, ints
+
+
+@njit(cache=True)
+def _hh_factor(A, m, p, tau, diag) -> None:  # type: ignore[no-untyped-def]
+    """Householder QR of ``A[:m, :p]`` (``m >= p``) in place: reflector ``j`` in
+    ``A[j:m, j]`` (``H_j = I - tau_j v v^T``), ``R``'s strict upper part in ``A``, its diagonal
+    in ``diag``."""
+    for j in range(p):
+        nrm = 0.0
+        for i in range(j, m):
+            nrm += A[i, j] * A[i, j]
+        nrm = np.sqrt(nrm)
+        if nrm == 0.0:
+            tau[j] = 0.0
+            diag[j] = 0.0
+            continue
+        alpha = -nrm if A[j, j] >= 0.0 else nrm
+        A[j, j] -= alpha
+        vn = 0.0
+        for i in range(j, m):
+            vn += A[i, j] * A[i, j]
+        t = 2.0 / vn
+        tau[j] = t
+        diag[j] = alpha
+        for l in range(j + 1, p):
+            acc = 0.0
+            for i in range(j, m):
+                acc += A[i, j] * A[i, l]
+            acc *= t
+            for i in range(j, m):
+                A[i, l] -= acc * A[i, j]
+
+
+@njit(cache=True)
+def _hh_qt(A, m, p, tau, b) -> None:  # type: ignore[no-untyped-def]
+    """``b <- Q^T b`` for the reflectors of :func:`_hh_factor`."""
+    for j in range(p):
+        if tau[j] == 0.0:
+            continue
+        acc = 0.0
+        for i in range(j, m):
+            acc += A[i, j] * b[i]
+        acc *= tau[j]
+        for i in range(j, m):
+            b[i] -= acc * A[i, j]
+
+
+@njit(cache=True)
+def _hh_q(A, m, p, tau, b) -> None:  # type: ignore[no-untyped-def]
+    """``b <- Q b`` for the reflectors of :func:`_hh_factor`."""
+    for j in range(p - 1, -1, -1):
+        if tau[j] == 0.0:
+            continue
+        acc = 0.0
+        for i in range(j, m):
+            acc += A[i, j] * b[i]
+        acc *= tau[j]
+        for i in range(j, m):
+            b[i] -= acc * A[i, j]
+
+
+@njit(cache=True)
+def _hh_form_q(A, m, p, tau, Q) -> None:  # type: ignore[no-untyped-def]
+    """``Q[:m, :m]`` = the complete orthogonal factor of :func:`_hh_factor`'s reflectors."""
+    for i in range(m):
+        for j in range(m):
+            Q[i, j] = 1.0 if i == j else 0.0
+    for j in range(p - 1, -1, -1):
+        t = tau[j]
+        if t == 0.0:
+            continue
+        for l in range(j, m):
+            acc = 0.0
+            for i in range(j, m):
+                acc += A[i, j] * Q[i, l]
+            acc *= t
+            for i in range(j, m):
+                Q[i, l] -= acc * A[i, j]
+
+
+@njit(cache=True)
+def _tri_inverse_bound(A, p, diag, col) -> float:  # type: ignore[no-untyped-def]
+    """``1 / ||R^-1||_F`` for the triangular factor of :func:`_hh_factor` (strict upper part
+    in ``A``, diagonal ``diag``): a lower bound on its smallest singular value (0: singular)."""
+    total = 0.0
+    for j in range(p):
+        for i in range(p - 1, -1, -1):
+            if i > j:
+                col[i] = 0.0
+                continue
+            acc = 1.0 if i == j else 0.0
+            for l in range(i + 1, j + 1):
+                acc -= A[i, l] * col[l]
+            if diag[i] == 0.0:
+                return 0.0
+            col[i] = acc / diag[i]
+            total += col[i] * col[i]
+    if not np.isfinite(total) or total <= 0.0:
+        return 0.0
+    return 1.0 / np.sqrt(total)
+
+
+@njit(cache=True)
+def _min_norm_lstsq(G, mg, p, rhs, rtol, ref, y, gbuf, wbuf, vbuf, s, tau, diag, col) -> int:  # type: ignore[no-untyped-def]
+    """``y`` = the minimum-norm least-squares solution of ``G[:mg, :p] y = rhs`` with the rank
+    rule of ``wbqp._linalg.cutoff`` (singular values above ``rtol * max(sigma_max, ref)``
+    count).  Returns the rank.  ``G`` and ``rhs`` are overwritten.
+
+    A Householder QR first: when ``1 / ||R^-1||_F`` (a lower bound on the smallest singular
+    value) is above twice ``rtol * max(||G||_F, ref)`` (at least the cut-off), every singular
+    value counts and the QR solution is the SVD's.  Otherwise one-sided Jacobi.  ``gbuf``,
+    ``wbuf`` (``mg p`` floats each) and ``vbuf`` (``min(mg, p)^2``) are scratch.
+    """
+    for j in range(p):
+        y[j] = 0.0
+    if p == 0 or mg == 0:
+        return 0
+    fg = 0.0
+    for i in range(mg):
+        for j in range(p):
+            fg += G[i, j] * G[i, j]
+    fg = np.sqrt(fg)
+    need = 2.0 * rtol * max(fg, ref, 1e-300)
+    if mg >= p:  # tall: G = Q R, y = R^-1 (Q^T rhs)[:p]
+        Gt = gbuf[: mg * p].reshape((mg, p))
+        for i in range(mg):  # (the SVD fallback reads G: factor a copy)
+            for j in range(p):
+                Gt[i, j] = G[i, j]
+        _hh_factor(Gt, mg, p, tau, diag)
+        if _tri_inverse_bound(Gt, p, diag, col) > need:
+            _hh_qt(Gt, mg, p, tau, rhs)
+            for i in range(p - 1, -1, -1):
+                acc = rhs[i]
+                for l in range(i + 1, p):
+                    acc -= Gt[i, l] * y[l]
+                y[i] = acc / diag[i]
+            return p
+        # one-sided Jacobi on G^T (p x mg: rotations among its p rows)
+        Gt = gbuf[: p * mg].reshape((p, mg))
+        for i in range(p):
+            for j in range(mg):
+                Gt[i, j] = G[j, i]
+        Wt = wbuf[: mg * p].reshape((mg, p))
+        V = vbuf[: p * p].reshape((p, p))
+        _row_svd(Gt, p, mg, Wt, V, s)  # G V = Wt (mg x p), G = Wt V^T
+        smax = 0.0
+        for j in range(p):
+            smax = max(smax, s[j])
+        tol = rtol * max(smax, ref, 1e-300)
+        rank = 0
+        for j in range(p):
+            if s[j] <= tol:
+                continue
+            rank += 1
+            acc = 0.0
+            for i in range(mg):
+                acc += Wt[i, j] * rhs[i]
+            acc /= s[j] * s[j]
+            for i in range(p):
+                y[i] += V[i, j] * acc
+        return rank
+    # wide: G^T = Q R (p x mg), G = R^T Q_1^T, y = Q_1 R^-T rhs
+    Gt = gbuf[: p * mg].reshape((p, mg))
+    for i in range(p):
+        for j in range(mg):
+            Gt[i, j] = G[j, i]
+    _hh_factor(Gt, p, mg, tau, diag)
+    if _tri_inverse_bound(Gt, mg, diag, col) > need:
+        for i in range(mg):  # R^T w = rhs (forward substitution)
+            acc = rhs[i]
+            for l in range(i):
+                acc -= Gt[l, i] * y[l]
+            y[i] = acc / diag[i]
+        for i in range(mg, p):
+            y[i] = 0.0
+        _hh_q(Gt, p, mg, tau, y)
+        return mg
+    Wt = wbuf[: p * mg].reshape((p, mg))
+    V = vbuf[: mg * mg].reshape((mg, mg))
+    _row_svd(G, mg, p, Wt, V, s)  # G^T V = Wt (p x mg)
+    smax = 0.0
+    for j in range(mg):
+        smax = max(smax, s[j])
+    tol = rtol * max(smax, ref, 1e-300)
+    rank = 0
+    for j in range(mg):
+        if s[j] <= tol:
+            continue
+        rank += 1
+        acc = 0.0
+        for i in range(mg):
+            acc += V[i, j] * rhs[i]
+        acc /= s[j] * s[j]
+        for i in range(p):
+            y[i] += Wt[i, j] * acc
+    return rank
+
+
+@njit(cache=True)
+def _mgs_add(Q, R, p, nrow, v, col) -> bool:  # type: ignore[no-untyped-def]
+    """Append ``v`` (column ``col`` of the factored matrix) to the thin QR ``Q[:, :p] R``
+    (Gram-Schmidt, twice); ``False`` (nothing added) when it is dependent on them."""
+    vn0 = 0.0
+    for i in range(nrow):
+        vn0 += v[i] * v[i]
+    vn0 = np.sqrt(vn0)
+    for l in range(p):
+        R[l, p] = 0.0
+    for _ in range(2):
+        for l in range(p):
+            h = 0.0
+            for i in range(nrow):
+                h += Q[i, l] * v[i]
+            R[l, p] += h
+            for i in range(nrow):
+                v[i] -= h * Q[i, l]
+    vn = 0.0
+    for i in range(nrow):
+        vn += v[i] * v[i]
+    vn = np.sqrt(vn)
+    if not vn > 1e-12 * vn0:
+        return False
+    for i in range(nrow):
+        Q[i, p] = v[i] / vn
+    R[p, p] = vn
+    return True
+
+
+@njit(cache=True)
+def nnls(E, nrow, ncol, e, w, Q, R, P, flag, s, resid, v, maxiter) -> int:  # type: ignore[no-untyped-def]
+    """Lawson & Hanson's NNLS: ``w[:ncol] >= 0`` minimising ``||E[:nrow, :ncol] w - e||``.
+
+    The passive set's columns are kept as a thin QR (Gram-Schmidt, grown by one column at a
+    time; rebuilt when columns leave).  A column that would enter dependent on the passive
+    ones, or with a non-positive coefficient, is passed over until the next entry (as in
+    the original's ``ztest``).  ``resid`` ends as ``e - E w``.  Returns 0, or 1 when the
+    iteration cap ``maxiter`` was reached.
+    """
+    for j in range(ncol):
+        w[j] = 0.0
+        flag[j] = 0
+    for i in range(nrow):
+        resid[i] = e[i]
+    tol = 10.0 * max(nrow, ncol) * 2.220446049250313e-16
+    p = 0
+    it = 0
+    while p < min(nrow, ncol):
+        best = tol
+        j = -1
+        for k in range(ncol):
+            if flag[k] != 0:
+                continue
+            acc = 0.0
+            for i in range(nrow):
+                acc += E[i, k] * resid[i]
+            if acc > best:
+                best = acc
+                j = k
+        if j < 0:
+            break
+        for i in range(nrow):
+            v[i] = E[i, j]
+        if not _mgs_add(Q, R, p, nrow, v, j):
+            flag[j] = 2
+            continue
+        P[p] = j
+        p += 1
+        _nnls_ls(Q, R, p, nrow, e, s)
+        if not s[p - 1] > 0.0:
+            p -= 1
+            flag[j] = 2
+            continue
+        flag[j] = 1
+        while True:
+            it += 1
+            if it > maxiter:
+                return 1
+            alpha = 2.0
+            ab = -1
+            for a in range(p):
+                if s[a] <= 0.0:
+                    wa = w[P[a]]
+                    den = wa - s[a]
+                    al = wa / den if den > 0.0 else 0.0
+                    if al < alpha:
+                        alpha = al
+                        ab = a
+            if ab < 0:
+                for a in range(p):
+                    w[P[a]] = s[a]
+                break
+            keep = 0
+            for a in range(p):  # move towards s; the blocking column (and any at 0) leaves
+                k = P[a]
+                w[k] += alpha * (s[a] - w[k])
+                if a == ab or w[k] <= 0.0:
+                    w[k] = 0.0
+                    flag[k] = 0
+                else:
+                    P[keep] = k
+                    keep += 1
+            p = 0
+            for a in range(keep):  # rebuild the thin QR of the columns left
+                k = P[a]
+                for i in range(nrow):
+                    v[i] = E[i, k]
+                if _mgs_add(Q, R, p, nrow, v, k):
+                    P[p] = k
+                    p += 1
+                else:
+                    w[k] = 0.0
+                    flag[k] = 0
+            _nnls_ls(Q, R, p, nrow, e, s)
+        for k in range(ncol):
+            if flag[k] == 2:
+                flag[k] = 0
+        for i in range(nrow):
+            acc = e[i]
+            for a in range(p):
+                acc -= E[i, P[a]] * w[P[a]]
+            resid[i] = acc
+    return 0
+
+
+@njit(cache=True)
+def _nnls_ls(Q, R, p, nrow, e, s) -> None:  # type: ignore[no-untyped-def]
+    """``s[:p] = R^-1 Q^T e``: the least squares of the passive columns."""
+    for a in range(p):
+        acc = 0.0
+        for i in range(nrow):
+            acc += Q[i, a] * e[i]
+        s[a] = acc
+    for a in range(p - 1, -1, -1):
+        acc = s[a]
+        for l in range(a + 1, p):
+            acc -= R[a, l] * s[l]
+        s[a] = acc / R[a, a]
+
+
+@njit(cache=True)
+def ldp(Cn, lbn, ubn, live, nr, n, x0, x, held, nheld, fw, iw) -> int:  # type: ignore[no-untyped-def]
+    """The point ``x`` of ``lbn <= Cn x <= ubn`` (unit rows, a missing side infinite; rows with
+    ``live[i] == 0`` ignored) nearest ``x0``: Lawson & Hanson's least-distance programming
+    (*Solving Least Squares Problems*, ch. 23).  With ``u = x - x0`` the rows read
+    ``G u >= h``; the NNLS problem ``min ||E w - e||``, ``E = [G^T; h^T]``, ``e = e_{n+1}``,
+    gives ``u = -r[:n] / r[n]`` from its residual ``r = E w - e``, or proves the rows
+    infeasible when ``r = 0``.  The rows with ``w > 0`` hold at their bounds: their indices
+    ``held[:nheld[0]]`` with sides (``held[nr + a]``: +1 upper, -1 lower).
+
+    Workspace: ``fw`` of at least ``(n + 1) (2 nr + 2 n + 6) + 2 nr`` floats, ``iw`` of
+    ``4 nr + n + 2`` ints.  Returns ``HIER_OK``, ``HIER_INFEASIBLE`` or ``HIER_NNLS_CAP``.
+    """
+    nc = 0
+    cols = iw[: 2 * nr]
+    for i in range(nr):
+        if not live[i]:
+            continue
+        if np.isfinite(ubn[i]):
+            cols[nc] = i + 1  # (upper side: +(i + 1), lower: -(i + 1))
+            nc += 1
+        if np.isfinite(lbn[i]):
+            cols[nc] = -(i + 1)
+            nc += 1
+    for j in range(n):
+        x[j] = x0[j]
+    nheld[0] = 0
+    n1 = n + 1
+    o = 0
+    E = fw[o : o + n1 * max(nc, 1)].reshape((n1, max(nc, 1)))
+    o += n1 * max(nc, 1)
+    e = fw[o : o + n1]
+    o += n1
+    resid = fw[o : o + n1]
+    o += n1
+    s = fw[o : o + n1]
+    o += n1
+    v = fw[o : o + n1]
+    o += n1
+    w = fw[o : o + max(nc, 1)]
+    o += max(nc, 1)
+    Q = fw[o : o + n1 * n1].reshape((n1, n1))
+    o += n1 * n1
+    R = fw[o : o + n1 * n1].reshape((n1, n1))
+    o += n1 * n1
+    hpos = 0.0
+    for a in range(nc):
+        i = abs(cols[a]) - 1
+        cx = 0.0
+        for j in range(n):
+            cx += Cn[i, j] * x0[j]
+        if cols[a] > 0:  # -C u >= Cx0 - ub
+            h = cx - ubn[i]
+            for j in range(n):
+                E[j, a] = -Cn[i, j]
+        else:  # C u >= lb - Cx0
+            h = lbn[i] - cx
+            for j in range(n):
+                E[j, a] = Cn[i, j]
+        hpos = max(hpos, h)
+        E[n, a] = h
+    if nc == 0 or hpos <= 0.0:
+        return HIER_OK
+    # (h in units of the largest violation: a row violated by 1e-9 next to rows 1e3 inside
+    # their bounds must still reach NNLS's tolerance)
+    scale = hpos
+    for a in range(nc):
+        E[n, a] /= scale
+    for i in range(n1):
+        e[i] = 0.0
+    e[n] = 1.0
+    P = iw[2 * nr : 2 * nr + n1]
+    flag = iw[2 * nr + n1 : 4 * nr + n1 + 1]
+    code = nnls(E, n1, nc, e, w, Q, R, P, flag, s, resid, v, 50 * nc)
+    if code:
+        return HIER_NNLS_CAP
+    # r = E w - e = -resid
+    rn = -resid[n]
+    if abs(rn) <= 1e-12:
+        return HIER_INFEASIBLE
+    for j in range(n):
+        x[j] = x0[j] - scale * (-resid[j]) / rn
+    k = 0
+    for a in range(nc):
+        if w[a] > 0.0:
+            held[k] = abs(cols[a]) - 1
+            held[nr + k] = 1 if cols[a] > 0 else -1
+            k += 1
+    nheld[0] = k
+    return HIER_OK
+
+
+@njit(cache=True)
+def _hier_cz(Cn, Z, n, f, i, CZ, czok, stamp) -> None:  # type: ignore[no-untyped-def]
+    """``CZ[i, :f] = Cn[i] Z[:, :f]`` unless already formed for this level (``stamp``)."""
+    if czok[i] == stamp:
+        return
+    for j in range(f):
+        CZ[i, j] = 0.0
+    for l in range(n):
+        cl = Cn[i, l]
+        if cl == 0.0:
+            continue
+        for j in range(f):
+            CZ[i, j] += cl * Z[l, j]
+    czok[i] = stamp
+
+
+@njit(cache=True)
+def hier_active_set(  # type: ignore[no-untyped-def]
+    B,
+    c,
+    breaks,
+    C,
+    lb,
+    ub,
+    x_start,
+    x_ref,
+    rtol,
+    deps,
+    dlam,
+    first_damped,
+    mu,
+    cap,
+    x,
+    lev,
+    order,
+    side,
+    fw,
+    iw,
+) -> int:
+    """The lexicographic optimum of the levels ``B[breaks[k]:breaks[k+1]]`` (then a final
+    ``min ||x||^2`` level) under the hard rows ``lb <= C x <= ub`` (a missing side as
+    ``+-1e300``), as documented in :mod:`wbqp.cascade.active_set`.
+
+    ``deps > 0``: the levels from ``first_damped`` on are damped (``(deps, dlam)``); ``mu >= 0``:
+    they are regularised towards ``x_ref``.  ``cap``: working-set changes allowed per level.
+    Outputs: ``x``; ``lev[k]`` = (freedom, rank, solved, changes) per level (``nlev + 1``
+    rows); the final working set as ``order[:n_active]`` (hard-row indices, in the order they
+    joined) with ``side[row]`` = +1 (upper), -1 (lower), 0 (not held).  Returns ``n_active``
+    (>= 0), or ``-HIER_INFEASIBLE`` / ``-HIER_NNLS_CAP`` (no feasible start: no certificate
+    either way) / ``-HIER_DEAD_ROW`` (a row without coefficients excludes zero) /
+    ``-HIER_WORKSPACE`` (too small: see :func:`hier_workspace_size`).
+    """
+    n = B.shape[1]
+    nr = C.shape[0]
+    nlev = breaks.shape[0] - 1
+    ml = 0
+    for k in range(nlev):
+        ml = max(ml, breaks[k + 1] - breaks[k])
+    need_f, need_i = hier_workspace_size(n, nr, ml)
+    if fw.shape[0] < need_f or iw.shape[0] < need_i:
+        return -HIER_WORKSPACE
+    mg = 2 * ml + n
+    o = 0
+    Cn = fw[o : o + nr * n].reshape((nr, n))
+    o += nr * n
+    CZ = fw[o : o + nr * n].reshape((nr, n))
+    o += 2 * nr * n
+    lbn = fw[o : o + nr]
+    o += nr
+    ubn = fw[o : o + nr]
+    o += nr
+    Cd = fw[o : o + nr]
+    o += nr
+    o += nr  # (spare)
+    Z = fw[o : o + n * n].reshape((n, n))
+    o += n * n
+    Z2 = fw[o : o + n * n].reshape((n, n))
+    o += n * n
+    U = fw[o : o + n * n].reshape((n, n))
+    o += n * n
+    CW = fw[o : o + n * n].reshape((n, n))
+    o += n * n
+    Qw = fw[o : o + n * n].reshape((n, n))
+    o += n * n
+    basis = fw[o : o + n * n].reshape((n, n))
+    o += n * n
+    A = fw[o : o + ml * n].reshape((max(ml, 0), n))
+    o += ml * n
+    Lr = fw[o : o + (ml + n) * n].reshape((ml + n, n))
+    o += (ml + n) * n
+    t = fw[o : o + ml + n]
+    o += ml + n
+    G = fw[o : o + mg * n].reshape((mg, n))
+    o += mg * n
+    gbuf = fw[o : o + mg * n]
+    o += mg * n
+    rhs = fw[o : o + mg]
+    o += mg
+    sWt = fw[o : o + mg * n]
+    o += mg * n
+    sV = fw[o : o + n * n]
+    o += n * n
+    sv = fw[o : o + n]
+    o += n
+    tau = fw[o : o + n]
+    o += n
+    diag = fw[o : o + n]
+    o += n
+    tau2 = fw[o : o + n]
+    o += n
+    diag2 = fw[o : o + n]
+    o += n
+    y = fw[o : o + n]
+    o += n
+    dr = fw[o : o + n]
+    o += n
+    d = fw[o : o + n]
+    o += n
+    xz = fw[o : o + n]
+    o += n
+    g = fw[o : o + n]
+    o += n
+    gz = fw[o : o + n]
+    o += n
+    lam = fw[o : o + n]
+    o += n
+    col = fw[o : o + max(n, mg)]
+    o += n + mg
+    xs = fw[o : o + n]
+    o += n
+    rest = fw[o:]
+    live = iw[:nr]
+    held = iw[nr : 3 * nr]
+    nheld = iw[3 * nr : 3 * nr + 1]
+    czok = iw[3 * nr + 1 : 4 * nr + 1]  # (k + 1 where CZ's row is Z^T Cn's at level k)
+    iwl = iw[4 * nr + 1 :]
+    # unit rows; a row with no coefficients is a constant: 0 must lie in its range
+    for i in range(nr):
+        nrm = 0.0
+        for j in range(n):
+            nrm += C[i, j] * C[i, j]
+        nrm = np.sqrt(nrm)
+        side[i] = 0
+        if nrm > 0.0:
+            live[i] = 1
+            for j in range(n):
+                Cn[i, j] = C[i, j] / nrm
+            lbn[i] = lb[i] / nrm if lb[i] > -_NO_BOUND else -np.inf
+            ubn[i] = ub[i] / nrm if ub[i] < _NO_BOUND else np.inf
+        else:
+            live[i] = 0
+            if lb[i] > 0.0 or ub[i] < 0.0:
+                return -HIER_DEAD_ROW
+            for j in range(n):
+                Cn[i, j] = 0.0
+            lbn[i] = -np.inf
+            ubn[i] = np.inf
+    for i in range(nr):
+        czok[i] = 0
+    code = ldp(Cn, lbn, ubn, live, nr, n, x_start, x, held, nheld, rest, iwl)
+    if code:
+        return -code
+    nw = 0
+    for a in range(nheld[0]):
+        r = held[a]
+        if side[r] == 0:
+            order[nw] = r
+            nw += 1
+        side[r] = held[nr + a]
+    for i in range(n):
+        for j in range(n):
+            Z[i, j] = 1.0 if i == j else 0.0
+    f = n
+    failed = -1
+    for k in range(nlev + 1):
+        ident = k == nlev
+        lev[k, LEV_FREEDOM] = f
+        lev[k, LEV_RANK] = 0
+        lev[k, LEV_SOLVED] = 0
+        lev[k, LEV_CHANGES] = 0
+        if failed >= 0 and not ident:
+            continue
+        r0 = 0 if ident else breaks[k]
+        m = n if ident else breaks[k + 1] - r0
+        if ident:
+            ref = np.sqrt(n)
+        else:
+            ref = 0.0
+            for i in range(m):
+                for j in range(n):
+                    ref += B[r0 + i, j] * B[r0 + i, j]
+            ref = np.sqrt(ref)
+        if f == 0:
+            lev[k, LEV_SOLVED] = 1
+            continue
+        damped = first_damped <= k < nlev
+        nL = 0
+        rank_e = f
+        if not ident:
+            for i in range(m):  # A = B_k Z
+                for j in range(f):
+                    acc = 0.0
+                    for l in range(n):
+                        acc += B[r0 + i, l] * Z[l, j]
+                    A[i, j] = acc
+            # the level's singular values and row space in the reduced coordinates (U)
+            if m <= f:  # A^T V = Wt: the row space in Wt's columns (norms: the values)
+                Wk = sWt[: f * m].reshape((f, m))
+                _row_svd(A, m, f, Wk, sV[: m * m].reshape((m, m)), sv)
+            else:  # A V = Wt: the right singular vectors in V's columns
+                At = gbuf[: f * m].reshape((f, m))
+                for i in range(f):
+                    for j in range(m):
+                        At[i, j] = A[j, i]
+                Wk = sV[: f * f].reshape((f, f))
+                _row_svd(At, f, m, sWt[: m * f].reshape((m, f)), Wk, sv)
+            nsv = min(m, f)
+            smax = 0.0
+            for j in range(nsv):
+                smax = max(smax, sv[j])
+            tol = rtol * max(smax, ref, 1e-300)
+            scale = max(smax, ref)
+            rank_e = 0
+            for j in range(nsv):
+                if sv[j] <= tol:
+                    continue
+                inv = 1.0 / sv[j] if m <= f else 1.0
+                for i in range(f):
+                    U[i, rank_e] = Wk[i, j] * inv
+                if damped and deps > 0.0 and sv[j] < deps * scale:
+                    q = sv[j] / (deps * scale)
+                    lw = np.sqrt((dlam * scale) ** 2 * (1.0 - q * q))
+                    for i in range(f):
+                        Lr[nL, i] = lw * U[i, rank_e]
+                    t[nL] = 0.0
+                    nL += 1
+                rank_e += 1
+            if damped and mu >= 0.0 and rank_e:
+                # every move away from the unconstrained answer costs (mu s_max)^2 |d|^2
+                wr = mu * scale
+                for a in range(f):
+                    for i in range(f):
+                        Lr[nL + a, i] = wr if a == i else 0.0
+                    acc = 0.0
+                    for l in range(n):
+                        acc += Z[l, a] * x_ref[l]
+                    t[nL + a] = wr * acc
+                nL += f
+        lev[k, LEV_RANK] = rank_e
+        fl = 0.0
+        for a in range(nL):
+            for i in range(f):
+                fl += Lr[a, i] * Lr[a, i]
+        fl = np.sqrt(fl)
+        # the rows' parts in the free space (formed when needed: the working set's, and a
+        # blocking candidate's); the working set's implied rows leave it
+        for a in range(nw):
+            _hier_cz(Cn, Z, n, f, order[a], CZ, czok, k + 1)
+        keep = 0
+        for a in range(nw):
+            r = order[a]
+            for j in range(f):
+                col[j] = CZ[r, j]
+            for _ in range(2):
+                for b in range(keep):
+                    h = 0.0
+                    for j in range(f):
+                        h += basis[b, j] * col[j]
+                    for j in range(f):
+                        col[j] -= h * basis[b, j]
+            nv = 0.0
+            for j in range(f):
+                nv += col[j] * col[j]
+            nv = np.sqrt(nv)
+            if nv > _HIER_DEPENDENT and keep < f:
+                for j in range(f):
+                    basis[keep, j] = col[j] / nv
+                order[keep] = r
+                keep += 1
+            else:
+                side[r] = 0
+        nw = keep
+        solved = False
+        for _it in range(cap + 1):
+            qn = nw
+            if qn > f:
+                break
+            # the moves that keep the working set: the last columns of a complete QR of CW
+            for a in range(qn):
+                r = order[a]
+                sg = float(side[r])
+                for j in range(f):
+                    CW[j, a] = sg * CZ[r, j]
+            _hh_factor(CW, f, qn, tau, diag)
+            _hh_form_q(CW, f, qn, tau, Qw)
+            p = f - qn
+            for j in range(f):
+                acc = 0.0
+                for l in range(n):
+                    acc += Z[l, j] * x[l]
+                xz[j] = acc
+            if ident:  # d = N N^T (0 - x)
+                for a in range(p):
+                    acc = 0.0
+                    for j in range(f):
+                        acc -= Qw[j, qn + a] * xz[j]
+                    y[a] = acc
+            elif p > 0:
+                for i in range(m):
+                    for a in range(p):
+                        acc = 0.0
+                        for j in range(f):
+                            acc += A[i, j] * Qw[j, qn + a]
+                        G[i, a] = acc
+                    acc = c[r0 + i]
+                    for l in range(n):
+                        acc -= B[r0 + i, l] * x[l]
+                    rhs[i] = acc
+                for b in range(nL):
+                    for a in range(p):
+                        acc = 0.0
+                        for j in range(f):
+                            acc += Lr[b, j] * Qw[j, qn + a]
+                        G[m + b, a] = acc
+                    acc = t[b]
+                    for j in range(f):
+                        acc -= Lr[b, j] * xz[j]
+                    rhs[m + b] = acc
+                _min_norm_lstsq(
+                    G, m + nL, p, rhs, rtol, ref, y, gbuf, sWt, sV, sv, tau2, diag2, col
+                )
+            dn = 0.0
+            xn = 0.0
+            for j in range(f):
+                acc = 0.0
+                for a in range(p):
+                    acc += Qw[j, qn + a] * y[a]
+                dr[j] = acc
+            for l in range(n):
+                acc = 0.0
+                for j in range(f):
+                    acc += Z[l, j] * dr[j]
+                d[l] = acc
+                dn += acc * acc
+                xn += x[l] * x[l]
+            dn = np.sqrt(dn)
+            if p > 0 and dn > 1e-14 * (1.0 + np.sqrt(xn)):
+                # ratio test: the first row the step would cross (rows with no reach into
+                # the moves the working set allows are constant along them: no block)
+                alpha = 1.0
+                block = -1
+                for i in range(nr):
+                    if side[i] != 0 or not live[i]:
+                        continue
+                    cd = 0.0
+                    cx = 0.0
+                    for l in range(n):
+                        cd += Cn[i, l] * d[l]
+                        cx += Cn[i, l] * x[l]
+                    if not abs(cd) > 1e-12 * dn:
+                        continue
+                    room = ubn[i] - cx if cd > 0.0 else cx - lbn[i]
+                    ai = max(room, 0.0) / abs(cd)
+                    if not ai < alpha:
+                        continue
+                    _hier_cz(Cn, Z, n, f, i, CZ, czok, k + 1)
+                    reach = 0.0
+                    for a in range(p):
+                        acc = 0.0
+                        for j in range(f):
+                            acc += CZ[i, j] * Qw[j, qn + a]
+                        reach += acc * acc
+                    if np.sqrt(reach) > _HIER_DEPENDENT:
+                        alpha = ai
+                        block = i
+                        Cd[0] = cd
+                for l in range(n):
+                    x[l] += alpha * d[l]
+                if block >= 0:
+                    side[block] = 1 if Cd[0] > 0.0 else -1
+                    order[nw] = block
+                    nw += 1
+                    lev[k, LEV_CHANGES] += 1
+                    continue
+            # stationary on this working set: the multipliers of its rows
+            if nw == 0:
+                solved = True
+                break
+            rn = 0.0
+            bxn = 0.0
+            cn = 0.0
+            for l in range(n):
+                g[l] = 0.0
+            for i in range(m):
+                bx = 0.0
+                if ident:
+                    bx = x[i]
+                    ci = 0.0
+                else:
+                    for l in range(n):
+                        bx += B[r0 + i, l] * x[l]
+                    ci = c[r0 + i]
+                ri = bx - ci
+                rn += ri * ri
+                bxn += bx * bx
+                cn += ci * ci
+                if ident:
+                    g[i] += ri
+                else:
+                    for l in range(n):
+                        g[l] += B[r0 + i, l] * ri
+            scale_r = ref * np.sqrt(rn)
+            scale_g = ref * (np.sqrt(bxn) + np.sqrt(cn))
+            for j in range(f):
+                acc = 0.0
+                for l in range(n):
+                    acc += Z[l, j] * g[l]
+                gz[j] = acc
+            if nL:
+                for j in range(f):
+                    acc = 0.0
+                    for l in range(n):
+                        acc += Z[l, j] * x[l]
+                    xz[j] = acc
+                lxn = 0.0
+                for b in range(nL):
+                    acc = -t[b]
+                    for j in range(f):
+                        acc += Lr[b, j] * xz[j]
+                    lxn += acc * acc
+                    for j in range(f):
+                        gz[j] += Lr[b, j] * acc
+                scale_r += fl * np.sqrt(lxn)
+                scale_g += fl * np.sqrt(lxn)
+            dual_tol = 1e-10 * scale_r + 1e-14 * scale_g + 1e-300
+            # R lam = -(Q_1^T gz)
+            for a in range(qn):
+                acc = 0.0
+                for j in range(f):
+                    acc -= Qw[j, a] * gz[j]
+                lam[a] = acc
+            for a in range(qn - 1, -1, -1):
+                acc = lam[a]
+                for l in range(a + 1, qn):
+                    acc -= CW[a, l] * lam[l]
+                lam[a] = acc / diag[a]
+            worst = 0
+            for a in range(1, qn):
+                if lam[a] < lam[worst]:
+                    worst = a
+            if lam[worst] < -dual_tol:
+                side[order[worst]] = 0
+                for a in range(worst, nw - 1):
+                    order[a] = order[a + 1]
+                nw -= 1
+                lev[k, LEV_CHANGES] += 1
+                continue
+            solved = True
+            break
+        if not solved:
+            failed = k
+            continue
+        lev[k, LEV_SOLVED] = 1
+        # below this level its rows' directions are equalities: Z <- Z (U's complement)
+        if ident or rank_e == 0:
+            if ident:
+                f = 0
+            continue
+        for i in range(f):
+            for j in range(rank_e):
+                CW[i, j] = U[i, j]
+        _hh_factor(CW, f, rank_e, tau, diag)
+        _hh_form_q(CW, f, rank_e, tau, Qw)
+        fn = f - rank_e
+        for l in range(n):
+            for a in range(fn):
+                acc = 0.0
+                for j in range(f):
+                    acc += Z[l, j] * Qw[j, rank_e + a]
+                Z2[l, a] = acc
+        for l in range(n):
+            for a in range(fn):
+                Z[l, a] = Z2[l, a]
+        f = fn
+    # (a row nearly implied by the equalities and the working set moves by round-off along
+    # the faces: where that left the answer outside a row by more than round-off, the exact
+    # nearest point of the rows takes its place)
+    over = -np.inf
+    for i in range(nr):
+        if not live[i]:
+            continue
+        cx = 0.0
+        for l in range(n):
+            cx += Cn[i, l] * x[l]
+        o_i = max(cx - ubn[i], lbn[i] - cx) / (1.0 + min(abs(lbn[i]), abs(ubn[i])))
+        over = max(over, o_i)
+    if over > 1e-12:
+        for l in range(n):
+            xs[l] = x[l]
+        code = ldp(Cn, lbn, ubn, live, nr, n, xs, x, held, nheld, rest, iwl)
+        if code:
+            return -code
+    return nw

@@ -31,6 +31,14 @@ level as in Kanoun, Lamiraux & Wieber 2011 and Escande, Mansard & Wieber 2014):
 3. The rank rule of each level is the unconstrained kernels' (:func:`wbqp._linalg.cutoff`),
    so with no row binding the answer is theirs, the closed-form law.
 
+The method runs compiled (:func:`wbqp._kernels.hier_active_set`, with its own Lawson-Hanson
+NNLS, Householder QRs and one-sided Jacobi SVDs) on a workspace kept across calls
+(:class:`Workspace`).  Each level works in its reduced coordinates, an orthonormal basis
+``Z`` of what the levels above leave (``Z`` shrinks level by level); a working set's step
+is the minimum-norm least squares of ``B_k Z N`` (``N``: the null space of the working set's
+rows in those coordinates), by a Householder QR when it certifies full rank above the
+cut-off, else by the SVD.
+
 A level that does not converge within its iteration cap (cycling on a degenerate vertex, in
 practice never seen) keeps the best feasible point found; the levels below it are not solved,
 and the final minimum-norm level makes the answer unique over what the certified levels
@@ -43,19 +51,14 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_triangular
-from scipy.optimize import nnls
 
-from .._linalg import cutoff, fro
+from .. import _kernels as kernels
 from ..problem import NO_BOUND  # (a missing side of a hard row, as a huge finite bound)
 
 #: Working-set changes per level before the level counts as unsolved: this many, plus four
 #: per hard row (each row may enter and leave the working set more than once on a level; the
 #: fuzz census's hardest case, 27 joints and 54 rows, needs 204 at its first level).
 MAX_CHANGES = 200
-#: A unit row whose part in the free space is below this counts as dependent on the rows that
-#: fix it (the equalities and the working set).
-_DEPENDENT = 1e-8
 
 
 @dataclass
@@ -64,7 +67,7 @@ class LevelResult:
 
     Attributes:
         freedom: dimension of the space the levels above leave (before this level's rows).
-        rank: rank of the level's rows within that space, at the working set it ended on.
+        rank: rank of the level's rows within that space.
         residual: ``||B_k x - c_k||`` at the final ``x``.
         solved: whether the level's KKT conditions hold (the multipliers of the rows it
             holds at a bound have the signs of an optimum).
@@ -102,65 +105,152 @@ class Infeasible(Exception):
     """The hard rows have no common point (Lawson & Hanson's LDP certifies it)."""
 
 
+_FAILURES = {
+    kernels.HIER_INFEASIBLE: "the hard rows have no common point",
+    kernels.HIER_NNLS_CAP: "NNLS did not converge on the least-distance problem",
+    kernels.HIER_DEAD_ROW: "a hard row without coefficients excludes zero",
+}
+
+
+class Workspace:
+    """The compiled active set's buffers, kept across calls (grown when the sizes grow)."""
+
+    def __init__(self) -> None:
+        self._key: tuple[int, int, int, int] | None = None
+        self.fw = np.zeros(0)
+        self.iw = np.zeros(0, dtype=np.int64)
+        self.x = np.zeros(0)
+        self.lev = np.zeros((0, 4), dtype=np.int64)
+        self.order = np.zeros(0, dtype=np.int64)
+        self.side = np.zeros(0, dtype=np.int64)
+
+    def fit(self, n: int, nr: int, ml: int, nlev: int) -> None:
+        """Make the buffers fit ``n`` variables, ``nr`` hard rows, ``nlev`` levels of at most
+        ``ml`` rows."""
+        key = (n, nr, ml, nlev)
+        if key == self._key:
+            return
+        nf, ni = kernels.hier_workspace_size(n, nr, ml)
+        if self.fw.size < nf:
+            self.fw = np.zeros(nf)
+        if self.iw.size < ni:
+            self.iw = np.zeros(ni, dtype=np.int64)
+        self.x = np.zeros(n)
+        self.lev = np.zeros((nlev + 1, 4), dtype=np.int64)
+        self.order = np.zeros(max(nr, 1), dtype=np.int64)
+        self.side = np.zeros(max(nr, 1), dtype=np.int64)
+        self._key = key
+
+    def run(
+        self,
+        B: np.ndarray,
+        c: np.ndarray,
+        breaks: np.ndarray,
+        C: np.ndarray,
+        lb: np.ndarray,
+        ub: np.ndarray,
+        x_start: np.ndarray,
+        rtol: float,
+        damping: tuple[float, float] | None,
+        first_damped: int,
+        regularization: float | None,
+        x_ref: np.ndarray,
+        max_changes: int | None,
+    ) -> int:
+        """One compiled solve (:func:`wbqp._kernels.hier_active_set`): ``self.x``, the level
+        table ``self.lev`` and the working set; returns its size.
+
+        Raises:
+            Infeasible: the hard rows have no common point.
+        """
+        n = B.shape[1]
+        nlev = breaks.shape[0] - 1
+        ml = int(np.max(np.diff(breaks))) if nlev else 0
+        self.fit(n, C.shape[0], ml, nlev)
+        cap = MAX_CHANGES + 4 * C.shape[0] if max_changes is None else max_changes
+        deps, dlam = damping if damping is not None else (0.0, 0.0)
+        code = int(
+            kernels.hier_active_set(
+                B,
+                c,
+                breaks,
+                C,
+                lb,
+                ub,
+                x_start,
+                x_ref,
+                rtol,
+                deps,
+                dlam,
+                first_damped,
+                -1.0 if regularization is None else regularization,
+                cap,
+                self.x,
+                self.lev,
+                self.order,
+                self.side,
+                self.fw,
+                self.iw,
+            )
+        )
+        if code == -kernels.HIER_WORKSPACE:  # (cannot happen: fit sized it)
+            raise RuntimeError("hier_active_set: workspace too small")
+        if code < 0:
+            raise Infeasible(_FAILURES[-code])
+        return code
+
+    def failed_level(self) -> int | None:
+        """The first level of the last :meth:`run` that did not converge (``None``: all did)."""
+        bad = np.flatnonzero(self.lev[:, kernels.LEV_SOLVED] == 0)
+        return int(bad[0]) if bad.size else None
+
+
+def _as_rows(
+    B: np.ndarray, c: np.ndarray, breaks: np.ndarray, C: np.ndarray, lb: np.ndarray, ub: np.ndarray
+) -> tuple[np.ndarray, ...]:
+    f64 = np.float64
+    return (
+        np.ascontiguousarray(B, dtype=f64),
+        np.ascontiguousarray(c, dtype=f64),
+        np.ascontiguousarray(breaks, dtype=np.int64),
+        np.ascontiguousarray(C, dtype=f64).reshape(-1, B.shape[1]),
+        np.ascontiguousarray(lb, dtype=f64),
+        np.ascontiguousarray(ub, dtype=f64),
+    )
+
+
 def nearest_feasible(
     C: np.ndarray, lb: np.ndarray, ub: np.ndarray, x0: np.ndarray
 ) -> tuple[np.ndarray, dict[int, int]]:
     """The point of ``lb <= C x <= ub`` nearest ``x0`` (rows of unit norm), exactly.
 
-    Lawson & Hanson's least-distance programming (*Solving Least Squares Problems*, ch. 23):
-    with ``u = x - x0`` the rows read ``G u >= h``; the NNLS problem ``min ||E w - e||``,
-    ``E = [G^T; h^T]``, ``e = (0, ..., 0, 1)``, gives ``u = -r[:n] / r[n]`` from its
-    residual ``r = E w - e``, or proves the rows infeasible when ``r = 0``.  The rows with
-    ``w > 0`` hold at their bounds.
+    Lawson & Hanson's least-distance programming (*Solving Least Squares Problems*, ch. 23),
+    compiled (:func:`wbqp._kernels.ldp`): with ``u = x - x0`` the rows read ``G u >= h``; the
+    NNLS problem ``min ||E w - e||``, ``E = [G^T; h^T]``, ``e = (0, ..., 0, 1)``, gives
+    ``u = -r[:n] / r[n]`` from its residual ``r = E w - e``, or proves the rows infeasible
+    when ``r = 0``.  The rows with ``w > 0`` hold at their bounds.
 
     Returns ``(x, rows held at a bound -> side)``.
 
     Raises:
         Infeasible: the rows have no common point.
     """
-    n = C.shape[1]
-    Cx = C @ x0
-    up = ub < NO_BOUND
-    lo = lb > -NO_BOUND
-    iu, il = np.flatnonzero(up), np.flatnonzero(lo)
-    G = np.vstack([-C[iu], C[il]])
-    h = np.concatenate([Cx[iu] - ub[iu], lb[il] - Cx[il]])
-    if h.size == 0 or h.max() <= 0.0:
-        return x0.copy(), {}
-    scale = float(np.abs(h).max())
-    E = np.vstack([G.T, (h / scale)[None, :]])
-    e = np.zeros(n + 1)
-    e[n] = 1.0
-    try:
-        w = nnls(E, e, maxiter=50 * E.shape[1])[0]
-    except RuntimeError:  # (its iteration cap: no certificate either way)
-        raise Infeasible("NNLS did not converge on the least-distance problem") from None
-    r = E @ w - e
-    if abs(r[n]) <= 1e-12:
-        raise Infeasible("the hard rows have no common point")
-    u = -scale * r[:n] / r[n]
-    held: dict[int, int] = {}
-    m_up = iu.size
-    for j in np.flatnonzero(w > 0.0).tolist():
-        held[int(iu[j] if j < m_up else il[j - m_up])] = 1 if j < m_up else -1
-    return x0 + u, held
-
-
-def _null(A: np.ndarray, n: int) -> np.ndarray:
-    """An orthonormal basis (columns) of ``{d : A d = 0}`` for ``A`` of independent rows
-    (a complete QR of ``A^T``)."""
-    if A.shape[0] == 0:
-        return np.eye(n)
-    Q = np.linalg.qr(A.T, mode="complete")[0]
-    return Q[:, A.shape[0] :]
-
-
-def _orth_rows(A: np.ndarray, tol: float) -> np.ndarray:
-    """An orthonormal basis (rows) of ``A``'s row space."""
-    if A.shape[0] == 0:
-        return A
-    _, s, Vt = np.linalg.svd(A, full_matrices=False)
-    return Vt[: int(np.sum(s > tol))]
+    C = np.ascontiguousarray(C, dtype=np.float64)
+    nr, n = C.shape
+    lbn = np.where(lb > -NO_BOUND, lb, -np.inf).astype(np.float64)
+    ubn = np.where(ub < NO_BOUND, ub, np.inf).astype(np.float64)
+    x = np.zeros(n)
+    held = np.zeros(2 * max(nr, 1), dtype=np.int64)
+    nheld = np.zeros(1, dtype=np.int64)
+    fw = np.zeros((n + 1) * (2 * nr + 2 * n + 6) + 2 * nr + 8)
+    iw = np.zeros(4 * nr + n + 4, dtype=np.int64)
+    live = np.ones(max(nr, 1), dtype=np.int64)
+    x0 = np.ascontiguousarray(x0, dtype=np.float64)
+    code = int(kernels.ldp(C, lbn, ubn, live, nr, n, x0, x, held, nheld, fw, iw))
+    if code:
+        raise Infeasible(_FAILURES[code])
+    k = int(nheld[0])
+    return x, {int(held[a]): int(held[nr + a]) for a in range(k)}
 
 
 def solve(
@@ -178,6 +268,7 @@ def solve(
     regularization: float | None = None,
     x_ref: np.ndarray | None = None,
     max_changes: int | None = None,
+    workspace: Workspace | None = None,
 ) -> HierarchyResult:
     """The lexicographic optimum of the levels ``B[breaks[k]:breaks[k+1]]`` under the hard rows.
 
@@ -188,263 +279,54 @@ def solve(
         x_start: where the feasible start is sought from (the unconstrained solution).
         rtol: the rank rule's relative threshold (:func:`wbqp._linalg.cutoff`).
         damping: ``(eps, lam)``: the levels from ``first_damped`` on are damped near their
-            singular directions as the unconstrained kernels damp them (see :func:`_level`).
+            singular directions as the unconstrained kernels damp them: a direction whose
+            singular value ``s`` (of ``B_k`` on the space the levels above leave) lies below
+            ``eps`` times the largest gets the objective term ``l^2 |d|^2``, ``l^2 = (lam
+            s_max)^2 (1 - (s / (eps s_max))^2)`` (with no row at a bound this is the damped
+            step ``s / (s^2 + l^2)`` exactly; under binding rows one fixed convex objective).
         first_damped: the first level that may be damped (the contact level never is).
+        regularization: ``mu``: those levels also pay ``(mu s_max)^2 |x - x_ref|^2`` on the
+            space the levels above leave (nothing when no row binds).
+        x_ref: the regularisation's reference (default ``x_start``).
         max_changes: working-set changes allowed per level (default ``MAX_CHANGES`` plus four
             per hard row).
+        workspace: buffers to reuse (default: fresh ones).
 
     Raises:
         Infeasible: the hard rows have no common point.
     """
     t0 = time.perf_counter()
-    n = B.shape[1]
-    norms = np.linalg.norm(C, axis=1)
-    live = norms > 0.0
-    if not np.all(live):  # a row with no coefficients is a constant: 0 must lie in its range
-        dead = ~live
-        if np.any((lb[dead] > 0.0) | (ub[dead] < 0.0)):
-            raise Infeasible("a hard row without coefficients excludes zero")
-    idx = np.flatnonzero(live)
-    Cn = C[idx] / norms[idx, None]
-    lbn = np.where(lb[idx] > -NO_BOUND, lb[idx] / norms[idx], -np.inf)
-    ubn = np.where(ub[idx] < NO_BOUND, ub[idx] / norms[idx], np.inf)
-    x, held = nearest_feasible(
-        Cn,
-        np.where(np.isfinite(lbn), lbn, -NO_BOUND),
-        np.where(np.isfinite(ubn), ubn, NO_BOUND),
+    B, c, breaks, C, lb, ub = _as_rows(B, c, breaks, C, lb, ub)
+    ws = Workspace() if workspace is None else workspace
+    x_start = np.ascontiguousarray(x_start, dtype=np.float64)
+    ref = x_start if x_ref is None else np.ascontiguousarray(x_ref, dtype=np.float64)
+    nw = ws.run(
+        B,
+        c,
+        breaks,
+        C,
+        lb,
+        ub,
         x_start,
+        rtol,
+        damping,
+        first_damped,
+        regularization,
+        ref,
+        max_changes,
     )
-    cap = MAX_CHANGES + 4 * Cn.shape[0] if max_changes is None else max_changes
-    W: dict[int, int] = dict(held)  # working set: row (of Cn) -> side
-    E = np.zeros((0, n))  # orthonormal rows: directions fixed by the levels above
-    nlev = len(breaks) - 1
-    levels: list[LevelResult] = []
-    failed: int | None = None
-    eye = np.eye(n)
+    x = ws.x.copy()
+    n = B.shape[1]
+    nlev = breaks.shape[0] - 1
+    levels = []
     for k in range(nlev + 1):
-        if k < nlev:
-            Bk, ck = B[breaks[k] : breaks[k + 1]], c[breaks[k] : breaks[k + 1]]
-        else:
-            Bk, ck = eye, np.zeros(n)
-        if failed is not None and k < nlev:
-            levels.append(LevelResult(freedom=n - E.shape[0]))
-            continue
-        damped = first_damped <= k < nlev
-        x, W, E, res = _level(
-            Bk,
-            ck,
-            x,
-            W,
-            E,
-            Cn,
-            lbn,
-            ubn,
-            rtol,
-            cap,
-            k == nlev,
-            damping if damped else None,
-            regularization if damped else None,
-            x_start if x_ref is None else x_ref,
+        f, r, ok, ch = (int(v) for v in ws.lev[k])
+        res = (
+            float(np.linalg.norm(B[breaks[k] : breaks[k + 1]] @ x - c[breaks[k] : breaks[k + 1]]))
+            if k < nlev
+            else float(np.linalg.norm(x))
         )
-        levels.append(res)
-        if not res.solved and failed is None:
-            failed = k
-    # (a row nearly implied by the equalities and the working set moves by round-off along
-    # the faces: where that left the answer outside a row by more than round-off, the exact
-    # nearest point of the rows takes its place)
-    Cx = Cn @ x
-    over = np.maximum(Cx - ubn, lbn - Cx) / (1.0 + np.minimum(np.abs(lbn), np.abs(ubn)))
-    if over.max(initial=-np.inf) > 1e-12:
-        x, _ = nearest_feasible(
-            Cn,
-            np.where(np.isfinite(lbn), lbn, -NO_BOUND),
-            np.where(np.isfinite(ubn), ubn, NO_BOUND),
-            x,
-        )
-    active = {int(idx[j]): s for j, s in W.items()}
-    return HierarchyResult(x, levels, active, failed, time.perf_counter() - t0)
-
-
-def _level(
-    Bk: np.ndarray,
-    ck: np.ndarray,
-    x: np.ndarray,
-    W: dict[int, int],
-    E: np.ndarray,
-    C: np.ndarray,
-    lb: np.ndarray,
-    ub: np.ndarray,
-    rtol: float,
-    max_changes: int,
-    identity: bool,
-    damping: tuple[float, float] | None,
-    regularization: float | None = None,
-    x_ref: np.ndarray | None = None,
-) -> tuple[np.ndarray, dict[int, int], np.ndarray, LevelResult]:
-    """One level: ``min ||Bk x - ck||^2 (+ ||L x||^2)`` over ``x + null(E)`` under the hard rows
-    (unit rows ``C``), by a primal active set from the feasible ``x`` with working set ``W``
-    (``identity``: ``Bk`` is the identity, the final minimum-norm level).
-
-    With ``damping = (eps, lam)``, ``L`` damps the level's directions whose singular value
-    ``s`` (of ``Bk`` on the space the levels above leave) lies below ``eps`` times the
-    largest, by ``l^2 = (lam s_max)^2 (1 - (s / (eps s_max))^2)``: with no row at a bound this
-    is the unconstrained kernels' damped step ``s / (s^2 + l^2)`` exactly (the levels above's
-    solution has no component in those directions), and under binding rows it is one fixed
-    convex objective, so the active set converges to its unique optimum.
-
-    Returns the new point, working set, equality rows for the levels below, and the result.
-    """
-    n = x.shape[0]
-    NE = _null(E, n)  # the space the levels above leave
-    res = LevelResult(freedom=NE.shape[1])
-    ref = fro(Bk)
-    if NE.shape[1] == 0:
-        res.residual, res.solved = fro(Bk @ x - ck), True
-        return x, W, E, res
-    # the level's own directions in that space (they become equalities below it) and the
-    # rows of the terms added to its objective: ||L x - t||^2
-    L: np.ndarray | None = None
-    t = np.zeros(0)
-    if identity:
-        dirs = NE.T
-    else:
-        _, s, Vt = np.linalg.svd(Bk @ NE, full_matrices=False)
-        tol = cutoff(s[0] if s.size else 0.0, rtol, ref)
-        rank_E = int(np.sum(s > tol))
-        dirs = Vt[:rank_E] @ NE.T
-        scale = max(float(s[0]) if s.size else 0.0, ref)
-        terms: list[np.ndarray] = []
-        targets: list[np.ndarray] = []
-        if damping is not None and rank_E:
-            eps, lam = damping
-            low = np.flatnonzero(s[:rank_E] < eps * scale)
-            if low.size:
-                l2 = (lam * scale) ** 2 * (1.0 - (s[low] / (eps * scale)) ** 2)
-                terms.append(np.sqrt(l2)[:, None] * dirs[low])
-                targets.append(np.zeros(low.size))
-        if regularization is not None and rank_E and x_ref is not None:
-            # every move away from the unconstrained answer costs (mu s_max)^2 |d|^2: nothing
-            # when no row binds (the answer is then x_ref itself), and no excursion along a
-            # direction the level's rows barely see (a whip) when binding rows close the others
-            R_reg = (regularization * scale) * NE.T
-            terms.append(R_reg)
-            targets.append(R_reg @ x_ref)
-        if terms:
-            L, t = np.vstack(terms), np.concatenate(targets)
-    res.rank = dirs.shape[0]
-    # rows of W implied by E (constant on the space left) leave it; the rest stay independent
-    W = _independent(W, C, NE)
-    nE = E.shape[0]
-    for _ in range(max_changes + 1):
-        rows = list(W)
-        sides = np.array([W[j] for j in rows], dtype=float)
-        # one complete QR of [E^T, (D C_W)^T] gives both the moves that keep E and the working
-        # set (its last columns) and the multipliers' factor (its first ones)
-        M = np.hstack([E.T, (C[rows] * sides[:, None]).T]) if rows else E.T
-        q = M.shape[1]
-        if q > n:  # (cannot happen: W stays independent of E; no step, no certificate)
-            break
-        Q, R = np.linalg.qr(M, mode="complete") if q else (np.eye(n), np.zeros((n, 0)))
-        N = Q[:, q:]
-        r = ck - Bk @ x
-        if identity:  # the final minimum-norm level: B = I, its step is a projection
-            d = N @ (N.T @ r)
-        elif N.shape[1]:
-            G = Bk @ N
-            if L is not None:  # the damped objective: stacked least squares
-                G = np.vstack([G, L @ N])
-                r = np.concatenate([r, t - L @ x])
-            U, sv, Vt = np.linalg.svd(G, full_matrices=False)
-            tol = cutoff(sv[0] if sv.size else 0.0, rtol, ref)
-            rank = int(np.sum(sv > tol))
-            d = N @ (Vt[:rank].T @ ((U[:, :rank].T @ r) / sv[:rank]))
-        else:
-            d = np.zeros(n)
-        if fro(d) > 1e-14 * (1.0 + fro(x)):
-            alpha, block, side = _ratio(x, d, C, lb, ub, W, N)
-            x = x + alpha * d
-            if block >= 0:
-                W[block] = side
-                res.changes += 1
-                continue
-        # stationary on this working set: the multipliers of W (E's are free)
-        if not rows:
-            res.solved = True
-            break
-        r_k = Bk @ x - ck
-        g = Bk.T @ r_k
-        # the multipliers' scale: the gradient's (the residual's, through the rows), with a
-        # round-off floor from the level's size (a level asking for 2e4 and missing it by
-        # 0.4 has multipliers of the residual's size: measured against the level's size they
-        # looked like zero, and its optimum, 0.27, was missed)
-        scale_r = ref * fro(r_k)
-        scale_g = ref * (fro(Bk @ x) + fro(ck))
-        if L is not None:
-            Lx = L @ x - t
-            g = g + L.T @ Lx
-            scale_r += fro(L) * fro(Lx)
-            scale_g += fro(L) * fro(Lx)
-        dual_tol = 1e-10 * scale_r + 1e-14 * scale_g + 1e-300
-        lam_w = solve_triangular(R[:q], -(Q[:, :q].T @ g))[nE:]
-        worst = int(np.argmin(lam_w))
-        if lam_w[worst] < -dual_tol:
-            del W[rows[worst]]
-            res.changes += 1
-            continue
-        res.solved = True
-        break
-    res.residual = fro(Bk @ x - ck)
-    if not res.solved:
-        return x, W, E, res
-    # below this level its rows' directions (within what was left) are equalities
-    E = _orth_rows(np.vstack([E, dirs]), 1e-10)
-    return x, W, E, res
-
-
-def _independent(W: dict[int, int], C: np.ndarray, NE: np.ndarray) -> dict[int, int]:
-    """The rows of ``W`` whose normals, projected on the free space ``NE``, are independent
-    (in order; Gram-Schmidt with one reorthogonalisation); the others are constant there
-    (implied by the equalities) or by the rows kept."""
-    out: dict[int, int] = {}
-    basis = np.zeros((0, NE.shape[1]))
-    for j, side in W.items():
-        v = NE.T @ C[j]
-        for _ in range(2):
-            if basis.shape[0]:
-                v = v - basis.T @ (basis @ v)
-        nv = fro(v)
-        if nv > _DEPENDENT:
-            basis = np.vstack([basis, v / nv])
-            out[j] = side
-    return out
-
-
-def _ratio(
-    x: np.ndarray,
-    d: np.ndarray,
-    C: np.ndarray,
-    lb: np.ndarray,
-    ub: np.ndarray,
-    W: dict[int, int],
-    N: np.ndarray,
-) -> tuple[float, int, int]:
-    """The longest step ``alpha <= 1`` along ``d`` (in the span of ``N``) that keeps every row
-    outside ``W`` inside its bounds; the blocking row (``-1``: none; the first of equals) and
-    the side it reaches.  A row whose normal has no part in ``N``'s span (up to round-off) is
-    constant along every move the working set allows: it does not block (and never joins ``W``
-    dependent on it)."""
-    Cd = C @ d
-    Cx = C @ x
-    reach = np.sqrt(np.einsum("ij,ij->i", C @ N, C @ N))
-    moving = (np.abs(Cd) > 1e-12 * fro(d)) & (reach > _DEPENDENT)
-    if W:
-        moving[list(W)] = False
-    if not moving.any():
-        return 1.0, -1, 0
-    with np.errstate(invalid="ignore", divide="ignore"):
-        room = np.where(Cd > 0.0, ub - Cx, Cx - lb)
-        alphas = np.where(moving, np.maximum(room, 0.0) / np.abs(Cd), np.inf)
-    i = int(np.argmin(alphas))
-    if alphas[i] >= 1.0:
-        return 1.0, -1, 0
-    return float(alphas[i]), i, 1 if Cd[i] > 0.0 else -1
+        levels.append(LevelResult(freedom=f, rank=r, residual=res, solved=bool(ok), changes=ch))
+    del n
+    active = {int(j): int(ws.side[j]) for j in ws.order[:nw]}
+    return HierarchyResult(x, levels, active, ws.failed_level(), time.perf_counter() - t0)

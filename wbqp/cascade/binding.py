@@ -25,6 +25,7 @@ class WarmActiveSet:
         self.settings, self.rows = settings, rows
         self._start: np.ndarray | None = None
         self._layout: tuple[bool, ...] | None = None
+        self._ws = active_set.Workspace()  # (the compiled solve's buffers, kept across ticks)
 
     @property
     def kind(self) -> str:
@@ -67,6 +68,7 @@ class WarmActiveSet:
                 first_damped=1 if self.rows.contact_level else 0,
                 regularization=s.regularization,
                 x_ref=x_u,
+                workspace=self._ws,
             )
         except active_set.Infeasible:
             # (found before the first level is solved: it is the first level's problem)
