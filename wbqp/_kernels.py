@@ -2330,38 +2330,73 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                     for l in range(n):
                         acc += B[r0 + i, l] * Z[l, j]
                     A[i, j] = acc
-            # the level's singular values and row space in the reduced coordinates (U)
-            if m <= f:  # A^T V = Wt: the row space in Wt's columns (norms: the values)
-                Wk = sWt[: f * m].reshape((f, m))
-                _row_svd(A, m, f, Wk, sV[: m * m].reshape((m, m)), sv)
-            else:  # A V = Wt: the right singular vectors in V's columns
-                At = gbuf[: f * m].reshape((f, m))
+            # the level's rank in the reduced coordinates: a Householder QR first (``A^T``
+            # when wide, ``A`` when tall); where ``1 / ||R^-1||_F``, a lower bound on the
+            # smallest singular value, is above twice the cut-off ``rtol ||B_k||`` (and the
+            # damping threshold), every direction counts undamped and no SVD is needed.
+            # (``sigma_max <= ||B_k Z|| <= ||B_k||_F``: the cut-off and scale are ``ref``'s.)
+            scale = ref
+            need = 2.0 * max(rtol * max(ref, 1e-300), deps * ref if damped else 0.0)
+            certified = False
+            if m <= f:
+                Wq = gbuf[: f * m].reshape((f, m))
                 for i in range(f):
                     for j in range(m):
-                        At[i, j] = A[j, i]
-                Wk = sV[: f * f].reshape((f, f))
-                _row_svd(At, f, m, sWt[: m * f].reshape((m, f)), Wk, sv)
-            nsv = min(m, f)
-            smax = 0.0
-            for j in range(nsv):
-                smax = max(smax, sv[j])
-            tol = rtol * max(smax, ref, 1e-300)
-            scale = max(smax, ref)
-            rank_e = 0
-            for j in range(nsv):
-                if sv[j] <= tol:
-                    continue
-                inv = 1.0 / sv[j] if m <= f else 1.0
-                for i in range(f):
-                    U[i, rank_e] = Wk[i, j] * inv
-                if damped and deps > 0.0 and sv[j] < deps * scale:
-                    q = sv[j] / (deps * scale)
-                    lw = np.sqrt((dlam * scale) ** 2 * (1.0 - q * q))
+                        Wq[i, j] = A[j, i]
+                _hh_factor(Wq, f, m, tau, diag)
+                if _tri_inverse_bound(Wq, m, diag, col) > need:
+                    _hh_form_q(Wq, f, m, tau, U)  # (U[:, :m]: the row space; then the rest)
+                    rank_e = m
+                    certified = True
+            else:
+                Wq = gbuf[: m * f].reshape((m, f))
+                for i in range(m):
+                    for j in range(f):
+                        Wq[i, j] = A[i, j]
+                _hh_factor(Wq, m, f, tau, diag)
+                if _tri_inverse_bound(Wq, f, diag, col) > need:
+                    rank_e = f  # (every direction left: nothing below this level)
+                    certified = True
+            if not certified:
+                # the level's singular values and row space in the reduced coordinates (U)
+                if m <= f:  # A^T V = Wt: the row space in Wt's columns (norms: the values)
+                    Wk = sWt[: f * m].reshape((f, m))
+                    _row_svd(A, m, f, Wk, sV[: m * m].reshape((m, m)), sv)
+                else:  # A V = Wt: the right singular vectors in V's columns
+                    At = gbuf[: f * m].reshape((f, m))
                     for i in range(f):
-                        Lr[nL, i] = lw * U[i, rank_e]
-                    t[nL] = 0.0
-                    nL += 1
-                rank_e += 1
+                        for j in range(m):
+                            At[i, j] = A[j, i]
+                    Wk = sV[: f * f].reshape((f, f))
+                    _row_svd(At, f, m, sWt[: m * f].reshape((m, f)), Wk, sv)
+                nsv = min(m, f)
+                smax = 0.0
+                for j in range(nsv):
+                    smax = max(smax, sv[j])
+                tol = rtol * max(smax, ref, 1e-300)
+                scale = max(smax, ref)
+                rank_e = 0
+                for j in range(nsv):
+                    if sv[j] <= tol:
+                        continue
+                    inv = 1.0 / sv[j] if m <= f else 1.0
+                    for i in range(f):
+                        U[i, rank_e] = Wk[i, j] * inv
+                    if damped and deps > 0.0 and sv[j] < deps * scale:
+                        q = sv[j] / (deps * scale)
+                        lw = np.sqrt((dlam * scale) ** 2 * (1.0 - q * q))
+                        for i in range(f):
+                            Lr[nL, i] = lw * U[i, rank_e]
+                        t[nL] = 0.0
+                        nL += 1
+                    rank_e += 1
+                # a complete basis whose first rank_e columns span the kept directions
+                if rank_e:
+                    for i in range(f):
+                        for j in range(rank_e):
+                            CW[i, j] = U[i, j]
+                    _hh_factor(CW, f, rank_e, tau, diag)
+                    _hh_form_q(CW, f, rank_e, tau, U)
             if damped and mu >= 0.0 and rank_e:
                 # every move away from the unconstrained answer costs (mu s_max)^2 |d|^2
                 wr = mu * scale
@@ -2593,17 +2628,12 @@ def hier_active_set(  # type: ignore[no-untyped-def]
             if ident:
                 f = 0
             continue
-        for i in range(f):
-            for j in range(rank_e):
-                CW[i, j] = U[i, j]
-        _hh_factor(CW, f, rank_e, tau, diag)
-        _hh_form_q(CW, f, rank_e, tau, Qw)
         fn = f - rank_e
         for l in range(n):
             for a in range(fn):
                 acc = 0.0
                 for j in range(f):
-                    acc += Z[l, j] * Qw[j, rank_e + a]
+                    acc += Z[l, j] * U[j, rank_e + a]
                 Z2[l, a] = acc
         for l in range(n):
             for a in range(fn):
