@@ -1697,10 +1697,10 @@ def hier_workspace_size(n: int, nr: int, ml: int) -> tuple[int, int]:
 
 
 @njit(cache=True)
-def _hh_factor(A, m, p, tau, diag) -> None:  # type: ignore[no-untyped-def]
+def _hh_factor(A, m, p, tau, diag, wv) -> None:  # type: ignore[no-untyped-def]
     """Householder QR of ``A[:m, :p]`` (``m >= p``) in place: reflector ``j`` in
     ``A[j:m, j]`` (``H_j = I - tau_j v v^T``), ``R``'s strict upper part in ``A``, its diagonal
-    in ``diag``."""
+    in ``diag`` (``wv``: ``p`` floats of scratch)."""
     for j in range(p):
         nrm = 0.0
         for i in range(j, m):
@@ -1718,13 +1718,17 @@ def _hh_factor(A, m, p, tau, diag) -> None:  # type: ignore[no-untyped-def]
         t = 2.0 / vn
         tau[j] = t
         diag[j] = alpha
-        for l in range(j + 1, p):
-            acc = 0.0
+        if j + 1 < p:  # A[j:, j+1:] -= t v (v^T A[j:, j+1:]), along the rows (C order)
+            for l in range(j + 1, p):
+                wv[l] = 0.0
             for i in range(j, m):
-                acc += A[i, j] * A[i, l]
-            acc *= t
+                vi = A[i, j]
+                for l in range(j + 1, p):
+                    wv[l] += vi * A[i, l]
             for i in range(j, m):
-                A[i, l] -= acc * A[i, j]
+                vi = t * A[i, j]
+                for l in range(j + 1, p):
+                    A[i, l] -= vi * wv[l]
 
 
 @njit(cache=True)
@@ -1756,8 +1760,9 @@ def _hh_q(A, m, p, tau, b) -> None:  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _hh_form_q(A, m, p, tau, Q) -> None:  # type: ignore[no-untyped-def]
-    """``Q[:m, :m]`` = the complete orthogonal factor of :func:`_hh_factor`'s reflectors."""
+def _hh_form_q(A, m, p, tau, Q, wv) -> None:  # type: ignore[no-untyped-def]
+    """``Q[:m, :m]`` = the complete orthogonal factor of :func:`_hh_factor`'s reflectors
+    (``wv``: ``m`` floats of scratch)."""
     for i in range(m):
         for j in range(m):
             Q[i, j] = 1.0 if i == j else 0.0
@@ -1766,12 +1771,15 @@ def _hh_form_q(A, m, p, tau, Q) -> None:  # type: ignore[no-untyped-def]
         if t == 0.0:
             continue
         for l in range(j, m):
-            acc = 0.0
-            for i in range(j, m):
-                acc += A[i, j] * Q[i, l]
-            acc *= t
-            for i in range(j, m):
-                Q[i, l] -= acc * A[i, j]
+            wv[l] = 0.0
+        for i in range(j, m):
+            vi = A[i, j]
+            for l in range(j, m):
+                wv[l] += vi * Q[i, l]
+        for i in range(j, m):
+            vi = t * A[i, j]
+            for l in range(j, m):
+                Q[i, l] -= vi * wv[l]
 
 
 @njit(cache=True)
@@ -1822,7 +1830,7 @@ def _min_norm_lstsq(G, mg, p, rhs, rtol, ref, y, gbuf, wbuf, vbuf, s, tau, diag,
         for i in range(mg):  # (the SVD fallback reads G: factor a copy)
             for j in range(p):
                 Gt[i, j] = G[i, j]
-        _hh_factor(Gt, mg, p, tau, diag)
+        _hh_factor(Gt, mg, p, tau, diag, col)
         if _tri_inverse_bound(Gt, p, diag, col) > need:
             _hh_qt(Gt, mg, p, tau, rhs)
             for i in range(p - 1, -1, -1):
@@ -1860,7 +1868,7 @@ def _min_norm_lstsq(G, mg, p, rhs, rtol, ref, y, gbuf, wbuf, vbuf, s, tau, diag,
     for i in range(p):
         for j in range(mg):
             Gt[i, j] = G[j, i]
-    _hh_factor(Gt, p, mg, tau, diag)
+    _hh_factor(Gt, p, mg, tau, diag, col)
     if _tri_inverse_bound(Gt, mg, diag, col) > need:
         for i in range(mg):  # R^T w = rhs (forward substitution)
             acc = rhs[i]
@@ -2326,10 +2334,13 @@ def hier_active_set(  # type: ignore[no-untyped-def]
         if not ident:
             for i in range(m):  # A = B_k Z
                 for j in range(f):
-                    acc = 0.0
-                    for l in range(n):
-                        acc += B[r0 + i, l] * Z[l, j]
-                    A[i, j] = acc
+                    A[i, j] = 0.0
+                for l in range(n):
+                    bl = B[r0 + i, l]
+                    if bl == 0.0:
+                        continue
+                    for j in range(f):
+                        A[i, j] += bl * Z[l, j]
             # the level's rank in the reduced coordinates: a Householder QR first (``A^T``
             # when wide, ``A`` when tall); where ``1 / ||R^-1||_F``, a lower bound on the
             # smallest singular value, is above twice the cut-off ``rtol ||B_k||`` (and the
@@ -2343,9 +2354,9 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                 for i in range(f):
                     for j in range(m):
                         Wq[i, j] = A[j, i]
-                _hh_factor(Wq, f, m, tau, diag)
+                _hh_factor(Wq, f, m, tau, diag, col)
                 if _tri_inverse_bound(Wq, m, diag, col) > need:
-                    _hh_form_q(Wq, f, m, tau, U)  # (U[:, :m]: the row space; then the rest)
+                    _hh_form_q(Wq, f, m, tau, U, col)  # (U[:, :m]: the row space; then the rest)
                     rank_e = m
                     certified = True
             else:
@@ -2353,7 +2364,7 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                 for i in range(m):
                     for j in range(f):
                         Wq[i, j] = A[i, j]
-                _hh_factor(Wq, m, f, tau, diag)
+                _hh_factor(Wq, m, f, tau, diag, col)
                 if _tri_inverse_bound(Wq, f, diag, col) > need:
                     rank_e = f  # (every direction left: nothing below this level)
                     certified = True
@@ -2395,8 +2406,8 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                     for i in range(f):
                         for j in range(rank_e):
                             CW[i, j] = U[i, j]
-                    _hh_factor(CW, f, rank_e, tau, diag)
-                    _hh_form_q(CW, f, rank_e, tau, U)
+                    _hh_factor(CW, f, rank_e, tau, diag, col)
+                    _hh_form_q(CW, f, rank_e, tau, U, col)
             if damped and mu >= 0.0 and rank_e:
                 # every move away from the unconstrained answer costs (mu s_max)^2 |d|^2
                 wr = mu * scale
@@ -2453,37 +2464,43 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                 sg = float(side[r])
                 for j in range(f):
                     CW[j, a] = sg * CZ[r, j]
-            _hh_factor(CW, f, qn, tau, diag)
-            _hh_form_q(CW, f, qn, tau, Qw)
+            _hh_factor(CW, f, qn, tau, diag, col)
+            _hh_form_q(CW, f, qn, tau, Qw, col)
             p = f - qn
             for j in range(f):
-                acc = 0.0
-                for l in range(n):
-                    acc += Z[l, j] * x[l]
-                xz[j] = acc
+                xz[j] = 0.0
+            for l in range(n):
+                xl = x[l]
+                for j in range(f):
+                    xz[j] += Z[l, j] * xl
             if ident:  # d = N N^T (0 - x)
                 for a in range(p):
-                    acc = 0.0
-                    for j in range(f):
-                        acc -= Qw[j, qn + a] * xz[j]
-                    y[a] = acc
+                    y[a] = 0.0
+                for j in range(f):
+                    xj = xz[j]
+                    for a in range(p):
+                        y[a] -= Qw[j, qn + a] * xj
             elif p > 0:
                 for i in range(m):
                     for a in range(p):
-                        acc = 0.0
-                        for j in range(f):
-                            acc += A[i, j] * Qw[j, qn + a]
-                        G[i, a] = acc
+                        G[i, a] = 0.0
+                    for j in range(f):
+                        aij = A[i, j]
+                        for a in range(p):
+                            G[i, a] += aij * Qw[j, qn + a]
                     acc = c[r0 + i]
                     for l in range(n):
                         acc -= B[r0 + i, l] * x[l]
                     rhs[i] = acc
                 for b in range(nL):
                     for a in range(p):
-                        acc = 0.0
-                        for j in range(f):
-                            acc += Lr[b, j] * Qw[j, qn + a]
-                        G[m + b, a] = acc
+                        G[m + b, a] = 0.0
+                    for j in range(f):
+                        lbj = Lr[b, j]
+                        if lbj == 0.0:
+                            continue
+                        for a in range(p):
+                            G[m + b, a] += lbj * Qw[j, qn + a]
                     acc = t[b]
                     for j in range(f):
                         acc -= Lr[b, j] * xz[j]
@@ -2526,12 +2543,15 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                     if not ai < alpha:
                         continue
                     _hier_cz(Cn, Z, n, f, i, CZ, czok, k + 1)
+                    for a in range(p):
+                        y[a] = 0.0  # (y is not needed after the step)
+                    for j in range(f):
+                        cij = CZ[i, j]
+                        for a in range(p):
+                            y[a] += cij * Qw[j, qn + a]
                     reach = 0.0
                     for a in range(p):
-                        acc = 0.0
-                        for j in range(f):
-                            acc += CZ[i, j] * Qw[j, qn + a]
-                        reach += acc * acc
+                        reach += y[a] * y[a]
                     if np.sqrt(reach) > _HIER_DEPENDENT:
                         alpha = ai
                         block = i
@@ -2574,16 +2594,18 @@ def hier_active_set(  # type: ignore[no-untyped-def]
             scale_r = ref * np.sqrt(rn)
             scale_g = ref * (np.sqrt(bxn) + np.sqrt(cn))
             for j in range(f):
-                acc = 0.0
-                for l in range(n):
-                    acc += Z[l, j] * g[l]
-                gz[j] = acc
+                gz[j] = 0.0
+            for l in range(n):
+                gl = g[l]
+                for j in range(f):
+                    gz[j] += Z[l, j] * gl
             if nL:
                 for j in range(f):
-                    acc = 0.0
-                    for l in range(n):
-                        acc += Z[l, j] * x[l]
-                    xz[j] = acc
+                    xz[j] = 0.0
+                for l in range(n):
+                    xl = x[l]
+                    for j in range(f):
+                        xz[j] += Z[l, j] * xl
                 lxn = 0.0
                 for b in range(nL):
                     acc = -t[b]
@@ -2597,10 +2619,11 @@ def hier_active_set(  # type: ignore[no-untyped-def]
             dual_tol = 1e-10 * scale_r + 1e-14 * scale_g + 1e-300
             # R lam = -(Q_1^T gz)
             for a in range(qn):
-                acc = 0.0
-                for j in range(f):
-                    acc -= Qw[j, a] * gz[j]
-                lam[a] = acc
+                lam[a] = 0.0
+            for j in range(f):
+                gj = gz[j]
+                for a in range(qn):
+                    lam[a] -= Qw[j, a] * gj
             for a in range(qn - 1, -1, -1):
                 acc = lam[a]
                 for l in range(a + 1, qn):
@@ -2631,10 +2654,11 @@ def hier_active_set(  # type: ignore[no-untyped-def]
         fn = f - rank_e
         for l in range(n):
             for a in range(fn):
-                acc = 0.0
-                for j in range(f):
-                    acc += Z[l, j] * U[j, rank_e + a]
-                Z2[l, a] = acc
+                Z2[l, a] = 0.0
+            for j in range(f):
+                zlj = Z[l, j]
+                for a in range(fn):
+                    Z2[l, a] += zlj * U[j, rank_e + a]
         for l in range(n):
             for a in range(fn):
                 Z[l, a] = Z2[l, a]
