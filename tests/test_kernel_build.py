@@ -145,7 +145,9 @@ def test_every_tick_kernel_is_checked():
     from wbqp import _kernels
 
     ticks = {n for n in dir(_kernels) if n.startswith("tick_") and callable(getattr(_kernels, n))}
-    assert ticks - {"tick_rows"} == set(build_mod.TICK_KERNELS)  # (tick_rows: inside each)
+    # (tick_rows runs inside each; the exact active set and the fused tick's finish after one)
+    extra = {"hier_active_set", "finish_tick"}
+    assert ticks - {"tick_rows"} | extra == set(build_mod.TICK_KERNELS)
 
 
 COLD_RUN = textwrap.dedent(

@@ -430,6 +430,10 @@ class FusedTick:
             for t, (task, kind) in enumerate(zip(self.tasks, self.kinds, strict=True))
             if kind in _CARTESIAN_KINDS
         ]
+        #: the hard rows over ``qdd`` as a matrix, for the exact active set (hard_matrix)
+        self._hard_C = np.zeros((nr, nv))
+        #: the exact active set's last answer on this tick's layout (its next start)
+        self.exact_start: np.ndarray | None = None
 
     def _lone_joint_tasks(self, stack: Stack) -> dict[int, int]:
         """Task index -> level of each joint task alone in its level: with ``W = I`` such a
@@ -612,6 +616,18 @@ class FusedTick:
             self.view(kernels.F_HARD_LB),
             self.view(kernels.F_HARD_UB),
         )
+
+    def hard_matrix(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(C, lb, ub)``: the tick's hard rows ``lb <= C qdd <= ub`` (the torque rows, then the
+        box rows; a missing side ``±1e300``), as the exact active set takes them (views)."""
+        kernels.hard_rows_into(self.fb, self.lay, self.ib, self._hard_C)
+        return self._hard_C, self.view(kernels.F_HARD_LB), self.view(kernels.F_HARD_UB)
+
+    def finish(self, x: np.ndarray) -> None:
+        """Take ``x`` as the tick's answer: its torque, the hard rows' values and smallest
+        slack (``out[0]``) and the levels' residuals, as the fused tick's own answers."""
+        st = self.state
+        kernels.finish_tick(self.fb, self.lay, self.ib, st.q, st.v, x)
 
     @property
     def active_set_solves(self) -> int:

@@ -32,7 +32,14 @@ from .errors import WBQPWarning
 
 #: The kernels a controller calls per tick (the general path's few small kernels compile in
 #: the foreground on first use: about 5 s).
-TICK_KERNELS = ("tick_cascade", "tick_active_set", "tick_platt", "tick_wholebody")
+TICK_KERNELS = (
+    "tick_cascade",
+    "tick_active_set",
+    "tick_platt",
+    "tick_wholebody",
+    "hier_active_set",
+    "finish_tick",
+)
 
 
 def _fresh_in_cache(dispatcher: object) -> bool | None:

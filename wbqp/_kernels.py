@@ -771,6 +771,28 @@ def _row_values(fb, lay, ib, x, out) -> None:  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
+def hard_rows_into(fb, lay, ib, C) -> int:  # type: ignore[no-untyped-def]
+    """``C[:nr]`` = the tick's hard rows over ``qdd`` (the torque rows, then the box rows: the
+    rows ``F_HARD_LB <= C qdd <= F_HARD_UB`` bound), for the exact active set.  Returns ``nr``."""
+    nv = ib[I_NV]
+    nr = (nv if ib[I_HAS_TORQUE] else 0) + ib[I_N_BOX]
+    for j in range(nr):
+        _row_into(fb, lay, ib, j, C[j])
+    return nr
+
+
+@njit(cache=True)
+def finish_tick(fb, lay, ib, q, v, x) -> None:  # type: ignore[no-untyped-def]
+    """``F_QDD = x`` (an answer found outside the fused tick, e.g. by the exact active set),
+    then its torque, the hard rows' values and smallest slack, and the levels' residuals."""
+    qdd = _f1(fb, lay, F_QDD, ib[I_NV])
+    for i in range(qdd.shape[0]):
+        qdd[i] = x[i]
+    _torque_and_slack(fb, lay, ib, q, v)
+    _residuals(fb, lay, ib)
+
+
+@njit(cache=True)
 def _row_into(fb, lay, ib, j, out) -> None:  # type: ignore[no-untyped-def]
     """``out`` = hard row ``j`` (a row of ``M``, or a unit vector)."""
     nv = ib[I_NV]

@@ -58,6 +58,9 @@ def _warm_up() -> None:
     j = int(np.argmax(g))
     tau_max[j] = 0.9 * g[j]
     CascadeQP(arm, stack(), [TorqueLimits(arm, tau_max=tau_max)]).compute(arm.q0, v)
+    # the same tick regularised: the exact hierarchical active set on the fused tick's rows
+    limits = [TorqueLimits(arm, tau_max=tau_max)]
+    CascadeQP(arm, stack(), limits, regularization=0.02).compute(arm.q0, v)
     from .contacts.surface import SurfaceContact
     from .tasks.wholebody import CenterOfMass
 

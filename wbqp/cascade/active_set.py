@@ -117,6 +117,8 @@ class Workspace:
 
     def __init__(self) -> None:
         self._key: tuple[int, int, int, int] | None = None
+        self._breaks: np.ndarray | None = None  # (the last levels' layout, and its largest)
+        self._ml = 0
         self.fw = np.zeros(0)
         self.iw = np.zeros(0, dtype=np.int64)
         self.x = np.zeros(0)
@@ -165,8 +167,10 @@ class Workspace:
         """
         n = B.shape[1]
         nlev = breaks.shape[0] - 1
-        ml = int(np.max(np.diff(breaks))) if nlev else 0
-        self.fit(n, C.shape[0], ml, nlev)
+        if self._breaks is None or not np.array_equal(self._breaks, breaks):
+            self._breaks = breaks.copy()
+            self._ml = int(np.max(np.diff(breaks))) if nlev else 0
+        self.fit(n, C.shape[0], self._ml, nlev)
         cap = MAX_CHANGES + 4 * C.shape[0] if max_changes is None else max_changes
         deps, dlam = damping if damping is not None else (0.0, 0.0)
         code = int(
@@ -201,8 +205,10 @@ class Workspace:
 
     def failed_level(self) -> int | None:
         """The first level of the last :meth:`run` that did not converge (``None``: all did)."""
-        bad = np.flatnonzero(self.lev[:, kernels.LEV_SOLVED] == 0)
-        return int(bad[0]) if bad.size else None
+        for k, solved in enumerate(self.lev[:, kernels.LEV_SOLVED].tolist()):
+            if not solved:
+                return k
+        return None
 
 
 def _as_rows(
@@ -316,7 +322,6 @@ def solve(
         max_changes,
     )
     x = ws.x.copy()
-    n = B.shape[1]
     nlev = breaks.shape[0] - 1
     levels = []
     for k in range(nlev + 1):
@@ -327,6 +332,5 @@ def solve(
             else float(np.linalg.norm(x))
         )
         levels.append(LevelResult(freedom=f, rank=r, residual=res, solved=bool(ok), changes=ch))
-    del n
     active = {int(j): int(ws.side[j]) for j in ws.order[:nw]}
     return HierarchyResult(x, levels, active, ws.failed_level(), time.perf_counter() - t0)

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import _kernels as kernels
+from .._fused_tick import FusedTick
 from .._linalg import fro
 from . import active_set
 from .infeasibility import raise_infeasible
@@ -80,42 +82,120 @@ class WarmActiveSet:
         self.rows.zero_released_forces(x)
         self._start, self._layout = x.copy(), layout
         at = active_rows(C @ x, lb, ub, labels)
-        changes = sum(r.changes for r in result.levels)
-        status = f"{self.kind} ({changes} working-set changes)"
-        reports: list[LevelReport] = []
-        nlev = len(breaks) - 1
-        for k, name in enumerate(names):
-            lev = result.levels[k]
-            r0, r1 = breaks[k], breaks[k + 1]
-            reports.append(
-                LevelReport(
-                    level=k + 1,
-                    name=name,
-                    rows=int(r1 - r0),
-                    freedom=lev.freedom,
-                    rank=lev.rank,
-                    residual=fro(B[r0:r1] @ x - c[r0:r1]),
-                    status="solved" if lev.freedom else "no freedom",
-                    backend_status=status,
-                    iterations=lev.changes,
-                    time_s=result.time_s if k == 0 else 0.0,
-                    active=list(at),
-                )
-            )
-        last = result.levels[nlev]
-        if last.freedom:
-            reports.append(
-                LevelReport(
-                    nlev + 1,
-                    "minimum norm",
-                    self.rows.nx,
-                    last.freedom,
-                    last.freedom,
-                    fro(x),
-                    "solved",
-                    status,
-                    iterations=last.changes,
-                    active=list(at),
-                )
-            )
+        residuals = [
+            fro(B[breaks[k] : breaks[k + 1]] @ x - c[breaks[k] : breaks[k + 1]])
+            for k in range(len(breaks) - 1)
+        ] + [fro(x)]
+        reports = level_reports(
+            names, breaks, self._ws.lev, residuals, self.rows.nx, self.kind, at, result.time_s
+        )
         return x.copy(), reports
+
+    def solve_fused(self, fused: FusedTick, x_u: np.ndarray) -> bool:
+        """A fixed base's binding tick on its fused tick's own rows: the exact active set from
+        the last answer (else from the unconstrained one, ``x_u``), its answer taken by the
+        fused tick (torque, slacks, residuals: :meth:`FusedTick.finish`).  ``False`` when a
+        level did not converge or the rows have no common point (then the general path
+        takes the tick: it names the rows, or goes to the QPs).  The reports are built when
+        read (:meth:`fused_reports`)."""
+        s = self.settings
+        C, lb, ub = fused.hard_matrix()
+        start = fused.exact_start if fused.exact_start is not None else x_u
+        ws = self._ws
+        try:
+            ws.run(
+                fused.Bw,
+                fused.cw,
+                fused.breaks,
+                C,
+                lb,
+                ub,
+                start,
+                s.rank_rtol,
+                s.damping,
+                0,
+                s.regularization,
+                x_u,
+                None,
+            )
+        except active_set.Infeasible:
+            return False
+        if ws.failed_level() is not None:
+            return False
+        fused.finish(ws.x)
+        if fused.exact_start is None:
+            fused.exact_start = ws.x.copy()
+        else:
+            fused.exact_start[:] = ws.x
+        return True
+
+    def fused_reports(
+        self, fused: FusedTick, names: list[str], active: list[str]
+    ) -> list[LevelReport]:
+        """The level reports of the last :meth:`solve_fused` (from its level table and the
+        fused tick's residuals)."""
+        return level_reports(
+            names,
+            fused.breaks,
+            self._ws.lev,
+            list(fused.res),
+            fused.robot.nv,
+            self.kind,
+            active,
+            0.0,
+        )
+
+
+def level_reports(
+    names: list[str],
+    breaks: np.ndarray,
+    lev: np.ndarray,
+    residuals: list[float],
+    nx: int,
+    kind: str,
+    active: list[str],
+    time_s: float,
+) -> list[LevelReport]:
+    """One report per level of an exact active-set answer, then the final minimum-norm level
+    when it had freedom: ``lev`` is the compiled solve's level table (freedom, rank, solved,
+    working-set changes; :data:`wbqp._kernels.LEV_FREEDOM`, ...), ``residuals`` each level's
+    ``||B_k x - c_k||`` and then ``||x||``."""
+    F, R, CH = kernels.LEV_FREEDOM, kernels.LEV_RANK, kernels.LEV_CHANGES
+    nlev = len(breaks) - 1
+    changes = int(lev[: nlev + 1, CH].sum())
+    status = f"{kind} ({changes} working-set changes)"
+    reports: list[LevelReport] = []
+    for k, name in enumerate(names):
+        freedom = int(lev[k, F])
+        reports.append(
+            LevelReport(
+                level=k + 1,
+                name=name,
+                rows=int(breaks[k + 1] - breaks[k]),
+                freedom=freedom,
+                rank=int(lev[k, R]),
+                residual=float(residuals[k]),
+                status="solved" if freedom else "no freedom",
+                backend_status=status,
+                iterations=int(lev[k, CH]),
+                time_s=time_s if k == 0 else 0.0,
+                active=list(active),
+            )
+        )
+    last = int(lev[nlev, F])
+    if last:
+        reports.append(
+            LevelReport(
+                nlev + 1,
+                "minimum norm",
+                nx,
+                last,
+                last,
+                float(residuals[nlev]),
+                "solved",
+                status,
+                iterations=int(lev[nlev, CH]),
+                active=list(active),
+            )
+        )
+    return reports

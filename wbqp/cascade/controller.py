@@ -69,6 +69,10 @@ def _setting(name: str, doc: str) -> Any:
     return property(get, put, doc=doc)
 
 
+#: The paths whose torque a fused kernel returned with room inside every row (no clip).
+_ROOM_INSIDE = ("compiled kernel", "whole-body kernel")
+
+
 class CascadeQP(Controller):
     """Strict-priority cascade of QPs over the stack's levels, under hard constraints.
 
@@ -209,6 +213,7 @@ class CascadeQP(Controller):
         self._clip_tau: np.ndarray | None = None
         self._held = 0
         self._last_valid: np.ndarray | None = None
+        self._guess_wait = 0  # (binding ticks until the compiled guess is tried again)
 
     def _attach_kernels(self) -> None:
         """Build the fused tick (fixed base) or the whole body's, once the compiled kernels
@@ -258,7 +263,7 @@ class CascadeQP(Controller):
             if self._path == "whole-body kernel":
                 self._last = self._whole_body_report()
                 self._split_forces()
-            elif self._path in ("compiled kernel", "compiled active set"):
+            elif self._fused is not None:  # (a fixed base's tick that its fused tick finished)
                 self._last = self._fused_report()
         if self._clip_tau is not None and self._last is not None:
             self._last.tau, self._last.clipped = self._clip_tau, self._clipped
@@ -280,13 +285,17 @@ class CascadeQP(Controller):
             self._build.names, f.breaks, self.robot.nv, f.rank, f.freedom, f.res, int(f.out[2])
         )
         active: list[str] = []
-        if self._path == "compiled active set":
+        if self._path != "compiled kernel":  # (a binding tick: its rows at their bounds)
             cx, lb, ub = f.hard_rows()
             active = active_rows(cx, lb, ub, f.labels)
             status = (
                 f"compiled active set, certified ({f.active_set_solves} solves, {len(active)} rows)"
             )
             worst = float(relative_violation(cx, lb, ub).max(initial=-np.inf))
+            if self._path != "compiled active set":  # (the exact active set's own levels)
+                reports = self._exact.fused_reports(f, self._build.names, active)
+                _sigma_ratios(f.Bw, f.breaks, self.rank_rtol, reports)
+                return CascadeReport(reports, f.qdd.copy(), f.tau.copy(), active, worst)
         else:
             status = MEETS_EVERY_ROW if self.constraints else UNCONSTRAINED
             worst = -float(f.out[0]) if self.constraints else -np.inf
@@ -364,7 +373,7 @@ class CascadeQP(Controller):
             tau = self._compute(q, v, wrenches)
         except (InfeasibleError, SolverError) as exc:
             return self._infeasible(exc)
-        if not (self._lazy and self._path != "compiled active set"):
+        if not (self._lazy and self._path in _ROOM_INSIDE):
             # (the fused shortcuts return only torques with room inside every row)
             self._exact_torque(tau)
         self._held = 0
@@ -485,11 +494,16 @@ class CascadeQP(Controller):
         x_u = fused.qdd.copy()  # the unconstrained solution (the active set overwrites it)
         if (
             s.active_set
+            and self._guess_due()
             and s.damping is None
             and s.regularization is None
-            and fused.active_set(s.rank_rtol, 3 * self.robot.nv + 3) == 1
+            and self._guess_certified(fused.active_set(s.rank_rtol, 3 * self.robot.nv + 3) == 1)
         ):
             self._path, self._lazy = "compiled active set", True
+            return fused.tau.copy()
+        # else the exact hierarchical active set, compiled, on the fused tick's own rows
+        if s.active_set and self._exact.solve_fused(fused, x_u):
+            self._path, self._lazy = self._exact.kind, True
             return fused.tau.copy()
         self._rows = (fused.Bw, fused.cw, fused.breaks, tau_ext)
         reports = kernel_reports(
@@ -502,6 +516,23 @@ class CascadeQP(Controller):
             int(fused.out[2]),
         )
         return x_u, reports
+
+    #: Binding ticks between two tries of the compiled guess after it failed to certify.
+    GUESS_RETRY = 16
+
+    def _guess_due(self) -> bool:
+        """Whether to try the compiled guess (the last tick's active rows) first: yes while
+        it certifies; after it failed, only every ``GUESS_RETRY``-th binding tick.  A speed
+        heuristic only (both answers are the exact optimum): on the paper's arm the guess
+        certifies nearly every binding tick and costs less than the exact active set; on a
+        Panda under tight torque limits it rarely does, and its attempt cost more than the
+        exact solve."""
+        self._guess_wait -= 1
+        return self._guess_wait <= 0
+
+    def _guess_certified(self, certified: bool) -> bool:
+        self._guess_wait = 0 if certified else self.GUESS_RETRY
+        return certified
 
     def _solve_rows(self, x: np.ndarray, reports: list[LevelReport]) -> np.ndarray:
         """Steps 6-8 on the tick's rows from the unconstrained answer ``x``: the binding
@@ -519,9 +550,11 @@ class CascadeQP(Controller):
                     rep.backend_status = MEETS_EVERY_ROW
                 viol = -slack
             else:
+                # (while a fresh install's kernels compile, binding ticks go to the QPs: the
+                # exact active set is one of those kernels)
                 found = (
                     self._exact.solve(B, c, breaks, C, lb, ub, x, labels)
-                    if self.active_set
+                    if self.active_set and kernels_ready()
                     else None
                 )
                 if found is not None:
