@@ -10,9 +10,10 @@ from .._fused_tick import FusedTick
 from .._linalg import fro
 from . import active_set
 from .infeasibility import raise_infeasible
-from .reports import LevelReport, active_rows
+from .reports import LevelReport
 from .rows import ProblemRows
 from .settings import CascadeSettings
+from .tolerances import VIOLATION_TOL
 
 
 class WarmActiveSet:
@@ -46,8 +47,9 @@ class WarmActiveSet:
         x_u: np.ndarray,
         labels: list[str],
     ) -> tuple[np.ndarray, list[LevelReport]] | None:
-        """The lexicographic optimum ``x`` and the level reports, from the unconstrained
-        answer ``x_u``; ``None`` (the QPs take the tick) when a level did not converge.
+        """The lexicographic optimum ``x`` and the level reports (without their active rows),
+        from the unconstrained answer ``x_u``; ``None`` (the QPs take the tick) when a level
+        did not converge.
 
         Raises:
             InfeasibleError: the hard rows have no common point (names the rows that must
@@ -81,15 +83,14 @@ class WarmActiveSet:
         x = result.x
         self.rows.zero_released_forces(x)
         self._start, self._layout = x.copy(), layout
-        at = active_rows(C @ x, lb, ub, labels)
         residuals = [
             fro(B[breaks[k] : breaks[k + 1]] @ x - c[breaks[k] : breaks[k + 1]])
             for k in range(len(breaks) - 1)
         ] + [fro(x)]
         reports = level_reports(
-            names, breaks, self._ws.lev, residuals, self.rows.nx, self.kind, at, result.time_s
+            names, breaks, self._ws.lev, residuals, self.rows.nx, self.kind, [], result.time_s
         )
-        return x.copy(), reports
+        return x.copy(), reports  # (the caller sets each report's active rows)
 
     def solve_fused(self, fused: FusedTick, x_u: np.ndarray) -> bool:
         """A fixed base's binding tick on its fused tick's own rows: the exact active set from
@@ -123,6 +124,8 @@ class WarmActiveSet:
         if ws.failed_level() is not None:
             return False
         fused.finish(ws.x)
+        if -fused.out[0] > VIOLATION_TOL:  # (outside a row: the general path restores it, or
+            return False  # proves the rows marginally infeasible)
         if fused.exact_start is None:
             fused.exact_start = ws.x.copy()
         else:
