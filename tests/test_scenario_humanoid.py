@@ -29,6 +29,7 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
+from judging import TickJudge
 
 import wbqp
 from wbqp import scenarios
@@ -53,25 +54,15 @@ def _hull_margin(points: np.ndarray, p: np.ndarray) -> float:
 
 def judge(sc: scenarios.WholeBodyScenario, duration: float) -> dict[str, float]:
     """Run the scenario and check every tick; returns the run's worst figures."""
-    robot, ctrl = sc.robot, sc.controller
-    limits = next(c for c in ctrl.constraints if isinstance(c, wbqp.TorqueLimits))
-    bad: list[str] = []
-
-    def observe(t: float, q: np.ndarray) -> None:
-        last = ctrl.last
-        if last.degraded or last.uncertified:
-            bad.append(f"t = {t:.3f}: degraded {last.degraded}, uncertified {last.uncertified}")
-        tau = last.tau[limits.dofs]
-        if np.any(tau > limits.tau_max) or np.any(tau < limits.tau_min):
-            bad.append(f"t = {t:.3f}: a torque outside its limits")
-
+    robot = sc.robot
+    observe = TickJudge(sc.controller)  # type: ignore[arg-type]
     frames = [f"{s}_sole_{c}" for s in ("left", "right") for c in CORNERS]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", wbqp.WBQPWarning)
         sim = sc.simulator()
         sim.log_frames = list(dict.fromkeys([*sim.log_frames, *frames]))
         log = sim.run(duration, q0=sc.q0, events=sc.events, progress=False, observer=observe)
-    assert not bad, bad[:5]
+    observe.check()
     model = robot.model
     data = model.createData()
     lo, hi = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]

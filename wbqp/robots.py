@@ -42,6 +42,12 @@ EXAMPLE_ROBOTS: dict[str, tuple[str, str, str, bool]] = {
         "half_sitting",
         True,
     ),
+    "panda": (
+        "panda_description/urdf/panda.urdf",
+        "panda_description/srdf/panda.srdf",
+        "default",
+        False,
+    ),
     "talos_full": (
         "talos_data/robots/talos_full_v2.urdf",
         "talos_data/srdf/talos.srdf",

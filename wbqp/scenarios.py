@@ -69,6 +69,20 @@ class Scenario:
     integrator: str = "semi-implicit"
     contacts: list[Contact] = field(default_factory=list)
     meta: dict[str, Any] = field(default_factory=dict)
+    #: ``(time, callback)`` pairs the run applies (e.g. a task's new target), see
+    #: :meth:`wbqp.sim.Simulator.run`
+    events: list[tuple[float, Any]] = field(default_factory=list)
+    #: the start configuration (``None``: ``robot.q0``)
+    q0: np.ndarray | None = None
+    #: ``(frame, t_start, t_end, world force (N))``: an unmeasured push, or ``None``
+    push: tuple[str, float, float, np.ndarray] | None = None
+
+    def disturbance(self, t: float, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
+        """The push (a world-aligned wrench at its frame), while it lasts."""
+        if self.push is None:
+            return {}
+        frame, t0, t1, force = self.push
+        return {frame: np.concatenate([force, np.zeros(3)])} if t0 <= t < t1 else {}
 
     def simulator(self) -> Simulator:
         """A simulator of this scenario (raises :class:`InvalidTaskError` for a bad ``dt``)."""
@@ -78,6 +92,7 @@ class Scenario:
             dt=number_param(self.dt, "dt", low=0.0, low_open=True),
             integrator=self.integrator,  # type: ignore[arg-type]
             contacts=self.contacts,
+            disturbance=None if self.push is None else self.disturbance,
         )
 
     def run(
@@ -93,7 +108,10 @@ class Scenario:
         duration = number_param(
             self.duration if duration is None else duration, "duration", low=0.0
         )
-        log = self.simulator().run(duration, progress=progress, **kwargs)
+        events = list(self.events) + list(kwargs.pop("events", []))
+        if self.q0 is not None:
+            kwargs.setdefault("q0", self.q0)
+        log = self.simulator().run(duration, progress=progress, events=events, **kwargs)
         log.meta.update({"scenario": self.name, **{k: str(v) for k, v in self.meta.items()}})
         return log
 
@@ -436,7 +454,7 @@ def humanoid(
         )
         for side in ("left", "right")
     ]
-    push_at = _humanoid_push(push)
+    push_at = _push(push, default=True)
     offset = _humanoid_reach(reach)
     g = HUMANOID_GAINS
     com = _critical(robot, CenterOfMass(K=g["com"][0], B=0.0), g["com"][1])
@@ -504,11 +522,12 @@ def _critical(robot: Robot, task: Any, B: Any) -> Any:
     return task
 
 
-def _humanoid_push(push: Any) -> tuple[float, float, np.ndarray] | None:
-    """The scenario's ``push`` argument as ``(t_start, t_end, force)`` or ``None``."""
+def _push(push: Any, default: bool = False) -> tuple[float, float, np.ndarray] | None:
+    """A scenario's ``push`` argument as ``(t_start, t_end, force)`` or ``None``; ``True`` is
+    the humanoid's default push (``default``)."""
     if push is None or push is False:
         return None
-    if push is True:
+    if push is True and default:
         return (*HUMANOID_PUSH_TIME, np.array(HUMANOID_PUSH, dtype=float))
     try:
         t0, t1, force = push
@@ -536,3 +555,169 @@ def _vector3(value: Any, name: str) -> np.ndarray:
         return vector_state(value, 3, name)
     except InvalidStateError as exc:  # (a scenario's setting, not a state)
         raise InvalidTaskError(str(exc)) from None
+
+
+# --------------------------------------------------------------------------------- panda
+#: The Panda scenario's gains (SI units): ``(K, B)``; ``B = "critical"`` damps every mode of
+#: the task critically at the scenario's start (:func:`wbqp.critical_damping`).
+PANDA_GAINS: dict[str, Any] = {
+    "hand": ([400.0] * 3 + [40.0] * 3, "critical"),  # N/m, N m/rad
+    "elbow": (50.0, 25.0),  # N/m, N s/m
+    "posture": (25.0, 10.0),  # unit inertia: 5 rad/s, critically damped
+}
+#: The fingers' opening (m, each finger) at which the scenario locks them (the SRDF's
+#: ``default`` has them at their closed stop, 0.001 and 0 m).
+PANDA_FINGERS = 0.02
+PANDA_FINGER_JOINTS = ("panda_finger_joint1", "panda_finger_joint2")
+#: The torque limits' fraction of the URDF's efforts (87 N m on joints 1-4, 12 N m on 5-7).
+PANDA_TORQUE_FRACTION = 0.5
+#: The hand's targets: ``(t (s), offset (m) from its start, rotation vector (rad) applied to
+#: its start orientation, ramp (ticks; 0 = a jump))``.
+PANDA_TARGETS: tuple[
+    tuple[float, tuple[float, float, float], tuple[float, float, float], int], ...
+] = (
+    (0.2, (0.1, 0.2, -0.15), (0.0, 0.0, 0.6), 0),
+    (1.2, (0.1, -0.2, -0.15), (0.0, 0.0, -0.6), 0),
+    (2.2, (0.15, 0.0, 0.05), (0.4, 0.0, 0.0), 50),
+    (3.2, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0),
+)
+
+
+def panda(
+    *,
+    duration: float = 4.5,
+    dt: float = 1e-3,
+    solver: str = "daqp",
+    targets: Any = None,
+    push: Any = None,
+    torque_fraction: float = PANDA_TORQUE_FRACTION,
+    robot: Robot | None = None,
+) -> Scenario:
+    """Franka Emika's Panda (``example-robot-data``) following a sequence of hand targets.
+
+    - level 1: the hand (``panda_hand``) pose impedance;
+    - level 2: the elbow (``panda_link4``'s origin) holds its start position;
+    - level 3: a joint posture at the start configuration;
+    - torque limits (``torque_fraction`` of the URDF's efforts), joint position and velocity
+      limits.
+
+    Args:
+        duration: simulated time (s).
+        dt: control and integration period (s).
+        solver: the cascade's QP backend.
+        targets: the hand's targets (default ``PANDA_TARGETS``): ``(t, offset, rotvec, ramp)``
+            each, ``t`` in s, ``offset`` (m) from the hand's start position, ``rotvec`` (rad)
+            rotating its start orientation (world axes), ``ramp`` in ticks (0: a jump).
+        push: ``None`` or ``(t_start, t_end, force)``: a world-frame force (N) on the hand,
+            unmeasured.
+        torque_fraction: the torque limits as a fraction in ``(0, 1]`` of the URDF's efforts.
+        robot: the Panda (default ``wbqp.robots.load("panda")``).
+
+    Raises:
+        InvalidTaskError: a bad ``duration``, ``dt``, ``targets``, ``push`` or
+            ``torque_fraction``.
+        ModelError: example-robot-data is not installed, or ``robot`` is not a Panda.
+        UnknownSolverError: an unknown ``solver``.
+    """
+    from .constraints import JointPositionLimits, JointVelocityLimits
+
+    duration = number_param(duration, "duration (s)", low=0.0)
+    dt = number_param(dt, "dt (s)", low=0.0, low_open=True)
+    fraction = number_param(torque_fraction, "torque_fraction", low=0.0, high=1.0, low_open=True)
+    robot = panda_arm(robots.load("panda") if robot is None else robot)
+    plan = _panda_targets(PANDA_TARGETS if targets is None else targets)
+    push_at = _push(push)
+    q0 = robot.q0.copy()
+    g = PANDA_GAINS
+    hand = _critical(robot, CartesianImpedance("panda_hand", K=g["hand"][0], B=0.0), g["hand"][1])
+    elbow = CartesianImpedance("panda_link4", K=g["elbow"][0], B=g["elbow"][1], axes="position")
+    posture = JointImpedance(K=g["posture"][0], B=g["posture"][1], target=q0)
+    stack = Stack(hand, elbow, posture)
+    limits = [
+        TorqueLimits(robot, tau_max=fraction * robot.effort_limit),
+        JointPositionLimits(robot, dt=dt, max_deceleration=20.0),
+        JointVelocityLimits(robot, dt=dt),
+    ]
+    controller = CascadeQP(robot, stack, limits, solver=solver)
+    state = ModelState(robot)
+    state.update(q0, np.zeros(robot.nv))
+    start = state.frame("panda_hand").pose.copy()
+    events = []
+    for t, offset, rotvec, ramp in plan:
+        goal = pin.SE3(pin.exp3(rotvec) @ start.rotation, start.translation + offset)
+        events.append((t, lambda goal=goal, ramp=ramp: hand.set_target(goal, ramp_ticks=ramp)))
+    return Scenario(
+        name="panda",
+        robot=robot,
+        stack=stack,
+        controller=controller,
+        por1=hand,
+        por2=elbow,
+        posture=posture,
+        duration=duration,
+        dt=dt,
+        events=events,
+        q0=q0,
+        push=None if push_at is None else ("panda_hand", *push_at),
+        meta={"torque_fraction": fraction},
+    )
+
+
+def panda_arm(robot: Robot) -> Robot:
+    """The Panda's arm with its gripper's fingers locked at ``PANDA_FINGERS`` (7 joints).
+
+    The arm's torque interface commands the seven arm joints; the gripper is a separate,
+    position-controlled device, so its fingers are rigid parts of the hand here.  Left free
+    (two 15 g prismatic joints), they are the lightest directions of the whole model: under
+    binding torque limits the strict hand level uses them as reaction masses (jerking them
+    at their 0.2 m/s limit to within 1.4 mm of their stops), which no real gripper does.
+
+    Args:
+        robot: ``wbqp.robots.load("panda")`` (9 joints), or an arm already locked (returned
+            as it is).
+
+    Raises:
+        ModelError: ``robot`` is not a :class:`wbqp.Robot` with the Panda's joints.
+    """
+    robot = _check_robot(robot)
+    model = robot.model
+    names = list(model.names)
+    if robot.nv == 7 and "panda_joint7" in names and PANDA_FINGER_JOINTS[0] not in names:
+        return robot
+    if robot.floating_base or not all(j in names for j in PANDA_FINGER_JOINTS):
+        raise ModelError(
+            "the Panda scenario needs the Panda (wbqp.robots.load('panda'): joints panda_joint1-7, "
+            f"{', '.join(PANDA_FINGER_JOINTS)}); got a robot with joints {', '.join(names[1:])}"
+        )
+    q = robot.q0.copy()
+    ids = [model.getJointId(j) for j in PANDA_FINGER_JOINTS]
+    for j in ids:
+        q[model.joints[j].idx_q] = PANDA_FINGERS
+    reduced = pin.buildReducedModel(model, ids, q)
+    keep = [i for i in range(robot.nq) if i not in {model.joints[j].idx_q for j in ids}]
+    arm = Robot(reduced, name="panda_arm", q0=q[keep])
+    arm.package_dirs = list(robot.package_dirs)
+    return arm
+
+
+def _panda_targets(targets: Any) -> list[tuple[float, np.ndarray, np.ndarray, int]]:
+    out = []
+    try:
+        for t, offset, rotvec, ramp in targets:
+            t = number_param(t, "targets: t (s)", low=0.0)
+            if not isinstance(ramp, (int, np.integer)) or ramp < 0:
+                raise ValueError
+            out.append(
+                (
+                    t,
+                    _vector3(offset, "targets: offset (m)"),
+                    _vector3(rotvec, "targets: rotvec (rad)"),
+                    int(ramp),
+                )
+            )
+    except (TypeError, ValueError):
+        raise InvalidTaskError(
+            "targets must be a sequence of (t (s), offset (3 numbers, m), rotation vector "
+            f"(3 numbers, rad), ramp (ticks, an int >= 0)); got {targets!r:.80}"
+        ) from None
+    return out
