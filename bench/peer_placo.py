@@ -33,8 +33,23 @@ state given by :meth:`PlacoPeer.set_state`.
 
 from __future__ import annotations
 
+import re
+import tempfile
+from pathlib import Path
+
 import numpy as np
 import placo
+
+
+def without_meshes(urdf_path: str) -> str:
+    """A copy of the URDF without its ``<visual>`` and ``<collision>`` elements (PlaCo cannot
+    resolve ``package://`` meshes; the dynamics need neither): the copy's path."""
+    text = Path(urdf_path).read_text()
+    text = re.sub(r"<(visual|collision)\b.*?</\1>", "", text, flags=re.S)
+    out = Path(tempfile.gettempdir()) / f"wbqp-placo-{Path(urdf_path).stem}.urdf"
+    out.write_text(text)
+    return str(out)
+
 
 #: Actuated joints in wbqp's (pinocchio's fixed-base) order.
 JOINTS: tuple[str, ...] = (
@@ -137,6 +152,9 @@ class PlacoHumanoidPeer:
         sole_size: tuple[float, float] = (0.22, 0.12),
         mu: float = 0.9,
         dt: float = 1e-3,
+        base: str = "pelvis",
+        hands: tuple[str, str] = ("left_hand", "right_hand"),
+        reach: tuple[float, float, float] = (0.06, -0.08, 0.12),
     ) -> None:
         self.robot = placo.RobotWrapper(urdf_path, placo.Flags.ignore_collisions)
         self.robot.state.q = np.asarray(q0, dtype=float).copy()
@@ -156,18 +174,19 @@ class PlacoHumanoidPeer:
         self.com = self.solver.add_com_task(self.robot.com_world())
         self.com.configure("com", "hard", 1.0)
         self.com.kp = 50.0
-        pelvis = self.robot.get_T_world_frame("pelvis")[:3, :3]
-        self.base = self.solver.add_orientation_task("pelvis", pelvis)
+        pelvis = self.robot.get_T_world_frame(base)[:3, :3]
+        self.base = self.solver.add_orientation_task(base, pelvis)
         self.base.configure("pelvis", "hard", 1.0)
         self.base.kp = 50.0
+        left_hand, right_hand = hands
         self.right = self.solver.add_frame_task(
-            "right_hand", self.robot.get_T_world_frame("right_hand")
+            right_hand, self.robot.get_T_world_frame(right_hand)
         )
         self.right.configure("right_hand", "soft", 1.0, 1.0)
         self.right.position().kp = 100.0
         self.right.orientation().kp = 25.0
-        goal = self.robot.get_T_world_frame("left_hand")[:3, 3] + np.array([0.06, -0.08, 0.12])
-        self.left = self.solver.add_position_task("left_hand", goal)
+        goal = self.robot.get_T_world_frame(left_hand)[:3, 3] + np.array(reach)
+        self.left = self.solver.add_position_task(left_hand, goal)
         self.left.configure("left_hand", "soft", 0.1)
         self.left.kp = 25.0
         self.posture = self.solver.add_joints_task()
@@ -188,6 +207,160 @@ class PlacoHumanoidPeer:
         if not result.success:
             raise RuntimeError("PlaCo DynamicsSolver: QP failed")
         return np.asarray(result.tau)
+
+
+class PlacoPandaPeer:
+    """PlaCo's ``DynamicsSolver`` on wbqp's Panda scenario (``wbqp.scenarios.panda``).
+
+    * robot: the full URDF (9 joints; PlaCo's free flyer masked, as :class:`PlacoPeer`);
+      the fingers, which wbqp's scenario locks, held by a **hard** joints task at their
+      locked opening (so ``qdd`` of the fingers is zero at rest, as wbqp's rigid hand).
+    * hard: the hand's frame task (wbqp's level 1), position ``kp = 400``, orientation
+      ``kp = 40``;
+    * soft: the elbow (``panda_link4``) position, weight 1, ``kp = 50`` (level 2); the arm's
+      posture, weight 1e-3, ``kp = 25`` (level 3);
+    * torque limits at ``torque_fraction`` of the URDF's efforts (``set_torque_limit``),
+      joint position and velocity limits (PlaCo's own formulations), torque regularisation.
+
+    Acceleration-level gains with PlaCo's critical damping, as the other peers.
+    """
+
+    ARM = tuple(f"panda_joint{i}" for i in range(1, 8))
+    FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
+
+    def __init__(
+        self,
+        urdf_path: str,
+        q0: np.ndarray,
+        fingers: float = 0.02,
+        torque_fraction: float = 0.5,
+        dt: float = 1e-3,
+    ) -> None:
+        self.robot = placo.RobotWrapper(without_meshes(urdf_path), placo.Flags.ignore_collisions)
+        self._iq = np.array([self.robot.get_joint_offset(j) for j in self.ARM])
+        self._iv = np.array([self.robot.get_joint_v_offset(j) for j in self.ARM])
+        self._q = np.zeros(self.robot.model.nq)
+        self._q[6] = 1.0
+        for j in self.FINGERS:
+            self._q[self.robot.get_joint_offset(j)] = fingers
+        self._v = np.zeros(self.robot.model.nv)
+        for j in self.ARM + self.FINGERS:
+            eff = float(self.robot.model.effortLimit[self.robot.get_joint_v_offset(j)])
+            self.robot.set_torque_limit(j, torque_fraction * eff)
+        self.solver = placo.DynamicsSolver(self.robot)
+        self.solver.mask_fbase(True)
+        self.solver.enable_torque_limits(True)
+        self.solver.enable_joint_limits(True)
+        self.solver.enable_velocity_limits(True)
+        self.solver.dt = dt
+        self.set_state(q0, np.zeros(len(self.ARM)))
+        self.robot.update_kinematics()
+        self.hand = self.solver.add_frame_task(
+            "panda_hand", self.robot.get_T_world_frame("panda_hand")
+        )
+        self.hand.configure("hand", "hard", 1.0, 1.0)
+        self.hand.position().kp = 400.0
+        self.hand.orientation().kp = 40.0
+        elbow0 = self.robot.get_T_world_frame("panda_link4")[:3, 3].copy()
+        self.elbow = self.solver.add_position_task("panda_link4", elbow0)
+        self.elbow.configure("elbow", "soft", 1.0)
+        self.elbow.kp = 50.0
+        self.hold = self.solver.add_joints_task()
+        self.hold.set_joints({j: fingers for j in self.FINGERS})
+        self.hold.configure("fingers", "hard", 1.0)
+        self.posture = self.solver.add_joints_task()
+        self.posture.set_joints({j: float(x) for j, x in zip(self.ARM, q0, strict=True)})
+        self.posture.configure("posture", "soft", 1e-3)
+        self.posture.kp = 25.0
+
+    def set_target(self, T: np.ndarray) -> None:
+        """The hand's target (4x4 world pose)."""
+        self.hand.T_world_frame = T
+
+    def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
+        """wbqp's arm state (7,) into PlaCo's (fingers at their opening, at rest)."""
+        self._q[self._iq] = q
+        self._v[self._iv] = v
+        self.robot.state.q = self._q
+        self.robot.state.qd = self._v
+
+    failures = 0  # ticks whose QP failed (counted, not raised: the bench reports them)
+
+    def step(self) -> np.ndarray:
+        """One control step from the current state: the 7 arm torques."""
+        self.robot.update_kinematics()
+        result = self.solver.solve(False)
+        if not result.success:
+            self.failures += 1
+            return np.zeros(len(self._iv))
+        return np.asarray(result.tau)[self._iv]
+
+
+class PlacoTalosPeer(PlacoHumanoidPeer):
+    """PlaCo's ``DynamicsSolver`` on wbqp's Talos scenario (``wbqp.scenarios.talos``): the
+    humanoid peer's problem (:class:`PlacoHumanoidPeer`) on Talos's URDF, its soles
+    (``left_sole_link``, ``right_sole_link``, wbqp's sole rectangle), its hands
+    (``gripper_*_base_link``) and pelvis (``base_link``), plus joint position limits; the
+    grippers, which wbqp's scenario locks, held by a hard joints task at their opening.
+    wbqp's state (grippers removed) is mapped into PlaCo's full one.
+    """
+
+    GRIPPERS = ("gripper_left_joint", "gripper_right_joint")
+
+    def __init__(
+        self,
+        urdf_path: str,
+        q0_full: np.ndarray,
+        wbqp_joints: list[str],
+        gripper: float = -0.5,
+        sole_size: tuple[float, float] = (0.2, 0.12),
+        dt: float = 1e-3,
+    ) -> None:
+        super().__init__(
+            without_meshes(urdf_path),
+            q0_full,
+            soles=("left_sole_link", "right_sole_link"),
+            sole_size=sole_size,
+            mu=0.7,
+            dt=dt,
+            base="base_link",
+            hands=("gripper_left_base_link", "gripper_right_base_link"),
+            reach=(0.1, 0.05, 0.1),
+        )
+        self.solver.enable_joint_limits(True)
+        self.hold = self.solver.add_joints_task()
+        self.hold.set_joints({j: gripper for j in self.GRIPPERS})
+        self.hold.configure("grippers", "hard", 1.0)
+        self._q = np.asarray(q0_full, dtype=float).copy()
+        self._v = np.zeros(self.robot.model.nv)
+        iq = [0, 1, 2, 3, 4, 5, 6]
+        iv = [0, 1, 2, 3, 4, 5]
+        for j in wbqp_joints:
+            iq.append(self.robot.get_joint_offset(j))
+            iv.append(self.robot.get_joint_v_offset(j))
+        self._iq, self._iv = np.array(iq), np.array(iv)
+
+    failures = 0  # ticks whose QP failed (counted, not raised: the bench reports them)
+
+    def step(self) -> np.ndarray:
+        """One control step from the current state: the torques (nv, base rows zero)."""
+        self.robot.update_kinematics()
+        result = self.solver.solve(False)
+        if not result.success:
+            self.failures += 1
+            return np.zeros(self.robot.model.nv)
+        return np.asarray(result.tau)
+
+    def set_left_target(self, p: np.ndarray) -> None:
+        """The left hand's target (world position, m)."""
+        self.left.target_world = p
+
+    def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
+        """wbqp's state (grippers locked) into PlaCo's (grippers at their opening, at rest)."""
+        self._q[self._iq] = q
+        self._v[self._iv] = v
+        self.robot.state.q = self._q
+        self.robot.state.qd = self._v
 
 
 if __name__ == "__main__":

@@ -369,6 +369,202 @@ def bench_humanoid(ticks: int, warmup: int, solvers: list[str]) -> list[Row]:
     return rows
 
 
+def replay_times(call: object, idx: np.ndarray, n: int, warmup: int) -> np.ndarray:
+    """Time ``call(j)`` (returning a prepare-then-time pair) over the recorded ticks ``idx``,
+    cycled in order: ``call(j)`` sets the tick's state and targets untimed and returns the
+    timed ``compute``."""
+
+    def tick(i: int) -> None:
+        timed = call(idx[i % len(idx)])  # type: ignore[operator]
+        timed()
+
+    import gc
+    import time
+
+    for i in range(warmup):
+        tick(i)
+    out = np.empty(n)
+    gc.collect()
+    gc.disable()
+    try:
+        for i in range(n):
+            j = idx[i % len(idx)]
+            timed = call(j)  # type: ignore[operator]
+            t0 = time.perf_counter()
+            timed()
+            out[i] = time.perf_counter() - t0
+    finally:
+        gc.enable()
+    return out * 1e6
+
+
+def record(sc: object, duration: float, target: object) -> tuple[np.ndarray, np.ndarray, list]:
+    """One closed-loop run of a scenario with its own cascade: the states and, per tick, the
+    target of ``target`` (the task the scenario's events move) as the controller saw it."""
+    targets: list = []
+
+    def observe(t: float, q: np.ndarray) -> None:
+        T = target.target  # type: ignore[attr-defined]
+        targets.append(T.copy() if hasattr(T, "copy") else T)
+
+    log = sc.run(duration, observer=observe, progress=False)  # type: ignore[attr-defined]
+    return log.q, log.v, targets
+
+
+def profile_summary(label: str, fn: object, top: int = 12) -> None:
+    """A cProfile of ``fn()`` (its top entries by cumulative time) into ``PROFILES``."""
+    import cProfile
+    import io
+    import pstats
+
+    prof = cProfile.Profile()
+    prof.enable()
+    fn()  # type: ignore[operator]
+    prof.disable()
+    buf = io.StringIO()
+    pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(top)
+    lines = [ln for ln in buf.getvalue().splitlines() if ln.strip()]
+    start = next(i for i, ln in enumerate(lines) if ln.lstrip().startswith("ncalls"))
+    PROFILES.append((label, lines[start : start + top + 1]))
+
+
+#: (row label, cProfile lines) of the slowest rows
+PROFILES: list[tuple[str, list[str]]] = []
+
+
+def bench_real(name: str, ticks: int, warmup: int, solvers: list[str], quick: bool) -> list[Row]:
+    """A real robot's closed loop (``"panda"`` or ``"talos"``): record it once with the
+    scenario's cascade, then time ``compute`` along the same states (and the targets the
+    run's events set) for wbqp, every tick and the binding ticks only, and PlaCo."""
+    rows: list[Row] = []
+    if name == "panda":
+        duration = 4.5 if not quick else 1.5
+        sc = wbqp.scenarios.panda(duration=duration)
+        task_of = lambda s: s.por1  # noqa: E731
+    else:
+        duration = 3.0 if not quick else 0.3
+        sc = wbqp.scenarios.talos(duration=duration)
+        task_of = lambda s: s.tasks["left_hand"]  # noqa: E731
+    Q, V, targets = record(sc, duration, task_of(sc))
+    N = len(Q)
+
+    def fresh(solver: str) -> tuple[wbqp.CascadeQP, object]:
+        if name == "panda":
+            s = wbqp.scenarios.panda(duration=0.0, solver=solver)
+        else:
+            s = wbqp.scenarios.talos(duration=0.0, solver=solver, push=None, reach=None)
+        c = s.controller
+        c.compute(Q[0], V[0])  # its targets latched where the run started
+        return c, task_of(s)  # type: ignore[return-value]
+
+    def calls(c: wbqp.CascadeQP, task: object) -> object:
+        def call(j: int) -> object:
+            task.set_target(targets[j])  # type: ignore[attr-defined]
+            return lambda: c.compute(Q[j], V[j])
+
+        return call
+
+    probe, ptask = fresh("daqp")
+    binding: list[int] = []
+    paths: dict[str, int] = {}
+    degraded = uncertified = 0
+    for j in range(N):
+        calls(probe, ptask)(j)()  # type: ignore[operator]
+        last = probe.last
+        if last is not None and last.active:
+            binding.append(j)
+            path = answered_by(last)
+            paths[path] = paths.get(path, 0) + 1
+            degraded += last.degraded
+            uncertified += bool(last.uncertified) and not last.degraded
+    label = f"{name}, closed loop"
+    ACTIVITY[label] = (len(binding), paths, N)
+    NOTES.append(
+        f"{label}: of the {len(binding)} binding ticks, {degraded} end with a lower level "
+        f"unsolved (`last.degraded`) and {uncertified} more with a level solved but not "
+        "certified optimal (`last.uncertified`); every one went to: "
+        + (", ".join(f"{p} {k}" for p, k in paths.items()) or "none")
+        + "."
+    )
+    print(f"  {label}: a row binds on {len(binding)} of {N} ticks; answered by {paths}")
+    bind = np.array(binding, dtype=int)
+    subsets = [("all ticks", np.arange(N))] + ([("binding ticks only", bind)] if bind.size else [])
+    stack = "3 levels + limits" if name == "panda" else "contacts + 4 levels + limits"
+    slowest: tuple[float, str, object] = (0.0, "", None)
+    for suffix, idx in subsets:
+        for solver in solvers:
+            c, task = fresh(solver)
+            n = ticks if suffix == "all ticks" else max(100, min(ticks, 3 * idx.size))
+            ts = replay_times(calls(c, task), idx, n, min(warmup, len(idx)))
+            row_label = f"CascadeQP {stack} [{solver}], {suffix}"
+            rows.append(summarise(name, row_label, "wbqp-real", ts))
+            if float(np.median(ts)) > slowest[0]:
+                slowest = (float(np.median(ts)), row_label, (calls(c, task), idx))
+    if slowest[2] is not None:
+        call, idx = slowest[2]  # type: ignore[misc]
+        profile_summary(
+            f"{name}: {slowest[1]}",
+            lambda: [call(j)() for j in idx[: min(len(idx), 300)]],  # type: ignore[operator]
+        )
+    rows += placo_real(name, sc, Q, V, targets, subsets, ticks, warmup)
+    return rows
+
+
+def placo_real(
+    name: str,
+    sc: object,
+    Q: np.ndarray,
+    V: np.ndarray,
+    targets: list,
+    subsets: list[tuple[str, np.ndarray]],
+    ticks: int,
+    warmup: int,
+) -> list[Row]:
+    """PlaCo's rows on the same recorded states and targets (``bench/peer_placo.py``)."""
+    try:
+        from peer_placo import PlacoPandaPeer, PlacoTalosPeer
+    except ImportError:
+        return []
+    rows: list[Row] = []
+    if name == "panda":
+        full = wbqp.robots.load("panda")
+        peer: object = PlacoPandaPeer(str(full.urdf_path), sc.robot.q0)  # type: ignore[attr-defined]
+
+        def call(j: int) -> object:
+            peer.set_target(targets[j].homogeneous)  # type: ignore[attr-defined]
+            peer.set_state(Q[j], V[j])  # type: ignore[attr-defined]
+            return peer.step  # type: ignore[attr-defined]
+
+        label = "PlaCo DynamicsSolver (hard hand, soft elbow, posture; limits)"
+    else:
+        full = wbqp.robots.load("talos")
+        robot = sc.robot  # type: ignore[attr-defined]
+        joints = [robot.model.names[j] for j in range(2, robot.model.njoints)]
+        q0_full = full.q0.copy()
+        for g in ("gripper_left_joint", "gripper_right_joint"):
+            q0_full[full.model.joints[full.model.getJointId(g)].idx_q] = (
+                wbqp.scenarios.TALOS_GRIPPERS
+            )
+        sole = wbqp.scenarios.TALOS_SOLE
+        peer = PlacoTalosPeer(
+            str(full.urdf_path), q0_full, joints, sole_size=(2 * sole[0], 2 * sole[1])
+        )
+
+        def call(j: int) -> object:
+            peer.set_left_target(np.asarray(targets[j].translation))  # type: ignore[attr-defined]
+            peer.set_state(Q[j], V[j])  # type: ignore[attr-defined]
+            return peer.step  # type: ignore[attr-defined]
+
+        label = "PlaCo DynamicsSolver (hard contacts, CoM, pelvis; soft hands, posture; limits)"
+    for suffix, idx in subsets:
+        n = ticks if suffix == "all ticks" else max(100, min(ticks, 3 * idx.size))
+        ts = replay_times(call, idx, n, min(warmup, len(idx)))
+        rows.append(summarise(name, f"{label}, {suffix}", "peer-real", ts))
+    fails = getattr(peer, "failures", 0)
+    NOTES.append(f"{name}: PlaCo's QP failed (no success flag) on {fails} of the timed calls.")
+    return rows
+
+
 def placo_rows(ticks: int, warmup: int) -> tuple[list[Row], str]:
     try:
         from peer_placo import PlacoPeer
@@ -437,6 +633,8 @@ def main(argv: list[str] | None = None) -> int:
     peer, peer_note = placo_rows(ticks, args.warmup)
     rows += peer
     rows += bench_tight(ticks, args.warmup, solvers)
+    for name in ("panda", "talos"):
+        rows += bench_real(name, ticks, args.warmup, solvers, args.quick)
     if not args.quick:
         rows += bench_humanoid(ticks, args.warmup, solvers)
     write(args.out, rows, peer_note, ticks)
@@ -496,6 +694,36 @@ def write(path: Path, rows: list[Row], peer_note: str, ticks: int) -> None:
             if naive is not None:
                 parts.append(f"naive / wbqp = {naive['median'] / r['median']:.2f}")
             lines.append(" ".join(parts))
+    for r in rows:  # the real robots: wbqp beside PlaCo on the same ticks
+        if r["group"] != "wbqp-real":
+            continue
+        suffix = str(r["controller"]).rsplit(", ", 1)[-1]
+        peer = next(
+            (
+                p
+                for p in rows
+                if p["robot"] == r["robot"]
+                and p["group"] == "peer-real"
+                and str(p["controller"]).endswith(suffix)
+            ),
+            None,
+        )
+        if peer is not None:
+            lines.append(
+                f"- {r['robot']}, {r['controller']}: wbqp / PlaCo = "
+                f"{r['median'] / peer['median']:.2f} (median), p99 {r['p99'] / 1000:.2f} ms"
+            )
+    for label, prof in PROFILES:
+        lines += [
+            "",
+            f"## Where the time goes: {label}",
+            "",
+            "cProfile, top entries by own time:",
+            "",
+            "```",
+            *prof,
+            "```",
+        ]
     path.write_text("\n".join(lines) + "\n")
 
 

@@ -42,3 +42,6 @@ def test_bench_quick_writes_every_row(tmp_path):
     for label in ("ClosedForm platt", "naive cascade", "floor (computeAllTerms"):
         assert label in text
     assert "Machine:" in text and "naive / wbqp" in text
+    for robot in ("panda", "talos"):  # the real robots' closed loops
+        assert f"| {robot} | CascadeQP" in text and f"{robot}, closed loop: a row binds" in text
+    assert "Where the time goes" in text

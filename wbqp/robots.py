@@ -64,6 +64,13 @@ def _example_robots_dir() -> Path | None:
 
         folder = Path(getModelPath(EXAMPLE_ROBOTS["talos"][0]))
     except Exception:
+        # the models without the Python module (its cmeel wheel for another Python)
+        import site
+
+        for root in site.getsitepackages():
+            folder = Path(root) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+            if folder.is_dir():
+                return folder
         return None
     return folder if folder.is_dir() else None
 

@@ -351,15 +351,19 @@ class WholeBodyScenario:
     substeps: int = 10
     ground: list[Contact] = field(default_factory=list)
     events: list[tuple[float, Any]] = field(default_factory=list)
-    push: tuple[float, float, np.ndarray] | None = None  # (t0, t1, world force at right_hand)
+    push: tuple[float, float, np.ndarray] | None = None  # (t0, t1, world force at push_frame)
+    push_frame: str = "right_hand"
+    log_frames: list[str] = field(
+        default_factory=lambda: ["left_hand", "right_hand", "left_sole", "right_sole"]
+    )
 
     def disturbance(self, t: float, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
-        """The push on the right hand (world-aligned wrench), while it lasts."""
+        """The push on ``push_frame`` (world-aligned wrench), while it lasts."""
         if self.push is None:
             return {}
         t0, t1, force = self.push
         if t0 <= t < t1:
-            return {"right_hand": np.concatenate([force, np.zeros(3)])}
+            return {self.push_frame: np.concatenate([force, np.zeros(3)])}
         return {}
 
     def simulator(self) -> Simulator:
@@ -371,7 +375,7 @@ class WholeBodyScenario:
             contacts=self.ground,
             substeps=self.substeps,
             disturbance=self.disturbance,
-            log_frames=["left_hand", "right_hand", "left_sole", "right_sole"],
+            log_frames=list(self.log_frames),
         )
 
     def run(
@@ -478,14 +482,9 @@ def humanoid(
         contacts=contacts,
         regularization=HUMANOID_REGULARIZATION,
     )
-    weight = robot.weight  # N
-    q0 = robot.q0.copy()
-    q0[2] -= weight / (2 * len(_CORNERS)) / GROUND["stiffness"]  # the ground's equilibrium
-    ground: list[Contact] = [
-        PlaneContact(f"{side}_sole_{corner}", [0, 0, 0], [0, 0, 1], **GROUND)
-        for side in ("left", "right")
-        for corner in _CORNERS
-    ]
+    q0, ground = _ground(
+        robot, [f"{side}_sole_{c}" for side in ("left", "right") for c in _CORNERS]
+    )
     state = ModelState(robot)
     state.update(robot.q0, np.zeros(robot.nv))
     left0 = state.frame("left_hand").pose.translation.copy()
@@ -511,6 +510,15 @@ def humanoid(
         events=events,
         push=push_at,
     )
+
+
+def _ground(robot: Robot, corners: list[str]) -> tuple[np.ndarray, list[Contact]]:
+    """The compliant ground (``GROUND``) under the sole corners' frames, and ``robot.q0``
+    lowered to its equilibrium depth (the weight shared by the corners)."""
+    q0 = robot.q0.copy()
+    q0[2] -= robot.weight / len(corners) / GROUND["stiffness"]
+    ground: list[Contact] = [PlaneContact(c, [0, 0, 0], [0, 0, 1], **GROUND) for c in corners]
+    return q0, ground
 
 
 def _critical(robot: Robot, task: Any, B: Any) -> Any:
@@ -571,6 +579,12 @@ PANDA_FINGERS = 0.02
 PANDA_FINGER_JOINTS = ("panda_finger_joint1", "panda_finger_joint2")
 #: The torque limits' fraction of the URDF's efforts (87 N m on joints 1-4, 12 N m on 5-7).
 PANDA_TORQUE_FRACTION = 0.5
+#: The joints' braking (rad/s^2) that the position and velocity limits count on: what the
+#: halved torques can give the shoulder (joint 2: 43.5 N m against up to 30 N m of gravity,
+#: on about 2.5 kg m^2).  With the limits' defaults (20 and 50 rad/s^2), a target that took
+#: joint 2 towards its limit asked for more braking than its torque allows: no point met
+#: the torque, position and velocity rows together (an InfeasibleError).
+PANDA_DECELERATION = 5.0
 #: The hand's targets: ``(t (s), offset (m) from its start, rotation vector (rad) applied to
 #: its start orientation, ramp (ticks; 0 = a jump))``.
 PANDA_TARGETS: tuple[
@@ -635,8 +649,8 @@ def panda(
     stack = Stack(hand, elbow, posture)
     limits = [
         TorqueLimits(robot, tau_max=fraction * robot.effort_limit),
-        JointPositionLimits(robot, dt=dt, max_deceleration=20.0),
-        JointVelocityLimits(robot, dt=dt),
+        JointPositionLimits(robot, dt=dt, max_deceleration=PANDA_DECELERATION),
+        JointVelocityLimits(robot, dt=dt, max_deceleration=PANDA_DECELERATION),
     ]
     controller = CascadeQP(robot, stack, limits, solver=solver)
     state = ModelState(robot)
@@ -721,3 +735,182 @@ def _panda_targets(targets: Any) -> list[tuple[float, np.ndarray, np.ndarray, in
             f"(3 numbers, rad), ramp (ticks, an int >= 0)); got {targets!r:.80}"
         ) from None
     return out
+
+
+# --------------------------------------------------------------------------------- talos
+#: Talos's gains (SI units), as ``HUMANOID_GAINS``; the centre of mass's scaled to its mass.
+TALOS_GAINS: dict[str, Any] = {
+    "com": (4500.0, 1200.0),  # N/m, N s/m (about 1.1 Hz for 90 kg; damping ratio 0.93)
+    "base": (500.0, "critical"),  # N m/rad
+    "right_hand": ([1000.0] * 3 + [5.0] * 3, "critical"),
+    "left_hand": (100.0, "critical"),
+    "posture": (100.0, 20.0),  # unit inertia: 10 rad/s, critically damped
+}
+#: The controller's sole rectangle (half-extents, m, centred on ``*_sole_link``): inside the
+#: foot's bottom face (x from -0.111 to 0.100 m, y +-0.062 m in the collision mesh).
+TALOS_SOLE = (0.10, 0.06)
+#: The simulated ground's contact points (m, in the sole frame): the bottom face's corners.
+TALOS_SOLE_CORNERS = {
+    "front_left": (0.10, 0.062),
+    "front_right": (0.10, -0.062),
+    "back_right": (-0.11, -0.062),
+    "back_left": (-0.11, 0.062),
+}
+TALOS_GRIPPERS = -0.5  # rad (the grippers' range: -1.047 to 0)
+TALOS_HANDS = ("gripper_left_base_link", "gripper_right_base_link")
+TALOS_REACH = (0.1, 0.05, 0.1)  # m, the left hand's reach from its start
+TALOS_PUSH = (1.0, 1.5, (0.0, -30.0, 0.0))  # s, s, N (world frame, at the right hand)
+
+
+def talos_standing_robot(robot: Robot) -> Robot:
+    """Talos for the standing scenario: its grippers locked half open (``TALOS_GRIPPERS``),
+    and frames ``{left,right}_sole_link_{front,back}_{left,right}`` at its soles' corners
+    (``TALOS_SOLE_CORNERS``) for the simulated ground; 30 actuated joints.
+
+    The grippers are separate position-controlled devices (1 N m each).  Left free, the
+    strict hand level used the pushed hand's gripper as a reaction mass: it spun it at
+    4 rad/s, 0.5 rad past its position limit (which its 1 N m cannot brake); and the SRDF's
+    ``half_sitting`` closes them, on their upper limit, where that row binds on every tick.
+
+    Raises:
+        ModelError: ``robot`` is not a :class:`wbqp.Robot` with Talos's sole frames and
+            grippers.
+    """
+    robot = _check_robot(robot)
+    model = robot.model
+    if model.existFrame("left_sole_link_front_left"):
+        return robot
+    grippers = ("gripper_left_joint", "gripper_right_joint")
+    if not (
+        robot.floating_base
+        and all(model.existFrame(f"{s}_sole_link") for s in ("left", "right"))
+        and all(model.existJointName(j) for j in grippers)
+    ):
+        raise ModelError(
+            "the Talos scenario needs Talos (wbqp.robots.load('talos'): a floating base, the "
+            f"frames left_sole_link and right_sole_link, joints {', '.join(grippers)}); got "
+            f"{robot.name!r}"
+        )
+    ids = [model.getJointId(j) for j in grippers]
+    q = robot.q0.copy()
+    for j in ids:
+        q[model.joints[j].idx_q] = TALOS_GRIPPERS
+    locked = {model.joints[j].idx_q for j in ids}
+    model = pin.buildReducedModel(model, ids, q)
+    for side in ("left", "right"):
+        fid = model.getFrameId(f"{side}_sole_link")
+        sole = model.frames[fid]
+        for corner, (x, y) in TALOS_SOLE_CORNERS.items():
+            at = sole.placement * pin.SE3(np.eye(3), np.array([x, y, 0.0]))
+            model.addFrame(
+                pin.Frame(
+                    f"{side}_sole_link_{corner}", sole.parentJoint, fid, at, pin.FrameType.OP_FRAME
+                )
+            )
+    q0 = np.array([x for i, x in enumerate(q) if i not in locked])
+    out = Robot(model, name="talos_standing", q0=q0)
+    out.package_dirs = list(robot.package_dirs)
+    return out
+
+
+def talos(
+    *,
+    duration: float = 3.0,
+    dt: float = 1e-3,
+    solver: str = "daqp",
+    push: Any = True,
+    reach: Any = True,
+    robot: Robot | None = None,
+) -> WholeBodyScenario:
+    """PAL's Talos (``example-robot-data``, ``talos_reduced``) standing on both feet.
+
+    The humanoid scenario's stack (:func:`humanoid`) on Talos:
+
+    - contacts: both soles (``left_sole_link``, ``right_sole_link``) rigid, their wrenches in
+      the contact wrench cone (``TALOS_SOLE`` rectangle, mu = 0.7);
+    - level 1: the centre of mass and the pelvis (``base_link``) orientation;
+    - level 2: the right hand (``gripper_right_base_link``) holds its pose against a push, by
+      default 30 N along -y at t = 1.0-1.5 s (``TALOS_PUSH``);
+    - level 3: the left hand reaches ``TALOS_REACH`` from its start (ramped over 0.3 s from
+      t = 0.5 s);
+    - level 4: a joint posture at the ``half_sitting`` configuration.
+
+    Torque and joint position limits (the URDF's) hold at every level.  The ground is the
+    humanoid's compliant one (``GROUND``) under the soles' corners (``TALOS_SOLE_CORNERS``).
+
+    Args:
+        push: ``True`` (the default push), ``False``/``None`` (none), or ``(t_start, t_end,
+            force)``: a world-frame force (N) on the right hand, unmeasured.
+        reach: ``True`` (the default reach), ``False``/``None`` (the left hand holds), or a
+            3-vector: the left hand's new reference relative to its initial position (m).
+
+    Raises:
+        InvalidTaskError: a bad ``duration``, ``dt``, ``push`` or ``reach``.
+        ModelError: example-robot-data is not installed, or ``robot`` is not Talos.
+    """
+    from .constraints import JointPositionLimits
+    from .contacts import SurfaceContact
+    from .tasks.wholebody import BaseOrientation, CenterOfMass
+
+    duration = number_param(duration, "duration (s)", low=0.0)
+    dt = number_param(dt, "dt (s)", low=0.0, low_open=True)
+    robot = talos_standing_robot(robots.load("talos") if robot is None else robot)
+    push_at = _push(TALOS_PUSH if push is True else push)
+    offset = _humanoid_reach(TALOS_REACH if reach is True else reach)
+    contacts = [
+        SurfaceContact(f"{side}_sole_link", *TALOS_SOLE, mu=0.7, kd=SOLE_KD)
+        for side in ("left", "right")
+    ]
+    g = TALOS_GAINS
+    left_frame, right_frame = TALOS_HANDS
+    com = _critical(robot, CenterOfMass(K=g["com"][0], B=0.0), g["com"][1])
+    base = _critical(robot, BaseOrientation(K=g["base"][0], B=0.0), g["base"][1])
+    right = _critical(
+        robot, CartesianImpedance(right_frame, K=g["right_hand"][0], B=0.0), g["right_hand"][1]
+    )
+    left = _critical(
+        robot,
+        CartesianImpedance(left_frame, K=g["left_hand"][0], B=0.0, axes="position"),
+        g["left_hand"][1],
+    )
+    posture = _critical(robot, JointImpedance(K=g["posture"][0], B=0.0), g["posture"][1])
+    stack = Stack([com, base], right, left, posture)
+    limits = [TorqueLimits(robot), JointPositionLimits(robot, dt=dt, max_deceleration=30.0)]
+    controller = CascadeQP(
+        robot,
+        stack,
+        limits,
+        solver=solver,
+        contacts=contacts,
+        regularization=HUMANOID_REGULARIZATION,
+    )
+    q0, ground = _ground(
+        robot, [f"{s}_sole_link_{c}" for s in ("left", "right") for c in TALOS_SOLE_CORNERS]
+    )
+    state = ModelState(robot)
+    state.update(robot.q0, np.zeros(robot.nv))
+    left0 = state.frame(left_frame).pose.translation.copy()
+    goal = None if offset is None else left0 + offset
+    events = [] if goal is None else [(0.5, lambda: left.set_target(goal, ramp_ticks=300))]
+    return WholeBodyScenario(
+        name="talos",
+        robot=robot,
+        stack=stack,
+        controller=controller,
+        contacts=contacts,
+        tasks={
+            "com": com,
+            "base": base,
+            "right_hand": right,
+            "left_hand": left,
+            "posture": posture,
+        },
+        q0=q0,
+        duration=duration,
+        dt=dt,
+        ground=ground,
+        events=events,
+        push=push_at,
+        push_frame=right_frame,
+        log_frames=[*TALOS_HANDS, "left_sole_link", "right_sole_link"],
+    )
