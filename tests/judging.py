@@ -8,6 +8,7 @@ worst torque margin).
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,6 +26,7 @@ class TickJudge:
     bound: int = 0  # ticks with a binding row
     torque_bound: int = 0  # ticks with a binding torque row
     margin: float = np.inf  # worst torque margin to its limits (N m), over every tick
+    rows: Counter[str] = field(default_factory=Counter)  # binding row -> ticks it bound on
 
     def __post_init__(self) -> None:
         self.limits = next(c for c in self.ctrl.constraints if isinstance(c, wbqp.TorqueLimits))
@@ -44,6 +46,7 @@ class TickJudge:
         if last.active:
             self.bound += 1
             self.torque_bound += any(a.startswith("TorqueLimits") for a in last.active)
+            self.rows.update(last.active)
 
     def check(self) -> None:
         assert not self.bad, self.bad[:5]

@@ -262,6 +262,8 @@ CROSS_CUTTING = {
     "test_layout.py": "the package's shape",
     "test_readme.py": "the README's examples",
     "test_scenario_humanoid.py": "the humanoid's closed loops, judged on every tick",
+    "test_scenario_panda.py": "the Panda's closed loops, judged on every tick",
+    "test_scenario_talos.py": "Talos's closed loops, judged on every tick",
     "test_singular.py": "singular configurations on every law and path",
     "test_soak.py": "long runs",
     "test_user_task.py": "a user's task type through every law",

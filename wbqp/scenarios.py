@@ -758,7 +758,15 @@ TALOS_SOLE_CORNERS = {
 }
 TALOS_GRIPPERS = -0.5  # rad (the grippers' range: -1.047 to 0)
 TALOS_HANDS = ("gripper_left_base_link", "gripper_right_base_link")
-TALOS_REACH = (0.1, 0.05, 0.1)  # m, the left hand's reach from its start
+#: The left hand's reach (m, from its start): 25 cm across the body, towards the right hand.
+#: The arm cannot get there: its shoulder's adduction (``arm_left_2_joint``) stops at 0 rad,
+#: 0.17 rad from ``half_sitting``.  Its position limit (a viability bound,
+#: :class:`wbqp.JointPositionLimits`) binds from 0.89 s; on it the other joints take the hand
+#: the 25 cm across but 4 cm low, where it stays until its reference returns
+#: (``TALOS_REACH_TIMES[1]``).
+TALOS_REACH = (0.0, -0.25, 0.0)
+#: The reach's start and the hand's return to its start position (s; each ramped over 0.3 s).
+TALOS_REACH_TIMES = (0.5, 2.0)
 TALOS_PUSH = (1.0, 1.5, (0.0, -30.0, 0.0))  # s, s, N (world frame, at the right hand)
 
 
@@ -820,6 +828,7 @@ def talos(
     solver: str = "daqp",
     push: Any = True,
     reach: Any = True,
+    reach_back: Any = True,
     robot: Robot | None = None,
 ) -> WholeBodyScenario:
     """PAL's Talos (``example-robot-data``, ``talos_reduced``) standing on both feet.
@@ -832,20 +841,40 @@ def talos(
     - level 2: the right hand (``gripper_right_base_link``) holds its pose against a push, by
       default 30 N along -y at t = 1.0-1.5 s (``TALOS_PUSH``);
     - level 3: the left hand reaches ``TALOS_REACH`` from its start (ramped over 0.3 s from
-      t = 0.5 s);
+      t = 0.5 s), beyond its shoulder's range: a joint position limit binds until the hand's
+      reference returns to its start at t = 2.0 s (``TALOS_REACH_TIMES``);
     - level 4: a joint posture at the ``half_sitting`` configuration.
 
     Torque and joint position limits (the URDF's) hold at every level.  The ground is the
     humanoid's compliant one (``GROUND``) under the soles' corners (``TALOS_SOLE_CORNERS``).
+    On ticks where a hard row binds the cascade is regularised (``HUMANOID_REGULARIZATION``).
+
+    The envelope the tests run (``tests/test_scenario_talos.py``, every tick judged): pushes
+    on the right hand that its arm can hold with its own torques, ``|g(q0) - J^T f|`` within
+    the URDF's efforts: up to 69 N forwards, 42 N backwards (the elbow,
+    ``arm_right_4_joint``), 31 N to the left and 47 N to the right (the shoulder,
+    ``arm_right_2_joint``); reaches to the shoulders' stops.  A push beyond it is not safe:
+    its arm's torques saturated, the strict right-hand level recruits what the centre of mass
+    and pelvis leave it (the torso, the head, the left arm) as reaction masses.  60 N
+    backwards (the elbow needs 23.4 of its 17.9 N m) drove the left arm at 8.7 rad/s into its
+    limits, 2 cm past one (their braking, 30 rad/s^2, assumes the commanded acceleration is
+    what happens; under an unmeasured push and saturated torques it is not), and the
+    soles' yaw and centre-of-pressure rows bound under the whiplash: the centre of mass moved
+    10 cm.  A heavier regularization (``CascadeQP(regularization=0.3)``) held that push at
+    3.6 rad/s and 0.1 mrad, but not 40 N to the left (6.4 rad/s, a sole slipping 11 mm), and
+    held the shipped run's shoulder on its stop on 1,322 ticks instead of 1,042 (44 % of them).
 
     Args:
         push: ``True`` (the default push), ``False``/``None`` (none), or ``(t_start, t_end,
             force)``: a world-frame force (N) on the right hand, unmeasured.
         reach: ``True`` (the default reach), ``False``/``None`` (the left hand holds), or a
             3-vector: the left hand's new reference relative to its initial position (m).
+        reach_back: when the left hand's reference returns to its start (s): ``True``
+            (``TALOS_REACH_TIMES[1]``), ``None``/``False`` (it stays at the reach), or a time
+            after the reach's start (0.5 s).
 
     Raises:
-        InvalidTaskError: a bad ``duration``, ``dt``, ``push`` or ``reach``.
+        InvalidTaskError: a bad ``duration``, ``dt``, ``push``, ``reach`` or ``reach_back``.
         ModelError: example-robot-data is not installed, or ``robot`` is not Talos.
     """
     from .constraints import JointPositionLimits
@@ -857,6 +886,12 @@ def talos(
     robot = talos_standing_robot(robots.load("talos") if robot is None else robot)
     push_at = _push(TALOS_PUSH if push is True else push)
     offset = _humanoid_reach(TALOS_REACH if reach is True else reach)
+    t_reach = TALOS_REACH_TIMES[0]
+    if reach_back is None or reach_back is False:
+        t_back = None
+    else:
+        back = TALOS_REACH_TIMES[1] if reach_back is True else reach_back
+        t_back = number_param(back, "reach_back (s)", low=t_reach, low_open=True)
     contacts = [
         SurfaceContact(f"{side}_sole_link", *TALOS_SOLE, mu=0.7, kd=SOLE_KD)
         for side in ("left", "right")
@@ -891,7 +926,9 @@ def talos(
     state.update(robot.q0, np.zeros(robot.nv))
     left0 = state.frame(left_frame).pose.translation.copy()
     goal = None if offset is None else left0 + offset
-    events = [] if goal is None else [(0.5, lambda: left.set_target(goal, ramp_ticks=300))]
+    events = [] if goal is None else [(t_reach, lambda: left.set_target(goal, ramp_ticks=300))]
+    if goal is not None and t_back is not None:
+        events.append((t_back, lambda: left.set_target(left0, ramp_ticks=300)))
     return WholeBodyScenario(
         name="talos",
         robot=robot,
