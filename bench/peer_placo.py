@@ -215,12 +215,21 @@ class PlacoPandaPeer:
     * robot: the full URDF (9 joints; PlaCo's free flyer masked, as :class:`PlacoPeer`);
       the fingers, which wbqp's scenario locks, held by a **hard** joints task at their
       locked opening (so ``qdd`` of the fingers is zero at rest, as wbqp's rigid hand).
-    * hard: the hand's frame task (wbqp's level 1), position ``kp = 400``, orientation
-      ``kp = 40``;
+    * the hand's frame task (wbqp's level 1), position ``kp = 400``, orientation ``kp = 40``,
+      **soft** with weight 1e3: PlaCo has no levels below "hard", and a hard task is an
+      equality.  When a target jumps, that equality asks for more than the halved torques
+      (or the joint limits) allow and the QP has no solution: as a hard task it failed on
+      591 of the 1,501 ticks of the quick run (182 with the torque limits off), from the
+      first jump on.  wbqp's level 1 minimises its residual under the limits instead; a
+      soft task weighted 1e3 over the elbow is PlaCo's nearest equivalent (0 failures);
     * soft: the elbow (``panda_link4``) position, weight 1, ``kp = 50`` (level 2); the arm's
       posture, weight 1e-3, ``kp = 25`` (level 3);
     * torque limits at ``torque_fraction`` of the URDF's efforts (``set_torque_limit``),
-      joint position and velocity limits (PlaCo's own formulations), torque regularisation.
+      joint position and velocity limits (PlaCo's own formulations), torque regularisation;
+      the braking its position limits count on (``qdd_safe``, 1 rad/s^2 by default) set to
+      wbqp's (``max_deceleration``, ``wbqp.scenarios.PANDA_DECELERATION``).  PlaCo's velocity
+      rows (``|v + dt qdd| <= v_max``) have no cap on the correction of a joint already too
+      fast; wbqp's recorded states stay within ``v_max``, so they need none.
 
     Acceleration-level gains with PlaCo's critical damping, as the other peers.
     """
@@ -235,6 +244,7 @@ class PlacoPandaPeer:
         fingers: float = 0.02,
         torque_fraction: float = 0.5,
         dt: float = 1e-3,
+        max_deceleration: float = 5.0,
     ) -> None:
         self.robot = placo.RobotWrapper(without_meshes(urdf_path), placo.Flags.ignore_collisions)
         self._iq = np.array([self.robot.get_joint_offset(j) for j in self.ARM])
@@ -252,13 +262,15 @@ class PlacoPandaPeer:
         self.solver.enable_torque_limits(True)
         self.solver.enable_joint_limits(True)
         self.solver.enable_velocity_limits(True)
+        for j in self.ARM:
+            self.solver.set_qdd_safe(j, max_deceleration)
         self.solver.dt = dt
         self.set_state(q0, np.zeros(len(self.ARM)))
         self.robot.update_kinematics()
         self.hand = self.solver.add_frame_task(
             "panda_hand", self.robot.get_T_world_frame("panda_hand")
         )
-        self.hand.configure("hand", "hard", 1.0, 1.0)
+        self.hand.configure("hand", "soft", 1e3, 1e3)
         self.hand.position().kp = 400.0
         self.hand.orientation().kp = 40.0
         elbow0 = self.robot.get_T_world_frame("panda_link4")[:3, 3].copy()
@@ -302,7 +314,9 @@ class PlacoTalosPeer(PlacoHumanoidPeer):
     (``left_sole_link``, ``right_sole_link``, wbqp's sole rectangle), its hands
     (``gripper_*_base_link``) and pelvis (``base_link``), plus joint position limits; the
     grippers, which wbqp's scenario locks, held by a hard joints task at their opening.
-    wbqp's state (grippers removed) is mapped into PlaCo's full one.
+    The position limits' braking (PlaCo's ``qdd_safe``) is wbqp's (``max_deceleration``,
+    30 rad/s^2 in ``wbqp.scenarios.talos``).  wbqp's state (grippers removed) is mapped into
+    PlaCo's full one.
     """
 
     GRIPPERS = ("gripper_left_joint", "gripper_right_joint")
@@ -315,6 +329,8 @@ class PlacoTalosPeer(PlacoHumanoidPeer):
         gripper: float = -0.5,
         sole_size: tuple[float, float] = (0.2, 0.12),
         dt: float = 1e-3,
+        reach: tuple[float, float, float] = (0.0, -0.25, 0.0),
+        max_deceleration: float = 30.0,
     ) -> None:
         super().__init__(
             without_meshes(urdf_path),
@@ -325,9 +341,11 @@ class PlacoTalosPeer(PlacoHumanoidPeer):
             dt=dt,
             base="base_link",
             hands=("gripper_left_base_link", "gripper_right_base_link"),
-            reach=(0.1, 0.05, 0.1),
+            reach=reach,
         )
         self.solver.enable_joint_limits(True)
+        for j in wbqp_joints:
+            self.solver.set_qdd_safe(j, max_deceleration)
         self.hold = self.solver.add_joints_task()
         self.hold.set_joints({j: gripper for j in self.GRIPPERS})
         self.hold.configure("grippers", "hard", 1.0)

@@ -442,7 +442,8 @@ def bench_real(name: str, ticks: int, warmup: int, solvers: list[str], quick: bo
         sc = wbqp.scenarios.panda(duration=duration)
         task_of = lambda s: s.por1  # noqa: E731
     else:
-        duration = 3.0 if not quick else 0.3
+        # (quick: past the left shoulder's stop, 0.9 s in, so that rows bind)
+        duration = 3.0 if not quick else 1.2
         sc = wbqp.scenarios.talos(duration=duration)
         task_of = lambda s: s.tasks["left_hand"]  # noqa: E731
     Q, V, targets = record(sc, duration, task_of(sc))
@@ -528,14 +529,18 @@ def placo_real(
     rows: list[Row] = []
     if name == "panda":
         full = wbqp.robots.load("panda")
-        peer: object = PlacoPandaPeer(str(full.urdf_path), sc.robot.q0)  # type: ignore[attr-defined]
+        peer: object = PlacoPandaPeer(
+            str(full.urdf_path),
+            sc.robot.q0,  # type: ignore[attr-defined]
+            max_deceleration=wbqp.scenarios.PANDA_DECELERATION,
+        )
 
         def call(j: int) -> object:
             peer.set_target(targets[j].homogeneous)  # type: ignore[attr-defined]
             peer.set_state(Q[j], V[j])  # type: ignore[attr-defined]
             return peer.step  # type: ignore[attr-defined]
 
-        label = "PlaCo DynamicsSolver (hard hand, soft elbow, posture; limits)"
+        label = "PlaCo DynamicsSolver (hand weighted 1e3, soft elbow, posture; limits)"
     else:
         full = wbqp.robots.load("talos")
         robot = sc.robot  # type: ignore[attr-defined]
@@ -547,7 +552,11 @@ def placo_real(
             )
         sole = wbqp.scenarios.TALOS_SOLE
         peer = PlacoTalosPeer(
-            str(full.urdf_path), q0_full, joints, sole_size=(2 * sole[0], 2 * sole[1])
+            str(full.urdf_path),
+            q0_full,
+            joints,
+            sole_size=(2 * sole[0], 2 * sole[1]),
+            reach=wbqp.scenarios.TALOS_REACH,
         )
 
         def call(j: int) -> object:

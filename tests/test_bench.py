@@ -44,4 +44,8 @@ def test_bench_quick_writes_every_row(tmp_path):
     assert "Machine:" in text and "naive / wbqp" in text
     for robot in ("panda", "talos"):  # the real robots' closed loops
         assert f"| {robot} | CascadeQP" in text and f"{robot}, closed loop: a row binds" in text
+        assert any(
+            ln.startswith(f"| {robot} | CascadeQP") and "binding ticks only" in ln
+            for ln in text.splitlines()
+        ), f"{robot}: no binding-tick rows"
     assert "Where the time goes" in text
