@@ -856,13 +856,14 @@ def talos(
     ``arm_right_2_joint``); reaches to the shoulders' stops.  A push beyond it is not safe:
     its arm's torques saturated, the strict right-hand level recruits what the centre of mass
     and pelvis leave it (the torso, the head, the left arm) as reaction masses.  60 N
-    backwards (the elbow needs 23.4 of its 17.9 N m) drove the left arm at 8.7 rad/s into its
-    limits, 2 cm past one (their braking, 30 rad/s^2, assumes the commanded acceleration is
-    what happens; under an unmeasured push and saturated torques it is not), and the
-    soles' yaw and centre-of-pressure rows bound under the whiplash: the centre of mass moved
-    10 cm.  A heavier regularization (``CascadeQP(regularization=0.3)``) held that push at
-    3.6 rad/s and 0.1 mrad, but not 40 N to the left (6.4 rad/s, a sole slipping 11 mm), and
-    held the shipped run's shoulder on its stop on 1,322 ticks instead of 1,042 (44 % of them).
+    backwards for 0.5 s, without the reach (the elbow needs 23.4 of its 17.9 N m), drove the
+    left arm at 8.7 rad/s into its limits, 2 cm past one (their braking, 30 rad/s^2, assumes
+    the commanded acceleration is what happens; under an unmeasured push and saturated
+    torques it is not), and the soles' yaw and centre-of-pressure rows bound under the
+    whiplash: the centre of mass moved 10 cm.  A heavier regularization
+    (``CascadeQP(regularization=0.3)``) held that push at 3.6 rad/s and 0.1 mrad, but not
+    40 N to the left (6.4 rad/s, a sole slipping 11 mm), and held the shipped run's shoulder
+    on its stop on 1,322 ticks instead of 1,042 (44 % of them).
 
     Args:
         push: ``True`` (the default push), ``False``/``None`` (none), or ``(t_start, t_end,
