@@ -42,6 +42,12 @@ EXAMPLE_ROBOTS: dict[str, tuple[str, str, str, bool]] = {
         "half_sitting",
         True,
     ),
+    "panda": (
+        "panda_description/urdf/panda.urdf",
+        "panda_description/srdf/panda.srdf",
+        "default",
+        False,
+    ),
     "talos_full": (
         "talos_data/robots/talos_full_v2.urdf",
         "talos_data/srdf/talos.srdf",
@@ -58,6 +64,13 @@ def _example_robots_dir() -> Path | None:
 
         folder = Path(getModelPath(EXAMPLE_ROBOTS["talos"][0]))
     except Exception:
+        # the models without the Python module (its cmeel wheel for another Python)
+        import site
+
+        for root in site.getsitepackages():
+            folder = Path(root) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+            if folder.is_dir():
+                return folder
         return None
     return folder if folder.is_dir() else None
 

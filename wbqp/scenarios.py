@@ -69,6 +69,20 @@ class Scenario:
     integrator: str = "semi-implicit"
     contacts: list[Contact] = field(default_factory=list)
     meta: dict[str, Any] = field(default_factory=dict)
+    #: ``(time, callback)`` pairs the run applies (e.g. a task's new target), see
+    #: :meth:`wbqp.sim.Simulator.run`
+    events: list[tuple[float, Any]] = field(default_factory=list)
+    #: the start configuration (``None``: ``robot.q0``)
+    q0: np.ndarray | None = None
+    #: ``(frame, t_start, t_end, world force (N))``: an unmeasured push, or ``None``
+    push: tuple[str, float, float, np.ndarray] | None = None
+
+    def disturbance(self, t: float, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
+        """The push (a world-aligned wrench at its frame), while it lasts."""
+        if self.push is None:
+            return {}
+        frame, t0, t1, force = self.push
+        return {frame: np.concatenate([force, np.zeros(3)])} if t0 <= t < t1 else {}
 
     def simulator(self) -> Simulator:
         """A simulator of this scenario (raises :class:`InvalidTaskError` for a bad ``dt``)."""
@@ -78,6 +92,7 @@ class Scenario:
             dt=number_param(self.dt, "dt", low=0.0, low_open=True),
             integrator=self.integrator,  # type: ignore[arg-type]
             contacts=self.contacts,
+            disturbance=None if self.push is None else self.disturbance,
         )
 
     def run(
@@ -93,7 +108,10 @@ class Scenario:
         duration = number_param(
             self.duration if duration is None else duration, "duration", low=0.0
         )
-        log = self.simulator().run(duration, progress=progress, **kwargs)
+        events = list(self.events) + list(kwargs.pop("events", []))
+        if self.q0 is not None:
+            kwargs.setdefault("q0", self.q0)
+        log = self.simulator().run(duration, progress=progress, events=events, **kwargs)
         log.meta.update({"scenario": self.name, **{k: str(v) for k, v in self.meta.items()}})
         return log
 
@@ -333,15 +351,19 @@ class WholeBodyScenario:
     substeps: int = 10
     ground: list[Contact] = field(default_factory=list)
     events: list[tuple[float, Any]] = field(default_factory=list)
-    push: tuple[float, float, np.ndarray] | None = None  # (t0, t1, world force at right_hand)
+    push: tuple[float, float, np.ndarray] | None = None  # (t0, t1, world force at push_frame)
+    push_frame: str = "right_hand"
+    log_frames: list[str] = field(
+        default_factory=lambda: ["left_hand", "right_hand", "left_sole", "right_sole"]
+    )
 
     def disturbance(self, t: float, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
-        """The push on the right hand (world-aligned wrench), while it lasts."""
+        """The push on ``push_frame`` (world-aligned wrench), while it lasts."""
         if self.push is None:
             return {}
         t0, t1, force = self.push
         if t0 <= t < t1:
-            return {"right_hand": np.concatenate([force, np.zeros(3)])}
+            return {self.push_frame: np.concatenate([force, np.zeros(3)])}
         return {}
 
     def simulator(self) -> Simulator:
@@ -353,7 +375,7 @@ class WholeBodyScenario:
             contacts=self.ground,
             substeps=self.substeps,
             disturbance=self.disturbance,
-            log_frames=["left_hand", "right_hand", "left_sole", "right_sole"],
+            log_frames=list(self.log_frames),
         )
 
     def run(
@@ -436,7 +458,7 @@ def humanoid(
         )
         for side in ("left", "right")
     ]
-    push_at = _humanoid_push(push)
+    push_at = _push(push, default=True)
     offset = _humanoid_reach(reach)
     g = HUMANOID_GAINS
     com = _critical(robot, CenterOfMass(K=g["com"][0], B=0.0), g["com"][1])
@@ -460,14 +482,9 @@ def humanoid(
         contacts=contacts,
         regularization=HUMANOID_REGULARIZATION,
     )
-    weight = robot.weight  # N
-    q0 = robot.q0.copy()
-    q0[2] -= weight / (2 * len(_CORNERS)) / GROUND["stiffness"]  # the ground's equilibrium
-    ground: list[Contact] = [
-        PlaneContact(f"{side}_sole_{corner}", [0, 0, 0], [0, 0, 1], **GROUND)
-        for side in ("left", "right")
-        for corner in _CORNERS
-    ]
+    q0, ground = _ground(
+        robot, [f"{side}_sole_{c}" for side in ("left", "right") for c in _CORNERS]
+    )
     state = ModelState(robot)
     state.update(robot.q0, np.zeros(robot.nv))
     left0 = state.frame("left_hand").pose.translation.copy()
@@ -495,6 +512,15 @@ def humanoid(
     )
 
 
+def _ground(robot: Robot, corners: list[str]) -> tuple[np.ndarray, list[Contact]]:
+    """The compliant ground (``GROUND``) under the sole corners' frames, and ``robot.q0``
+    lowered to its equilibrium depth (the weight shared by the corners)."""
+    q0 = robot.q0.copy()
+    q0[2] -= robot.weight / len(corners) / GROUND["stiffness"]
+    ground: list[Contact] = [PlaneContact(c, [0, 0, 0], [0, 0, 1], **GROUND) for c in corners]
+    return q0, ground
+
+
 def _critical(robot: Robot, task: Any, B: Any) -> Any:
     """``task`` with its damping: ``B``, or ``"critical"`` (:func:`wbqp.critical_damping` at the
     robot's ``q0``)."""
@@ -504,11 +530,12 @@ def _critical(robot: Robot, task: Any, B: Any) -> Any:
     return task
 
 
-def _humanoid_push(push: Any) -> tuple[float, float, np.ndarray] | None:
-    """The scenario's ``push`` argument as ``(t_start, t_end, force)`` or ``None``."""
+def _push(push: Any, default: bool = False) -> tuple[float, float, np.ndarray] | None:
+    """A scenario's ``push`` argument as ``(t_start, t_end, force)`` or ``None``; ``True`` is
+    the humanoid's default push (``default``)."""
     if push is None or push is False:
         return None
-    if push is True:
+    if push is True and default:
         return (*HUMANOID_PUSH_TIME, np.array(HUMANOID_PUSH, dtype=float))
     try:
         t0, t1, force = push
@@ -536,3 +563,392 @@ def _vector3(value: Any, name: str) -> np.ndarray:
         return vector_state(value, 3, name)
     except InvalidStateError as exc:  # (a scenario's setting, not a state)
         raise InvalidTaskError(str(exc)) from None
+
+
+# --------------------------------------------------------------------------------- panda
+#: The Panda scenario's gains (SI units): ``(K, B)``; ``B = "critical"`` damps every mode of
+#: the task critically at the scenario's start (:func:`wbqp.critical_damping`).
+PANDA_GAINS: dict[str, Any] = {
+    "hand": ([400.0] * 3 + [40.0] * 3, "critical"),  # N/m, N m/rad
+    "elbow": (50.0, 25.0),  # N/m, N s/m
+    "posture": (25.0, 10.0),  # unit inertia: 5 rad/s, critically damped
+}
+#: The fingers' opening (m, each finger) at which the scenario locks them (the SRDF's
+#: ``default`` has them at their closed stop, 0.001 and 0 m).
+PANDA_FINGERS = 0.02
+PANDA_FINGER_JOINTS = ("panda_finger_joint1", "panda_finger_joint2")
+#: The torque limits' fraction of the URDF's efforts (87 N m on joints 1-4, 12 N m on 5-7).
+PANDA_TORQUE_FRACTION = 0.5
+#: The joints' braking (rad/s^2) that the position and velocity limits count on: what the
+#: halved torques can give the shoulder (joint 2: 43.5 N m against up to 30 N m of gravity,
+#: on about 2.5 kg m^2).  With the limits' defaults (20 and 50 rad/s^2), a target that took
+#: joint 2 towards its limit asked for more braking than its torque allows: no point met
+#: the torque, position and velocity rows together (an InfeasibleError).
+PANDA_DECELERATION = 5.0
+#: The hand's targets: ``(t (s), offset (m) from its start, rotation vector (rad) applied to
+#: its start orientation, ramp (ticks; 0 = a jump))``.
+PANDA_TARGETS: tuple[
+    tuple[float, tuple[float, float, float], tuple[float, float, float], int], ...
+] = (
+    (0.2, (0.1, 0.2, -0.15), (0.0, 0.0, 0.6), 0),
+    (1.2, (0.1, -0.2, -0.15), (0.0, 0.0, -0.6), 0),
+    (2.2, (0.15, 0.0, 0.05), (0.4, 0.0, 0.0), 50),
+    (3.2, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0),
+)
+
+
+def panda(
+    *,
+    duration: float = 4.5,
+    dt: float = 1e-3,
+    solver: str = "daqp",
+    targets: Any = None,
+    push: Any = None,
+    torque_fraction: float = PANDA_TORQUE_FRACTION,
+    robot: Robot | None = None,
+) -> Scenario:
+    """Franka Emika's Panda (``example-robot-data``) following a sequence of hand targets.
+
+    - level 1: the hand (``panda_hand``) pose impedance;
+    - level 2: the elbow (``panda_link4``'s origin) holds its start position;
+    - level 3: a joint posture at the start configuration;
+    - torque limits (``torque_fraction`` of the URDF's efforts), joint position and velocity
+      limits.
+
+    Args:
+        duration: simulated time (s).
+        dt: control and integration period (s).
+        solver: the cascade's QP backend.
+        targets: the hand's targets (default ``PANDA_TARGETS``): ``(t, offset, rotvec, ramp)``
+            each, ``t`` in s, ``offset`` (m) from the hand's start position, ``rotvec`` (rad)
+            rotating its start orientation (world axes), ``ramp`` in ticks (0: a jump).
+        push: ``None`` or ``(t_start, t_end, force)``: a world-frame force (N) on the hand,
+            unmeasured.
+        torque_fraction: the torque limits as a fraction in ``(0, 1]`` of the URDF's efforts.
+        robot: the Panda (default ``wbqp.robots.load("panda")``).
+
+    Raises:
+        InvalidTaskError: a bad ``duration``, ``dt``, ``targets``, ``push`` or
+            ``torque_fraction``.
+        ModelError: example-robot-data is not installed, or ``robot`` is not a Panda.
+        UnknownSolverError: an unknown ``solver``.
+    """
+    from .constraints import JointPositionLimits, JointVelocityLimits
+
+    duration = number_param(duration, "duration (s)", low=0.0)
+    dt = number_param(dt, "dt (s)", low=0.0, low_open=True)
+    fraction = number_param(torque_fraction, "torque_fraction", low=0.0, high=1.0, low_open=True)
+    robot = panda_arm(robots.load("panda") if robot is None else robot)
+    plan = _panda_targets(PANDA_TARGETS if targets is None else targets)
+    push_at = _push(push)
+    q0 = robot.q0.copy()
+    g = PANDA_GAINS
+    hand = _critical(robot, CartesianImpedance("panda_hand", K=g["hand"][0], B=0.0), g["hand"][1])
+    elbow = CartesianImpedance("panda_link4", K=g["elbow"][0], B=g["elbow"][1], axes="position")
+    posture = JointImpedance(K=g["posture"][0], B=g["posture"][1], target=q0)
+    stack = Stack(hand, elbow, posture)
+    limits = [
+        TorqueLimits(robot, tau_max=fraction * robot.effort_limit),
+        JointPositionLimits(robot, dt=dt, max_deceleration=PANDA_DECELERATION),
+        JointVelocityLimits(robot, dt=dt, max_deceleration=PANDA_DECELERATION),
+    ]
+    controller = CascadeQP(robot, stack, limits, solver=solver)
+    state = ModelState(robot)
+    state.update(q0, np.zeros(robot.nv))
+    start = state.frame("panda_hand").pose.copy()
+    events = []
+    for t, offset, rotvec, ramp in plan:
+        goal = pin.SE3(pin.exp3(rotvec) @ start.rotation, start.translation + offset)
+        events.append((t, lambda goal=goal, ramp=ramp: hand.set_target(goal, ramp_ticks=ramp)))
+    return Scenario(
+        name="panda",
+        robot=robot,
+        stack=stack,
+        controller=controller,
+        por1=hand,
+        por2=elbow,
+        posture=posture,
+        duration=duration,
+        dt=dt,
+        events=events,
+        q0=q0,
+        push=None if push_at is None else ("panda_hand", *push_at),
+        meta={"torque_fraction": fraction},
+    )
+
+
+def panda_arm(robot: Robot) -> Robot:
+    """The Panda's arm with its gripper's fingers locked at ``PANDA_FINGERS`` (7 joints).
+
+    The arm's torque interface commands the seven arm joints; the gripper is a separate,
+    position-controlled device, so its fingers are rigid parts of the hand here.  Left free
+    (two 15 g prismatic joints), they are the lightest directions of the whole model: under
+    binding torque limits the strict hand level uses them as reaction masses (jerking them
+    at their 0.2 m/s limit to within 1.4 mm of their stops), which no real gripper does.
+
+    Args:
+        robot: ``wbqp.robots.load("panda")`` (9 joints), or an arm already locked (returned
+            as it is).
+
+    Raises:
+        ModelError: ``robot`` is not a :class:`wbqp.Robot` with the Panda's joints.
+    """
+    robot = _check_robot(robot)
+    model = robot.model
+    names = list(model.names)
+    if robot.nv == 7 and "panda_joint7" in names and PANDA_FINGER_JOINTS[0] not in names:
+        return robot
+    if robot.floating_base or not all(j in names for j in PANDA_FINGER_JOINTS):
+        raise ModelError(
+            "the Panda scenario needs the Panda (wbqp.robots.load('panda'): joints panda_joint1-7, "
+            f"{', '.join(PANDA_FINGER_JOINTS)}); got a robot with joints {', '.join(names[1:])}"
+        )
+    q = robot.q0.copy()
+    ids = [model.getJointId(j) for j in PANDA_FINGER_JOINTS]
+    for j in ids:
+        q[model.joints[j].idx_q] = PANDA_FINGERS
+    reduced = pin.buildReducedModel(model, ids, q)
+    keep = [i for i in range(robot.nq) if i not in {model.joints[j].idx_q for j in ids}]
+    arm = Robot(reduced, name="panda_arm", q0=q[keep])
+    arm.package_dirs = list(robot.package_dirs)
+    return arm
+
+
+def _panda_targets(targets: Any) -> list[tuple[float, np.ndarray, np.ndarray, int]]:
+    out = []
+    try:
+        for t, offset, rotvec, ramp in targets:
+            t = number_param(t, "targets: t (s)", low=0.0)
+            if not isinstance(ramp, (int, np.integer)) or ramp < 0:
+                raise ValueError
+            out.append(
+                (
+                    t,
+                    _vector3(offset, "targets: offset (m)"),
+                    _vector3(rotvec, "targets: rotvec (rad)"),
+                    int(ramp),
+                )
+            )
+    except (TypeError, ValueError):
+        raise InvalidTaskError(
+            "targets must be a sequence of (t (s), offset (3 numbers, m), rotation vector "
+            f"(3 numbers, rad), ramp (ticks, an int >= 0)); got {targets!r:.80}"
+        ) from None
+    return out
+
+
+# --------------------------------------------------------------------------------- talos
+#: Talos's gains (SI units), as ``HUMANOID_GAINS``; the centre of mass's scaled to its mass.
+TALOS_GAINS: dict[str, Any] = {
+    "com": (4500.0, 1200.0),  # N/m, N s/m (about 1.1 Hz for 90 kg; damping ratio 0.93)
+    "base": (500.0, "critical"),  # N m/rad
+    "right_hand": ([1000.0] * 3 + [5.0] * 3, "critical"),
+    "left_hand": (100.0, "critical"),
+    "posture": (100.0, 20.0),  # unit inertia: 10 rad/s, critically damped
+}
+#: The controller's sole rectangle (half-extents, m, centred on ``*_sole_link``): inside the
+#: foot's bottom face (x from -0.111 to 0.100 m, y +-0.062 m in the collision mesh).
+TALOS_SOLE = (0.10, 0.06)
+#: The simulated ground's contact points (m, in the sole frame): the bottom face's corners.
+TALOS_SOLE_CORNERS = {
+    "front_left": (0.10, 0.062),
+    "front_right": (0.10, -0.062),
+    "back_right": (-0.11, -0.062),
+    "back_left": (-0.11, 0.062),
+}
+TALOS_GRIPPERS = -0.5  # rad (the grippers' range: -1.047 to 0)
+TALOS_HANDS = ("gripper_left_base_link", "gripper_right_base_link")
+#: The left hand's reach (m, from its start): 25 cm across the body, towards the right hand.
+#: The arm cannot get there: its shoulder's adduction (``arm_left_2_joint``) stops at 0 rad,
+#: 0.17 rad from ``half_sitting``.  Its position limit (a viability bound,
+#: :class:`wbqp.JointPositionLimits`) binds from 0.89 s; on it the other joints take the hand
+#: the 25 cm across but 4 cm low, where it stays until its reference returns
+#: (``TALOS_REACH_TIMES[1]``).
+TALOS_REACH = (0.0, -0.25, 0.0)
+#: The reach's start and the hand's return to its start position (s; each ramped over 0.3 s).
+TALOS_REACH_TIMES = (0.5, 2.0)
+TALOS_PUSH = (1.0, 1.5, (0.0, -30.0, 0.0))  # s, s, N (world frame, at the right hand)
+
+
+def talos_standing_robot(robot: Robot) -> Robot:
+    """Talos for the standing scenario: its grippers locked half open (``TALOS_GRIPPERS``),
+    and frames ``{left,right}_sole_link_{front,back}_{left,right}`` at its soles' corners
+    (``TALOS_SOLE_CORNERS``) for the simulated ground; 30 actuated joints.
+
+    The grippers are separate position-controlled devices (1 N m each).  Left free, the
+    strict hand level used the pushed hand's gripper as a reaction mass: it spun it at
+    4 rad/s, 0.5 rad past its position limit (which its 1 N m cannot brake); and the SRDF's
+    ``half_sitting`` closes them, on their upper limit, where that row binds on every tick.
+
+    Raises:
+        ModelError: ``robot`` is not a :class:`wbqp.Robot` with Talos's sole frames and
+            grippers.
+    """
+    robot = _check_robot(robot)
+    model = robot.model
+    if model.existFrame("left_sole_link_front_left"):
+        return robot
+    grippers = ("gripper_left_joint", "gripper_right_joint")
+    if not (
+        robot.floating_base
+        and all(model.existFrame(f"{s}_sole_link") for s in ("left", "right"))
+        and all(model.existJointName(j) for j in grippers)
+    ):
+        raise ModelError(
+            "the Talos scenario needs Talos (wbqp.robots.load('talos'): a floating base, the "
+            f"frames left_sole_link and right_sole_link, joints {', '.join(grippers)}); got "
+            f"{robot.name!r}"
+        )
+    ids = [model.getJointId(j) for j in grippers]
+    q = robot.q0.copy()
+    for j in ids:
+        q[model.joints[j].idx_q] = TALOS_GRIPPERS
+    locked = {model.joints[j].idx_q for j in ids}
+    model = pin.buildReducedModel(model, ids, q)
+    for side in ("left", "right"):
+        fid = model.getFrameId(f"{side}_sole_link")
+        sole = model.frames[fid]
+        for corner, (x, y) in TALOS_SOLE_CORNERS.items():
+            at = sole.placement * pin.SE3(np.eye(3), np.array([x, y, 0.0]))
+            model.addFrame(
+                pin.Frame(
+                    f"{side}_sole_link_{corner}", sole.parentJoint, fid, at, pin.FrameType.OP_FRAME
+                )
+            )
+    q0 = np.array([x for i, x in enumerate(q) if i not in locked])
+    out = Robot(model, name="talos_standing", q0=q0)
+    out.package_dirs = list(robot.package_dirs)
+    return out
+
+
+def talos(
+    *,
+    duration: float = 3.0,
+    dt: float = 1e-3,
+    solver: str = "daqp",
+    push: Any = True,
+    reach: Any = True,
+    reach_back: Any = True,
+    robot: Robot | None = None,
+) -> WholeBodyScenario:
+    """PAL's Talos (``example-robot-data``, ``talos_reduced``) standing on both feet.
+
+    The humanoid scenario's stack (:func:`humanoid`) on Talos:
+
+    - contacts: both soles (``left_sole_link``, ``right_sole_link``) rigid, their wrenches in
+      the contact wrench cone (``TALOS_SOLE`` rectangle, mu = 0.7);
+    - level 1: the centre of mass and the pelvis (``base_link``) orientation;
+    - level 2: the right hand (``gripper_right_base_link``) holds its pose against a push, by
+      default 30 N along -y at t = 1.0-1.5 s (``TALOS_PUSH``);
+    - level 3: the left hand reaches ``TALOS_REACH`` from its start (ramped over 0.3 s from
+      t = 0.5 s), beyond its shoulder's range: a joint position limit binds until the hand's
+      reference returns to its start at t = 2.0 s (``TALOS_REACH_TIMES``);
+    - level 4: a joint posture at the ``half_sitting`` configuration.
+
+    Torque and joint position limits (the URDF's) hold at every level.  The ground is the
+    humanoid's compliant one (``GROUND``) under the soles' corners (``TALOS_SOLE_CORNERS``).
+    On ticks where a hard row binds the cascade is regularised (``HUMANOID_REGULARIZATION``).
+
+    The envelope the tests run (``tests/test_scenario_talos.py``, every tick judged): pushes
+    on the right hand that its arm can hold with its own torques, ``|g(q0) - J^T f|`` within
+    the URDF's efforts: up to 69 N forwards, 42 N backwards (the elbow,
+    ``arm_right_4_joint``), 31 N to the left and 47 N to the right (the shoulder,
+    ``arm_right_2_joint``); reaches to the shoulders' stops.  A push beyond it is not safe:
+    its arm's torques saturated, the strict right-hand level recruits what the centre of mass
+    and pelvis leave it (the torso, the head, the left arm) as reaction masses.  60 N
+    backwards for 0.5 s, without the reach (the elbow needs 23.4 of its 17.9 N m), drove the
+    left arm at 8.7 rad/s into its limits, 2 cm past one (their braking, 30 rad/s^2, assumes
+    the commanded acceleration is what happens; under an unmeasured push and saturated
+    torques it is not), and the soles' yaw and centre-of-pressure rows bound under the
+    whiplash: the centre of mass moved 10 cm.  A heavier regularization
+    (``CascadeQP(regularization=0.3)``) held that push at 3.6 rad/s and 0.1 mrad, but not
+    40 N to the left (6.4 rad/s, a sole slipping 11 mm), and held the shipped run's shoulder
+    on its stop on 1,322 ticks instead of 1,042 (44 % of them).
+
+    Args:
+        push: ``True`` (the default push), ``False``/``None`` (none), or ``(t_start, t_end,
+            force)``: a world-frame force (N) on the right hand, unmeasured.
+        reach: ``True`` (the default reach), ``False``/``None`` (the left hand holds), or a
+            3-vector: the left hand's new reference relative to its initial position (m).
+        reach_back: when the left hand's reference returns to its start (s): ``True``
+            (``TALOS_REACH_TIMES[1]``), ``None``/``False`` (it stays at the reach), or a time
+            after the reach's start (0.5 s).
+
+    Raises:
+        InvalidTaskError: a bad ``duration``, ``dt``, ``push``, ``reach`` or ``reach_back``.
+        ModelError: example-robot-data is not installed, or ``robot`` is not Talos.
+    """
+    from .constraints import JointPositionLimits
+    from .contacts import SurfaceContact
+    from .tasks.wholebody import BaseOrientation, CenterOfMass
+
+    duration = number_param(duration, "duration (s)", low=0.0)
+    dt = number_param(dt, "dt (s)", low=0.0, low_open=True)
+    robot = talos_standing_robot(robots.load("talos") if robot is None else robot)
+    push_at = _push(TALOS_PUSH if push is True else push)
+    offset = _humanoid_reach(TALOS_REACH if reach is True else reach)
+    t_reach = TALOS_REACH_TIMES[0]
+    if reach_back is None or reach_back is False:
+        t_back = None
+    else:
+        back = TALOS_REACH_TIMES[1] if reach_back is True else reach_back
+        t_back = number_param(back, "reach_back (s)", low=t_reach, low_open=True)
+    contacts = [
+        SurfaceContact(f"{side}_sole_link", *TALOS_SOLE, mu=0.7, kd=SOLE_KD)
+        for side in ("left", "right")
+    ]
+    g = TALOS_GAINS
+    left_frame, right_frame = TALOS_HANDS
+    com = _critical(robot, CenterOfMass(K=g["com"][0], B=0.0), g["com"][1])
+    base = _critical(robot, BaseOrientation(K=g["base"][0], B=0.0), g["base"][1])
+    right = _critical(
+        robot, CartesianImpedance(right_frame, K=g["right_hand"][0], B=0.0), g["right_hand"][1]
+    )
+    left = _critical(
+        robot,
+        CartesianImpedance(left_frame, K=g["left_hand"][0], B=0.0, axes="position"),
+        g["left_hand"][1],
+    )
+    posture = _critical(robot, JointImpedance(K=g["posture"][0], B=0.0), g["posture"][1])
+    stack = Stack([com, base], right, left, posture)
+    limits = [TorqueLimits(robot), JointPositionLimits(robot, dt=dt, max_deceleration=30.0)]
+    controller = CascadeQP(
+        robot,
+        stack,
+        limits,
+        solver=solver,
+        contacts=contacts,
+        regularization=HUMANOID_REGULARIZATION,
+    )
+    q0, ground = _ground(
+        robot, [f"{s}_sole_link_{c}" for s in ("left", "right") for c in TALOS_SOLE_CORNERS]
+    )
+    state = ModelState(robot)
+    state.update(robot.q0, np.zeros(robot.nv))
+    left0 = state.frame(left_frame).pose.translation.copy()
+    goal = None if offset is None else left0 + offset
+    events = [] if goal is None else [(t_reach, lambda: left.set_target(goal, ramp_ticks=300))]
+    if goal is not None and t_back is not None:
+        events.append((t_back, lambda: left.set_target(left0, ramp_ticks=300)))
+    return WholeBodyScenario(
+        name="talos",
+        robot=robot,
+        stack=stack,
+        controller=controller,
+        contacts=contacts,
+        tasks={
+            "com": com,
+            "base": base,
+            "right_hand": right,
+            "left_hand": left,
+            "posture": posture,
+        },
+        q0=q0,
+        duration=duration,
+        dt=dt,
+        ground=ground,
+        events=events,
+        push=push_at,
+        push_frame=right_frame,
+        log_frames=[*TALOS_HANDS, "left_sole_link", "right_sole_link"],
+    )
