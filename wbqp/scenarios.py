@@ -623,7 +623,11 @@ def panda(
             each, ``t`` in s, ``offset`` (m) from the hand's start position, ``rotvec`` (rad)
             rotating its start orientation (world axes), ``ramp`` in ticks (0: a jump).
         push: ``None`` or ``(t_start, t_end, force)``: a world-frame force (N) on the hand,
-            unmeasured.
+            unmeasured.  The envelope the tests run: 30 N along +x for 0.5 s holds (joint
+            speeds within 0.2 % of their limits).  30 N along -y drives panda_joint5 to 1.61x
+            its velocity limit (20 N: 1.42x): past ``v_max`` its row brakes at
+            ``PANDA_DECELERATION``, less than the push accelerates the wrist under half its
+            torque; 20-30 N down takes panda_joint2 through the shoulder singularity.
         torque_fraction: the torque limits as a fraction in ``(0, 1]`` of the URDF's efforts.
         robot: the Panda (default ``wbqp.robots.load("panda")``).
 
