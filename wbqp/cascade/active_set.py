@@ -165,6 +165,7 @@ class Workspace:
         Raises:
             Infeasible: the hard rows have no common point.
         """
+        B, c, breaks, C, lb, ub = _as_rows(B, c, breaks, C, lb, ub)
         n = B.shape[1]
         nlev = breaks.shape[0] - 1
         if self._breaks is None or not np.array_equal(self._breaks, breaks):

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from .. import _kernels as kernels
@@ -55,11 +57,13 @@ class WarmActiveSet:
             InfeasibleError: the hard rows have no common point (names the rows that must
                 give way).
         """
+        t0 = time.perf_counter()
         s, names = self.settings, self.rows.names
         layout = self.rows.layout()
         start = self._start if self._layout == layout else None
+        ws = self._ws
         try:
-            result = active_set.solve(
+            ws.run(
                 B,
                 c,
                 breaks,
@@ -68,19 +72,19 @@ class WarmActiveSet:
                 ub,
                 x_u if start is None else start,
                 s.rank_rtol,
-                damping=s.damping,
-                first_damped=1 if self.rows.contact_level else 0,
-                regularization=s.regularization,
-                x_ref=x_u,
-                workspace=self._ws,
+                s.damping,
+                1 if self.rows.contact_level else 0,
+                s.regularization,
+                x_u,
+                None,
             )
         except active_set.Infeasible:
             # (found before the first level is solved: it is the first level's problem)
             raise_infeasible(C, lb, ub, labels, 1, names[0])
             raise  # (not reached: raise_infeasible raises)
-        if result.failed_level is not None:
+        if ws.failed_level() is not None:
             return None
-        x = result.x
+        x = ws.x.copy()
         self.rows.zero_released_forces(x)
         self._start, self._layout = x.copy(), layout
         residuals = [
@@ -88,9 +92,9 @@ class WarmActiveSet:
             for k in range(len(breaks) - 1)
         ] + [fro(x)]
         reports = level_reports(
-            names, breaks, self._ws.lev, residuals, self.rows.nx, self.kind, [], result.time_s
+            names, breaks, ws.lev, residuals, self.rows.nx, self.kind, [], time.perf_counter() - t0
         )
-        return x.copy(), reports  # (the caller sets each report's active rows)
+        return x, reports  # (the caller sets each report's active rows)
 
     def solve_fused(self, fused: FusedTick, x_u: np.ndarray) -> bool:
         """A fixed base's binding tick on its fused tick's own rows: the exact active set from
