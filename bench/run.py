@@ -432,6 +432,13 @@ def profile_summary(label: str, fn: object, top: int = 12) -> None:
 PROFILES: list[tuple[str, list[str]]] = []
 
 
+def same_target(a: object, b: object) -> bool:
+    """Whether two recorded targets (poses or points) are equal."""
+    ha = a.homogeneous if isinstance(a, pin.SE3) else np.asarray(a)
+    hb = b.homogeneous if isinstance(b, pin.SE3) else np.asarray(b)
+    return bool(np.array_equal(ha, hb))
+
+
 def bench_real(name: str, ticks: int, warmup: int, solvers: list[str], quick: bool) -> list[Row]:
     """A real robot's closed loop (``"panda"`` or ``"talos"``): record it once with the
     scenario's cascade, then time ``compute`` along the same states (and the targets the
@@ -459,8 +466,13 @@ def bench_real(name: str, ticks: int, warmup: int, solvers: list[str], quick: bo
         return c, task_of(s)  # type: ignore[return-value]
 
     def calls(c: wbqp.CascadeQP, task: object) -> object:
+        last: list[int] = []  # (the tick whose target the task has: set only when it changes,
+        # as the closed loop did; a set target is repacked by the next, timed, compute)
+
         def call(j: int) -> object:
-            task.set_target(targets[j])  # type: ignore[attr-defined]
+            if not last or not same_target(targets[last[0]], targets[j]):
+                task.set_target(targets[j])  # type: ignore[attr-defined]
+                last[:] = [j]
             return lambda: c.compute(Q[j], V[j])
 
         return call
