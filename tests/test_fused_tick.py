@@ -483,3 +483,56 @@ def test_a_lone_joint_tasks_new_weight_reaches_the_fused_tick(arm):
         for _ in range(3):
             q, v = arm.q0 + rng.uniform(-0.2, 0.2, arm.nv), rng.uniform(-0.5, 0.5, arm.nv)
             assert rel_err(fused.compute(q, v), ref.compute(q, v)) < 1e-10
+
+
+@pytest.mark.parametrize("regularization", [None, 0.05])
+def test_a_binding_tick_the_guess_leaves_stays_on_the_fused_tick(arm, regularization):
+    """Where the compiled guess does not answer (it is skipped with ``regularization``, and
+    fails on some states without), the exact active set runs on the fused tick's own rows:
+    ``last.path`` says so, and torque, answer, level reports and active rows are those of the
+    general path (``compiled=False``) on the same tick, whose rows come from the constraints'
+    own ``inequalities``."""
+    rng = np.random.default_rng(5)
+    compared = 0
+    for _ in range(60):
+        q = arm.q0 + 0.3 * rng.standard_normal(arm.nq)
+        v = 0.5 * rng.standard_normal(arm.nv)
+        fused, general = (
+            wbqp.CascadeQP(
+                arm,
+                paper_stack(),
+                tight_limits(arm, 1.0),
+                "daqp",
+                regularization=regularization,
+                compiled=compiled,
+            )
+            for compiled in (True, False)
+        )
+        try:
+            tau = fused.compute(q, v)
+        except wbqp.WBQPError as exc:
+            with pytest.raises(type(exc)):
+                general.compute(q, v)
+            continue
+        if fused.last.path not in ("exact active set", "regularised active set"):
+            continue
+        ref = general.compute(q, v)
+        assert general.last.path == fused.last.path
+        np.testing.assert_allclose(tau, ref, rtol=1e-8, atol=1e-8)
+        np.testing.assert_allclose(fused.last.qdd, general.last.qdd, rtol=1e-8, atol=1e-8)
+        assert fused.last.active == general.last.active
+        assert len(fused.last.levels) == len(general.last.levels)
+        for a, b in zip(fused.last.levels, general.last.levels, strict=True):
+            assert (a.name, a.rows, a.freedom, a.rank, a.status) == (
+                b.name,
+                b.rows,
+                b.freedom,
+                b.rank,
+                b.status,
+            )
+            assert abs(a.residual - b.residual) <= 1e-8 * (1 + b.residual)
+            # (the working-set changes may differ: the two paths order the hard rows apart)
+            assert a.backend_status.split(" (")[0] == b.backend_status.split(" (")[0]
+            assert a.sigma_ratio == pytest.approx(b.sigma_ratio, rel=1e-8, abs=1e-12)
+        compared += 1
+    assert compared >= 10, compared
