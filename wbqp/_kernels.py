@@ -1709,7 +1709,7 @@ def hier_workspace_size(n: int, nr: int, ml: int) -> tuple[int, int]:
     floats = (
         3 * nr * n  # Cn, CZ, (spare)
         + 4 * nr  # lbn, ubn, Cd, Cx
-        + 6 * n * n  # Z, Z2, U, CW, Qw, basis
+        + 7 * n * n  # Z, Z2, U, CW, Qw, basis, LW
         + ml * n  # A
         + (ml + n) * n  # Lr
         + (ml + n)  # t
@@ -1717,7 +1717,7 @@ def hier_workspace_size(n: int, nr: int, ml: int) -> tuple[int, int]:
         + mg  # rhs
         + mg * n  # svd Wt
         + n * n  # svd V
-        + 14 * n  # s, tau, diag, tau2, diag2, y, dr, d, xz, g, gz, lam, col, xs
+        + 15 * n  # s, tau, diag, tau2, diag2, y, dr, d, xz, g, gz, lam, col, xs, ltau
         + mg  # scratch of the level's residual
         + (n + 1) * nc  # LDP: E
         + 2 * (n + 1) * (n + 1)  # NNLS: Q, R
@@ -1812,6 +1812,30 @@ def _hh_form_q(A, m, p, tau, Q, wv) -> None:  # type: ignore[no-untyped-def]
         for i in range(j, m):
             vi = t * A[i, j]
             for l in range(j, m):
+                Q[i, l] -= vi * wv[l]
+
+
+@njit(cache=True)
+def _hh_form_q_tail(A, m, p, tau, Q, wv) -> None:  # type: ignore[no-untyped-def]
+    """``Q[:m, p:m]`` = the last ``m - p`` columns of the complete orthogonal factor of
+    :func:`_hh_factor`'s reflectors (the null space of the factored columns; ``Q[:, :p]`` is
+    not touched; ``wv``: ``m`` floats of scratch)."""
+    for i in range(m):
+        for j in range(p, m):
+            Q[i, j] = 1.0 if i == j else 0.0
+    for j in range(p - 1, -1, -1):
+        t = tau[j]
+        if t == 0.0:
+            continue
+        for l in range(p, m):
+            wv[l] = 0.0
+        for i in range(j, m):
+            vi = A[i, j]
+            for l in range(p, m):
+                wv[l] += vi * Q[i, l]
+        for i in range(j, m):
+            vi = t * A[i, j]
+            for l in range(p, m):
                 Q[i, l] -= vi * wv[l]
 
 
@@ -2242,8 +2266,7 @@ def hier_active_set(  # type: ignore[no-untyped-def]
     o += nr  # (spare)
     Z = fw[o : o + n * n].reshape((n, n))
     o += n * n
-    Z2 = fw[o : o + n * n].reshape((n, n))
-    o += n * n
+    o += n * n  # (spare)
     U = fw[o : o + n * n].reshape((n, n))
     o += n * n
     CW = fw[o : o + n * n].reshape((n, n))
@@ -2295,6 +2318,10 @@ def hier_active_set(  # type: ignore[no-untyped-def]
     col = fw[o : o + max(n, mg)]
     o += n + mg
     xs = fw[o : o + n]
+    o += n
+    LW = fw[o : o + n * n]  # (the level's reflectors: Z's update below it)
+    o += n * n
+    ltau = fw[o : o + n]
     o += n
     rest = fw[o:]
     live = iw[:nr]
@@ -2383,13 +2410,13 @@ def hier_active_set(  # type: ignore[no-untyped-def]
             need = 2.0 * max(rtol * max(ref, 1e-300), deps * ref if damped else 0.0)
             certified = False
             if m <= f:
-                Wq = gbuf[: f * m].reshape((f, m))
+                Wq = LW[: f * m].reshape((f, m))
                 for i in range(f):
                     for j in range(m):
                         Wq[i, j] = A[j, i]
-                _hh_factor(Wq, f, m, tau, diag, col)
+                _hh_factor(Wq, f, m, ltau, diag, col)
                 if _tri_inverse_bound(Wq, m, diag, col) > need:
-                    _hh_form_q(Wq, f, m, tau, U, col)  # (U[:, :m]: the row space; then the rest)
+                    # (its reflectors' complete Q: the row space, then the rest, kept implicit)
                     rank_e = m
                     certified = True
             else:
@@ -2434,13 +2461,14 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                         t[nL] = 0.0
                         nL += 1
                     rank_e += 1
-                # a complete basis whose first rank_e columns span the kept directions
+                # a complete basis whose first rank_e columns span the kept directions (the
+                # reflectors of their QR, kept implicit in LW)
                 if rank_e:
+                    Wl = LW[: f * rank_e].reshape((f, rank_e))
                     for i in range(f):
                         for j in range(rank_e):
-                            CW[i, j] = U[i, j]
-                    _hh_factor(CW, f, rank_e, tau, diag, col)
-                    _hh_form_q(CW, f, rank_e, tau, U, col)
+                            Wl[i, j] = U[i, j]
+                    _hh_factor(Wl, f, rank_e, ltau, diag, col)
             if damped and mu >= 0.0 and rank_e:
                 # every move away from the unconstrained answer costs (mu s_max)^2 |d|^2
                 wr = mu * scale
@@ -2497,9 +2525,11 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                 sg = float(side[r])
                 for j in range(f):
                     CW[j, a] = sg * CZ[r, j]
+            # (kept implicit, as reflectors; its last columns formed only for the rows of Lr)
             _hh_factor(CW, f, qn, tau, diag, col)
-            _hh_form_q(CW, f, qn, tau, Qw, col)
             p = f - qn
+            if nL and p > 0 and not ident:
+                _hh_form_q_tail(CW, f, qn, tau, Qw, col)
             for j in range(f):
                 xz[j] = 0.0
             for l in range(n):
@@ -2507,20 +2537,18 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                 for j in range(f):
                     xz[j] += Z[l, j] * xl
             if ident:  # d = N N^T (0 - x)
-                for a in range(p):
-                    y[a] = 0.0
                 for j in range(f):
-                    xj = xz[j]
-                    for a in range(p):
-                        y[a] -= Qw[j, qn + a] * xj
+                    dr[j] = xz[j]
+                _hh_qt(CW, f, qn, tau, dr)
+                for a in range(p):
+                    y[a] = -dr[qn + a]
             elif p > 0:
                 for i in range(m):
-                    for a in range(p):
-                        G[i, a] = 0.0
                     for j in range(f):
-                        aij = A[i, j]
-                        for a in range(p):
-                            G[i, a] += aij * Qw[j, qn + a]
+                        dr[j] = A[i, j]
+                    _hh_qt(CW, f, qn, tau, dr)
+                    for a in range(p):
+                        G[i, a] = dr[qn + a]
                     acc = c[r0 + i]
                     for l in range(n):
                         acc -= B[r0 + i, l] * x[l]
@@ -2543,11 +2571,11 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                 )
             dn = 0.0
             xn = 0.0
-            for j in range(f):
-                acc = 0.0
-                for a in range(p):
-                    acc += Qw[j, qn + a] * y[a]
-                dr[j] = acc
+            for j in range(qn):
+                dr[j] = 0.0
+            for a in range(p):
+                dr[qn + a] = y[a]
+            _hh_q(CW, f, qn, tau, dr)
             for l in range(n):
                 acc = 0.0
                 for j in range(f):
@@ -2576,15 +2604,12 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                     if not ai < alpha:
                         continue
                     _hier_cz(Cn, Z, n, f, i, CZ, czok, k + 1)
-                    for a in range(p):
-                        y[a] = 0.0  # (y is not needed after the step)
                     for j in range(f):
-                        cij = CZ[i, j]
-                        for a in range(p):
-                            y[a] += cij * Qw[j, qn + a]
+                        g[j] = CZ[i, j]  # (g: scratch here)
+                    _hh_qt(CW, f, qn, tau, g)
                     reach = 0.0
                     for a in range(p):
-                        reach += y[a] * y[a]
+                        reach += g[qn + a] * g[qn + a]
                     if np.sqrt(reach) > _HIER_DEPENDENT:
                         alpha = ai
                         block = i
@@ -2651,12 +2676,11 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                 scale_g += fl * np.sqrt(lxn)
             dual_tol = 1e-10 * scale_r + 1e-14 * scale_g + 1e-300
             # R lam = -(Q_1^T gz)
-            for a in range(qn):
-                lam[a] = 0.0
             for j in range(f):
-                gj = gz[j]
-                for a in range(qn):
-                    lam[a] -= Qw[j, a] * gj
+                dr[j] = gz[j]
+            _hh_qt(CW, f, qn, tau, dr)
+            for a in range(qn):
+                lam[a] = -dr[a]
             for a in range(qn - 1, -1, -1):
                 acc = lam[a]
                 for l in range(a + 1, qn):
@@ -2685,16 +2709,14 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                 f = 0
             continue
         fn = f - rank_e
-        for l in range(n):
-            for a in range(fn):
-                Z2[l, a] = 0.0
-            for j in range(f):
-                zlj = Z[l, j]
+        if fn:  # (Z Q)[:, rank_e:] for the level's reflectors: Q^T on each row of Z
+            Wl = LW[: f * rank_e].reshape((f, rank_e))
+            for l in range(n):
+                for j in range(f):
+                    col[j] = Z[l, j]
+                _hh_qt(Wl, f, rank_e, ltau, col)
                 for a in range(fn):
-                    Z2[l, a] += zlj * U[j, rank_e + a]
-        for l in range(n):
-            for a in range(fn):
-                Z[l, a] = Z2[l, a]
+                    Z[l, a] = col[rank_e + a]
         f = fn
     # (a row nearly implied by the equalities and the working set moves by round-off along
     # the faces: where that left the answer outside a row by more than round-off, the exact
