@@ -1896,14 +1896,18 @@ def _min_norm_lstsq(G, mg, p, rhs, rtol, ref, y, gbuf, wbuf, vbuf, s, tau, diag,
                     acc -= Gt[i, l] * y[l]
                 y[i] = acc / diag[i]
             return p
-        # one-sided Jacobi on G^T (p x mg: rotations among its p rows)
-        Gt = gbuf[: p * mg].reshape((p, mg))
+        # one-sided Jacobi on R^T (p x p: G = Q R has R's singular values and right singular
+        # vectors; the least squares reads R y = (Q^T rhs)[:p])
+        _hh_qt(Gt, mg, p, tau, rhs)
+        Rt = gbuf[: p * p].reshape((p, p))  # (R in Gt's first p rows: transposed in place)
         for i in range(p):
-            for j in range(mg):
-                Gt[i, j] = G[j, i]
-        Wt = wbuf[: mg * p].reshape((mg, p))
+            for j in range(i + 1, p):
+                Rt[j, i] = Rt[i, j]
+                Rt[i, j] = 0.0
+            Rt[i, i] = diag[i]
+        Wt = wbuf[: p * p].reshape((p, p))
         V = vbuf[: p * p].reshape((p, p))
-        _row_svd(Gt, p, mg, Wt, V, s)  # G V = Wt (mg x p), G = Wt V^T
+        _row_svd(Rt, p, p, Wt, V, s)  # R V = Wt (p x p), R = Wt V^T
         smax = 0.0
         for j in range(p):
             smax = max(smax, s[j])
@@ -1914,7 +1918,7 @@ def _min_norm_lstsq(G, mg, p, rhs, rtol, ref, y, gbuf, wbuf, vbuf, s, tau, diag,
                 continue
             rank += 1
             acc = 0.0
-            for i in range(mg):
+            for i in range(p):
                 acc += Wt[i, j] * rhs[i]
             acc /= s[j] * s[j]
             for i in range(p):
@@ -2433,13 +2437,15 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                 if m <= f:  # A^T V = Wt: the row space in Wt's columns (norms: the values)
                     Wk = sWt[: f * m].reshape((f, m))
                     _row_svd(A, m, f, Wk, sV[: m * m].reshape((m, m)), sv)
-                else:  # A V = Wt: the right singular vectors in V's columns
-                    At = gbuf[: f * m].reshape((f, m))
+                else:  # A = Q R, R V = Wt: the right singular vectors in V's columns
+                    Rt = gbuf[: f * f].reshape((f, f))  # (R in Wq's first f rows: R^T)
                     for i in range(f):
-                        for j in range(m):
-                            At[i, j] = A[j, i]
+                        for j in range(i + 1, f):
+                            Rt[j, i] = Rt[i, j]
+                            Rt[i, j] = 0.0
+                        Rt[i, i] = diag[i]
                     Wk = sV[: f * f].reshape((f, f))
-                    _row_svd(At, f, m, sWt[: m * f].reshape((m, f)), Wk, sv)
+                    _row_svd(Rt, f, f, sWt[: f * f].reshape((f, f)), Wk, sv)
                 nsv = min(m, f)
                 smax = 0.0
                 for j in range(nsv):
@@ -2707,6 +2713,10 @@ def hier_active_set(  # type: ignore[no-untyped-def]
         if ident or rank_e == 0:
             if ident:
                 f = 0
+            else:  # (Z is unchanged: so are the rows' parts formed at this level)
+                for i in range(nr):
+                    if czok[i] == k + 1:
+                        czok[i] = k + 2
             continue
         fn = f - rank_e
         if fn:  # (Z Q)[:, rank_e:] for the level's reflectors: Q^T on each row of Z
@@ -2717,6 +2727,16 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                 _hh_qt(Wl, f, rank_e, ltau, col)
                 for a in range(fn):
                     Z[l, a] = col[rank_e + a]
+            # the rows' parts formed at this level follow Z: (CZ Q)[:, rank_e:]
+            for i in range(nr):
+                if czok[i] != k + 1:
+                    continue
+                for j in range(f):
+                    col[j] = CZ[i, j]
+                _hh_qt(Wl, f, rank_e, ltau, col)
+                for a in range(fn):
+                    CZ[i, a] = col[rank_e + a]
+                czok[i] = k + 2
         f = fn
     # (a row nearly implied by the equalities and the working set moves by round-off along
     # the faces: where that left the answer outside a row by more than round-off, the exact
