@@ -1709,7 +1709,7 @@ def hier_workspace_size(n: int, nr: int, ml: int) -> tuple[int, int]:
     floats = (
         3 * nr * n  # Cn, CZ, (spare)
         + 4 * nr  # lbn, ubn, Cd, Cx
-        + 6 * n * n  # Z, Z2, U, CW, Qw, basis
+        + 7 * n * n  # Z, Z2, U, CW, Qw, basis, LW
         + ml * n  # A
         + (ml + n) * n  # Lr
         + (ml + n)  # t
@@ -1717,7 +1717,7 @@ def hier_workspace_size(n: int, nr: int, ml: int) -> tuple[int, int]:
         + mg  # rhs
         + mg * n  # svd Wt
         + n * n  # svd V
-        + 14 * n  # s, tau, diag, tau2, diag2, y, dr, d, xz, g, gz, lam, col, xs
+        + 15 * n  # s, tau, diag, tau2, diag2, y, dr, d, xz, g, gz, lam, col, xs, ltau
         + mg  # scratch of the level's residual
         + (n + 1) * nc  # LDP: E
         + 2 * (n + 1) * (n + 1)  # NNLS: Q, R
@@ -1816,6 +1816,30 @@ def _hh_form_q(A, m, p, tau, Q, wv) -> None:  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
+def _hh_form_q_tail(A, m, p, tau, Q, wv) -> None:  # type: ignore[no-untyped-def]
+    """``Q[:m, p:m]`` = the last ``m - p`` columns of the complete orthogonal factor of
+    :func:`_hh_factor`'s reflectors (the null space of the factored columns; ``Q[:, :p]`` is
+    not touched; ``wv``: ``m`` floats of scratch)."""
+    for i in range(m):
+        for j in range(p, m):
+            Q[i, j] = 1.0 if i == j else 0.0
+    for j in range(p - 1, -1, -1):
+        t = tau[j]
+        if t == 0.0:
+            continue
+        for l in range(p, m):
+            wv[l] = 0.0
+        for i in range(j, m):
+            vi = A[i, j]
+            for l in range(p, m):
+                wv[l] += vi * Q[i, l]
+        for i in range(j, m):
+            vi = t * A[i, j]
+            for l in range(p, m):
+                Q[i, l] -= vi * wv[l]
+
+
+@njit(cache=True)
 def _tri_inverse_bound(A, p, diag, col) -> float:  # type: ignore[no-untyped-def]
     """``1 / ||R^-1||_F`` for the triangular factor of :func:`_hh_factor` (strict upper part
     in ``A``, diagonal ``diag``): a lower bound on its smallest singular value (0: singular)."""
@@ -1872,14 +1896,18 @@ def _min_norm_lstsq(G, mg, p, rhs, rtol, ref, y, gbuf, wbuf, vbuf, s, tau, diag,
                     acc -= Gt[i, l] * y[l]
                 y[i] = acc / diag[i]
             return p
-        # one-sided Jacobi on G^T (p x mg: rotations among its p rows)
-        Gt = gbuf[: p * mg].reshape((p, mg))
+        # one-sided Jacobi on R^T (p x p: G = Q R has R's singular values and right singular
+        # vectors; the least squares reads R y = (Q^T rhs)[:p])
+        _hh_qt(Gt, mg, p, tau, rhs)
+        Rt = gbuf[: p * p].reshape((p, p))  # (R in Gt's first p rows: transposed in place)
         for i in range(p):
-            for j in range(mg):
-                Gt[i, j] = G[j, i]
-        Wt = wbuf[: mg * p].reshape((mg, p))
+            for j in range(i + 1, p):
+                Rt[j, i] = Rt[i, j]
+                Rt[i, j] = 0.0
+            Rt[i, i] = diag[i]
+        Wt = wbuf[: p * p].reshape((p, p))
         V = vbuf[: p * p].reshape((p, p))
-        _row_svd(Gt, p, mg, Wt, V, s)  # G V = Wt (mg x p), G = Wt V^T
+        _row_svd(Rt, p, p, Wt, V, s)  # R V = Wt (p x p), R = Wt V^T
         smax = 0.0
         for j in range(p):
             smax = max(smax, s[j])
@@ -1890,7 +1918,7 @@ def _min_norm_lstsq(G, mg, p, rhs, rtol, ref, y, gbuf, wbuf, vbuf, s, tau, diag,
                 continue
             rank += 1
             acc = 0.0
-            for i in range(mg):
+            for i in range(p):
                 acc += Wt[i, j] * rhs[i]
             acc /= s[j] * s[j]
             for i in range(p):
@@ -2242,8 +2270,7 @@ def hier_active_set(  # type: ignore[no-untyped-def]
     o += nr  # (spare)
     Z = fw[o : o + n * n].reshape((n, n))
     o += n * n
-    Z2 = fw[o : o + n * n].reshape((n, n))
-    o += n * n
+    o += n * n  # (spare)
     U = fw[o : o + n * n].reshape((n, n))
     o += n * n
     CW = fw[o : o + n * n].reshape((n, n))
@@ -2295,6 +2322,10 @@ def hier_active_set(  # type: ignore[no-untyped-def]
     col = fw[o : o + max(n, mg)]
     o += n + mg
     xs = fw[o : o + n]
+    o += n
+    LW = fw[o : o + n * n]  # (the level's reflectors: Z's update below it)
+    o += n * n
+    ltau = fw[o : o + n]
     o += n
     rest = fw[o:]
     live = iw[:nr]
@@ -2383,13 +2414,13 @@ def hier_active_set(  # type: ignore[no-untyped-def]
             need = 2.0 * max(rtol * max(ref, 1e-300), deps * ref if damped else 0.0)
             certified = False
             if m <= f:
-                Wq = gbuf[: f * m].reshape((f, m))
+                Wq = LW[: f * m].reshape((f, m))
                 for i in range(f):
                     for j in range(m):
                         Wq[i, j] = A[j, i]
-                _hh_factor(Wq, f, m, tau, diag, col)
+                _hh_factor(Wq, f, m, ltau, diag, col)
                 if _tri_inverse_bound(Wq, m, diag, col) > need:
-                    _hh_form_q(Wq, f, m, tau, U, col)  # (U[:, :m]: the row space; then the rest)
+                    # (its reflectors' complete Q: the row space, then the rest, kept implicit)
                     rank_e = m
                     certified = True
             else:
@@ -2406,13 +2437,15 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                 if m <= f:  # A^T V = Wt: the row space in Wt's columns (norms: the values)
                     Wk = sWt[: f * m].reshape((f, m))
                     _row_svd(A, m, f, Wk, sV[: m * m].reshape((m, m)), sv)
-                else:  # A V = Wt: the right singular vectors in V's columns
-                    At = gbuf[: f * m].reshape((f, m))
+                else:  # A = Q R, R V = Wt: the right singular vectors in V's columns
+                    Rt = gbuf[: f * f].reshape((f, f))  # (R in Wq's first f rows: R^T)
                     for i in range(f):
-                        for j in range(m):
-                            At[i, j] = A[j, i]
+                        for j in range(i + 1, f):
+                            Rt[j, i] = Rt[i, j]
+                            Rt[i, j] = 0.0
+                        Rt[i, i] = diag[i]
                     Wk = sV[: f * f].reshape((f, f))
-                    _row_svd(At, f, m, sWt[: m * f].reshape((m, f)), Wk, sv)
+                    _row_svd(Rt, f, f, sWt[: f * f].reshape((f, f)), Wk, sv)
                 nsv = min(m, f)
                 smax = 0.0
                 for j in range(nsv):
@@ -2434,13 +2467,14 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                         t[nL] = 0.0
                         nL += 1
                     rank_e += 1
-                # a complete basis whose first rank_e columns span the kept directions
+                # a complete basis whose first rank_e columns span the kept directions (the
+                # reflectors of their QR, kept implicit in LW)
                 if rank_e:
+                    Wl = LW[: f * rank_e].reshape((f, rank_e))
                     for i in range(f):
                         for j in range(rank_e):
-                            CW[i, j] = U[i, j]
-                    _hh_factor(CW, f, rank_e, tau, diag, col)
-                    _hh_form_q(CW, f, rank_e, tau, U, col)
+                            Wl[i, j] = U[i, j]
+                    _hh_factor(Wl, f, rank_e, ltau, diag, col)
             if damped and mu >= 0.0 and rank_e:
                 # every move away from the unconstrained answer costs (mu s_max)^2 |d|^2
                 wr = mu * scale
@@ -2497,9 +2531,11 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                 sg = float(side[r])
                 for j in range(f):
                     CW[j, a] = sg * CZ[r, j]
+            # (kept implicit, as reflectors; its last columns formed only for the rows of Lr)
             _hh_factor(CW, f, qn, tau, diag, col)
-            _hh_form_q(CW, f, qn, tau, Qw, col)
             p = f - qn
+            if nL and p > 0 and not ident:
+                _hh_form_q_tail(CW, f, qn, tau, Qw, col)
             for j in range(f):
                 xz[j] = 0.0
             for l in range(n):
@@ -2507,20 +2543,18 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                 for j in range(f):
                     xz[j] += Z[l, j] * xl
             if ident:  # d = N N^T (0 - x)
-                for a in range(p):
-                    y[a] = 0.0
                 for j in range(f):
-                    xj = xz[j]
-                    for a in range(p):
-                        y[a] -= Qw[j, qn + a] * xj
+                    dr[j] = xz[j]
+                _hh_qt(CW, f, qn, tau, dr)
+                for a in range(p):
+                    y[a] = -dr[qn + a]
             elif p > 0:
                 for i in range(m):
-                    for a in range(p):
-                        G[i, a] = 0.0
                     for j in range(f):
-                        aij = A[i, j]
-                        for a in range(p):
-                            G[i, a] += aij * Qw[j, qn + a]
+                        dr[j] = A[i, j]
+                    _hh_qt(CW, f, qn, tau, dr)
+                    for a in range(p):
+                        G[i, a] = dr[qn + a]
                     acc = c[r0 + i]
                     for l in range(n):
                         acc -= B[r0 + i, l] * x[l]
@@ -2543,11 +2577,11 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                 )
             dn = 0.0
             xn = 0.0
-            for j in range(f):
-                acc = 0.0
-                for a in range(p):
-                    acc += Qw[j, qn + a] * y[a]
-                dr[j] = acc
+            for j in range(qn):
+                dr[j] = 0.0
+            for a in range(p):
+                dr[qn + a] = y[a]
+            _hh_q(CW, f, qn, tau, dr)
             for l in range(n):
                 acc = 0.0
                 for j in range(f):
@@ -2576,15 +2610,12 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                     if not ai < alpha:
                         continue
                     _hier_cz(Cn, Z, n, f, i, CZ, czok, k + 1)
-                    for a in range(p):
-                        y[a] = 0.0  # (y is not needed after the step)
                     for j in range(f):
-                        cij = CZ[i, j]
-                        for a in range(p):
-                            y[a] += cij * Qw[j, qn + a]
+                        g[j] = CZ[i, j]  # (g: scratch here)
+                    _hh_qt(CW, f, qn, tau, g)
                     reach = 0.0
                     for a in range(p):
-                        reach += y[a] * y[a]
+                        reach += g[qn + a] * g[qn + a]
                     if np.sqrt(reach) > _HIER_DEPENDENT:
                         alpha = ai
                         block = i
@@ -2651,12 +2682,11 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                 scale_g += fl * np.sqrt(lxn)
             dual_tol = 1e-10 * scale_r + 1e-14 * scale_g + 1e-300
             # R lam = -(Q_1^T gz)
-            for a in range(qn):
-                lam[a] = 0.0
             for j in range(f):
-                gj = gz[j]
-                for a in range(qn):
-                    lam[a] -= Qw[j, a] * gj
+                dr[j] = gz[j]
+            _hh_qt(CW, f, qn, tau, dr)
+            for a in range(qn):
+                lam[a] = -dr[a]
             for a in range(qn - 1, -1, -1):
                 acc = lam[a]
                 for l in range(a + 1, qn):
@@ -2683,18 +2713,30 @@ def hier_active_set(  # type: ignore[no-untyped-def]
         if ident or rank_e == 0:
             if ident:
                 f = 0
+            else:  # (Z is unchanged: so are the rows' parts formed at this level)
+                for i in range(nr):
+                    if czok[i] == k + 1:
+                        czok[i] = k + 2
             continue
         fn = f - rank_e
-        for l in range(n):
-            for a in range(fn):
-                Z2[l, a] = 0.0
-            for j in range(f):
-                zlj = Z[l, j]
+        if fn:  # (Z Q)[:, rank_e:] for the level's reflectors: Q^T on each row of Z
+            Wl = LW[: f * rank_e].reshape((f, rank_e))
+            for l in range(n):
+                for j in range(f):
+                    col[j] = Z[l, j]
+                _hh_qt(Wl, f, rank_e, ltau, col)
                 for a in range(fn):
-                    Z2[l, a] += zlj * U[j, rank_e + a]
-        for l in range(n):
-            for a in range(fn):
-                Z[l, a] = Z2[l, a]
+                    Z[l, a] = col[rank_e + a]
+            # the rows' parts formed at this level follow Z: (CZ Q)[:, rank_e:]
+            for i in range(nr):
+                if czok[i] != k + 1:
+                    continue
+                for j in range(f):
+                    col[j] = CZ[i, j]
+                _hh_qt(Wl, f, rank_e, ltau, col)
+                for a in range(fn):
+                    CZ[i, a] = col[rank_e + a]
+                czok[i] = k + 2
         f = fn
     # (a row nearly implied by the equalities and the working set moves by round-off along
     # the faces: where that left the answer outside a row by more than round-off, the exact
