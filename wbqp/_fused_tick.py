@@ -419,6 +419,7 @@ class FusedTick:
         self._spec_tasks = [
             (t, task) for t, task in enumerate(self.tasks) if self.kinds[t] != PYTHON_ROWS
         ]
+        self._zero_a = np.zeros(nv)
         self._loads = False
         self._joint_gives_err = [
             t for t, kind in enumerate(self.kinds) if kind == "joint" and nq != nv
@@ -513,10 +514,10 @@ class FusedTick:
             return False
         q, v = st.q, st.v
         model, data = st.model, st.data
-        # M (upper), eta, the joints' Jacobians and the kinematics at (q, v, qdd = 0) (what
-        # the frames' drifts need) in one call: crba, nonLinearEffects, forwardKinematics and
-        # computeJointJacobians give the same, in four (about 2 us more on the arm)
-        pin.computeAllTerms(model, data, q, v)
+        pin.crba(model, data, q)
+        pin.nonLinearEffects(model, data, q, v)
+        pin.forwardKinematics(model, data, q, v, self._zero_a)
+        pin.computeJointJacobians(model, data)
         pin.updateFramePlacements(model, data)
         st.mark_updated()
         oMf = data.oMf
