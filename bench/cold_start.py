@@ -83,6 +83,7 @@ def one(tree: Path, which: str, wait: float) -> dict[str, object]:
             capture_output=True,
             text=True,
             check=True,
+            cwd=cache,  # (not a checkout: ``-c`` puts the working directory first on sys.path)
         )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
