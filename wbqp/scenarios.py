@@ -435,9 +435,7 @@ def humanoid(
         InvalidTaskError: a bad ``duration``, ``dt``, ``push`` or ``reach``.
         ModelError: ``robot`` is not a floating-base robot with the humanoid's frames.
     """
-    from .constraints import JointPositionLimits
     from .contacts import SurfaceContact
-    from .tasks.wholebody import BaseOrientation, CenterOfMass
 
     duration = number_param(duration, "duration (s)", low=0.0)
     dt = number_param(dt, "dt (s)", low=0.0, low_open=True)
@@ -460,28 +458,10 @@ def humanoid(
     ]
     push_at = _push(push, default=True)
     offset = _humanoid_reach(reach)
-    g = HUMANOID_GAINS
-    com = _critical(robot, CenterOfMass(K=g["com"][0], B=0.0), g["com"][1])
-    base = _critical(robot, BaseOrientation(K=g["base"][0], B=0.0), g["base"][1])
-    right = _critical(
-        robot, CartesianImpedance("right_hand", K=g["right_hand"][0], B=0.0), g["right_hand"][1]
+    tasks, stack, controller = _standing(
+        robot, HUMANOID_GAINS, ("left_hand", "right_hand"), contacts, dt, solver
     )
-    left = _critical(
-        robot,
-        CartesianImpedance("left_hand", K=g["left_hand"][0], B=0.0, axes="position"),
-        g["left_hand"][1],
-    )
-    posture = _critical(robot, JointImpedance(K=g["posture"][0], B=0.0), g["posture"][1])
-    stack = Stack([com, base], right, left, posture)
-    limits = [TorqueLimits(robot), JointPositionLimits(robot, dt=dt, max_deceleration=30.0)]
-    controller = CascadeQP(
-        robot,
-        stack,
-        limits,
-        solver=solver,
-        contacts=contacts,
-        regularization=HUMANOID_REGULARIZATION,
-    )
+    left = tasks["left_hand"]
     q0, ground = _ground(
         robot, [f"{side}_sole_{c}" for side in ("left", "right") for c in _CORNERS]
     )
@@ -496,13 +476,7 @@ def humanoid(
         stack=stack,
         controller=controller,
         contacts=contacts,
-        tasks={
-            "com": com,
-            "base": base,
-            "right_hand": right,
-            "left_hand": left,
-            "posture": posture,
-        },
+        tasks=tasks,
         q0=q0,
         duration=duration,
         dt=dt,
@@ -519,6 +493,49 @@ def _ground(robot: Robot, corners: list[str]) -> tuple[np.ndarray, list[Contact]
     q0[2] -= robot.weight / len(corners) / GROUND["stiffness"]
     ground: list[Contact] = [PlaneContact(c, [0, 0, 0], [0, 0, 1], **GROUND) for c in corners]
     return q0, ground
+
+
+def _standing(
+    robot: Robot,
+    gains: dict[str, Any],
+    hands: tuple[str, str],
+    contacts: list[Any],
+    dt: float,
+    solver: str,
+) -> tuple[dict[str, Any], Stack, CascadeQP]:
+    """The standing stack of the humanoid and of Talos, and its cascade: level 1 the centre
+    of mass and the pelvis orientation, level 2 the right hand's pose, level 3 the left
+    hand's position, level 4 a posture, each critically damped where ``gains`` says so
+    (``{task: (K, B or "critical")}``); torque and joint position limits; regularised
+    binding ticks (``HUMANOID_REGULARIZATION``).  ``hands``: the (left, right) hand frames."""
+    from .constraints import JointPositionLimits
+    from .tasks.wholebody import BaseOrientation, CenterOfMass
+
+    g = gains
+    left_frame, right_frame = hands
+    com = _critical(robot, CenterOfMass(K=g["com"][0], B=0.0), g["com"][1])
+    base = _critical(robot, BaseOrientation(K=g["base"][0], B=0.0), g["base"][1])
+    right = _critical(
+        robot, CartesianImpedance(right_frame, K=g["right_hand"][0], B=0.0), g["right_hand"][1]
+    )
+    left = _critical(
+        robot,
+        CartesianImpedance(left_frame, K=g["left_hand"][0], B=0.0, axes="position"),
+        g["left_hand"][1],
+    )
+    posture = _critical(robot, JointImpedance(K=g["posture"][0], B=0.0), g["posture"][1])
+    stack = Stack([com, base], right, left, posture)
+    limits = [TorqueLimits(robot), JointPositionLimits(robot, dt=dt, max_deceleration=30.0)]
+    controller = CascadeQP(
+        robot,
+        stack,
+        limits,
+        solver=solver,
+        contacts=contacts,
+        regularization=HUMANOID_REGULARIZATION,
+    )
+    tasks = {"com": com, "base": base, "right_hand": right, "left_hand": left, "posture": posture}
+    return tasks, stack, controller
 
 
 def _critical(robot: Robot, task: Any, B: Any) -> Any:
@@ -882,9 +899,7 @@ def talos(
         InvalidTaskError: a bad ``duration``, ``dt``, ``push``, ``reach`` or ``reach_back``.
         ModelError: example-robot-data is not installed, or ``robot`` is not Talos.
     """
-    from .constraints import JointPositionLimits
     from .contacts import SurfaceContact
-    from .tasks.wholebody import BaseOrientation, CenterOfMass
 
     duration = number_param(duration, "duration (s)", low=0.0)
     dt = number_param(dt, "dt (s)", low=0.0, low_open=True)
@@ -901,29 +916,9 @@ def talos(
         SurfaceContact(f"{side}_sole_link", *TALOS_SOLE, mu=0.7, kd=SOLE_KD)
         for side in ("left", "right")
     ]
-    g = TALOS_GAINS
     left_frame, right_frame = TALOS_HANDS
-    com = _critical(robot, CenterOfMass(K=g["com"][0], B=0.0), g["com"][1])
-    base = _critical(robot, BaseOrientation(K=g["base"][0], B=0.0), g["base"][1])
-    right = _critical(
-        robot, CartesianImpedance(right_frame, K=g["right_hand"][0], B=0.0), g["right_hand"][1]
-    )
-    left = _critical(
-        robot,
-        CartesianImpedance(left_frame, K=g["left_hand"][0], B=0.0, axes="position"),
-        g["left_hand"][1],
-    )
-    posture = _critical(robot, JointImpedance(K=g["posture"][0], B=0.0), g["posture"][1])
-    stack = Stack([com, base], right, left, posture)
-    limits = [TorqueLimits(robot), JointPositionLimits(robot, dt=dt, max_deceleration=30.0)]
-    controller = CascadeQP(
-        robot,
-        stack,
-        limits,
-        solver=solver,
-        contacts=contacts,
-        regularization=HUMANOID_REGULARIZATION,
-    )
+    tasks, stack, controller = _standing(robot, TALOS_GAINS, TALOS_HANDS, contacts, dt, solver)
+    left = tasks["left_hand"]
     q0, ground = _ground(
         robot, [f"{s}_sole_link_{c}" for s in ("left", "right") for c in TALOS_SOLE_CORNERS]
     )
@@ -940,13 +935,7 @@ def talos(
         stack=stack,
         controller=controller,
         contacts=contacts,
-        tasks={
-            "com": com,
-            "base": base,
-            "right_hand": right,
-            "left_hand": left,
-            "posture": posture,
-        },
+        tasks=tasks,
         q0=q0,
         duration=duration,
         dt=dt,
