@@ -1793,29 +1793,6 @@ def _hh_q(A, m, p, tau, b) -> None:  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _hh_form_q(A, m, p, tau, Q, wv) -> None:  # type: ignore[no-untyped-def]
-    """``Q[:m, :m]`` = the complete orthogonal factor of :func:`_hh_factor`'s reflectors
-    (``wv``: ``m`` floats of scratch)."""
-    for i in range(m):
-        for j in range(m):
-            Q[i, j] = 1.0 if i == j else 0.0
-    for j in range(p - 1, -1, -1):
-        t = tau[j]
-        if t == 0.0:
-            continue
-        for l in range(j, m):
-            wv[l] = 0.0
-        for i in range(j, m):
-            vi = A[i, j]
-            for l in range(j, m):
-                wv[l] += vi * Q[i, l]
-        for i in range(j, m):
-            vi = t * A[i, j]
-            for l in range(j, m):
-                Q[i, l] -= vi * wv[l]
-
-
-@njit(cache=True)
 def _hh_form_q_tail(A, m, p, tau, Q, wv) -> None:  # type: ignore[no-untyped-def]
     """``Q[:m, p:m]`` = the last ``m - p`` columns of the complete orthogonal factor of
     :func:`_hh_factor`'s reflectors (the null space of the factored columns; ``Q[:, :p]`` is
