@@ -432,8 +432,6 @@ class FusedTick:
         ]
         #: the hard rows over ``qdd`` as a matrix, for the exact active set (hard_matrix)
         self._hard_C = np.zeros((nr, nv))
-        #: the exact active set's last answer on this tick's layout (its next start)
-        self.exact_start: np.ndarray | None = None
 
     def _lone_joint_tasks(self, stack: Stack) -> dict[int, int]:
         """Task index -> level of each joint task alone in its level: with ``W = I`` such a

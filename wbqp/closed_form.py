@@ -154,8 +154,7 @@ class ClosedForm(Controller):
         if self._kernels_due and kernels_ready():
             self._kernels_due = False
             fused = self._fused = FusedTick(self.robot, self.stack, (), self.state)
-            fused.M[:], fused.eta[:] = self.state.M, self.state.eta  # (the last tick's)
-            self.state.M, self.state.eta = fused.M, fused.eta
+            self._share_mass(fused)
 
     def compute(self, q: Any, v: Any, wrenches: Wrenches | None = None) -> np.ndarray:
         """Actuator torques ``tau_a`` (nv,) of the chosen law.

@@ -95,6 +95,12 @@ class Controller(ABC):
         self._loads_set = bool(w6)  # (a fused tick after this one clears the loads)
         return w6, tau_ext
 
+    def _share_mass(self, fused: Any) -> None:
+        """Let ``state`` and a newly attached fused tick share ``M`` and ``eta`` (the
+        kernel's symmetric copies), starting from the last tick's values."""
+        fused.M[:], fused.eta[:] = self.state.M, self.state.eta
+        self.state.M, self.state.eta = fused.M, fused.eta
+
     def _fused_begin(self, fused: Any, q: Any, v: Any, wrenches: Wrenches | None) -> np.ndarray:
         """The fused path's start: validate, run the pinocchio calls, set targets and loads.
 

@@ -32,6 +32,20 @@ class WarmActiveSet:
         self._layout: tuple[bool, ...] | None = None
         self._ws = active_set.Workspace()  # (the compiled solve's buffers, kept across ticks)
 
+    def _start_from(self, x_u: np.ndarray) -> np.ndarray:
+        """Where this tick's feasible start is sought from: the last answer when the rows'
+        layout is the same, else the unconstrained one."""
+        same = self._start is not None and self._layout == self.rows.layout()
+        return self._start if same else x_u  # type: ignore[return-value]
+
+    def _keep(self, x: np.ndarray) -> None:
+        """Keep ``x`` as the next tick's start (in place once there is one of its size)."""
+        if self._start is not None and self._start.shape == x.shape:
+            self._start[:] = x
+        else:
+            self._start = x.copy()
+        self._layout = self.rows.layout()
+
     @property
     def kind(self) -> str:
         """The path's name (``CascadeReport.path``)."""
@@ -59,8 +73,6 @@ class WarmActiveSet:
         """
         t0 = time.perf_counter()
         s, names = self.settings, self.rows.names
-        layout = self.rows.layout()
-        start = self._start if self._layout == layout else None
         ws = self._ws
         try:
             ws.run(
@@ -70,7 +82,7 @@ class WarmActiveSet:
                 C,
                 lb,
                 ub,
-                x_u if start is None else start,
+                self._start_from(x_u),
                 s.rank_rtol,
                 s.damping,
                 1 if self.rows.contact_level else 0,
@@ -86,7 +98,7 @@ class WarmActiveSet:
             return None
         x = ws.x.copy()
         self.rows.zero_released_forces(x)
-        self._start, self._layout = x.copy(), layout
+        self._keep(x)
         residuals = [
             fro(B[breaks[k] : breaks[k + 1]] @ x - c[breaks[k] : breaks[k + 1]])
             for k in range(len(breaks) - 1)
@@ -105,7 +117,6 @@ class WarmActiveSet:
         read (:meth:`fused_reports`)."""
         s = self.settings
         C, lb, ub = fused.hard_matrix()
-        start = fused.exact_start if fused.exact_start is not None else x_u
         ws = self._ws
         try:
             ws.run(
@@ -115,7 +126,7 @@ class WarmActiveSet:
                 C,
                 lb,
                 ub,
-                start,
+                self._start_from(x_u),
                 s.rank_rtol,
                 s.damping,
                 0,
@@ -130,10 +141,7 @@ class WarmActiveSet:
         fused.finish(ws.x)
         if -fused.out[0] > VIOLATION_TOL:  # (outside a row: the general path restores it, or
             return False  # proves the rows marginally infeasible)
-        if fused.exact_start is None:
-            fused.exact_start = ws.x.copy()
-        else:
-            fused.exact_start[:] = ws.x
+        self._keep(ws.x)
         return True
 
     def fused_reports(

@@ -235,8 +235,7 @@ class CascadeQP(Controller):
             )
         else:
             fused = self._fused = FusedTick(robot, stack, constraints, self.state)
-        fused.M[:], fused.eta[:] = self.state.M, self.state.eta  # (the last tick's)
-        self.state.M, self.state.eta = fused.M, fused.eta
+        self._share_mass(fused)
 
     # the settings, readable and writable as attributes (one object the solvers share)
     solver_name = _setting("solver", "The QP backend's name.")
@@ -281,27 +280,29 @@ class CascadeQP(Controller):
         f = self._fused
         if f is None:  # (never: the path names the fused tick only when there is one)
             return None
-        reports = kernel_reports(
-            self._build.names, f.breaks, self.robot.nv, f.rank, f.freedom, f.res, int(f.out[2])
-        )
+        names = self._build.names
         active: list[str] = []
+        worst = -float(f.out[0]) if self.constraints else -np.inf
         if self._path != "compiled kernel":  # (a binding tick: its rows at their bounds)
             cx, lb, ub = f.hard_rows()
             active = active_rows(cx, lb, ub, f.labels)
-            status = (
-                f"compiled active set, certified ({f.active_set_solves} solves, {len(active)} rows)"
-            )
             worst = float(relative_violation(cx, lb, ub).max(initial=-np.inf))
-            if self._path != "compiled active set":  # (the exact active set's own levels)
-                reports = self._exact.fused_reports(f, self._build.names, active)
-                _sigma_ratios(f.Bw, f.breaks, self.rank_rtol, reports)
-                return CascadeReport(reports, f.qdd.copy(), f.tau.copy(), active, worst)
-        else:
-            status = MEETS_EVERY_ROW if self.constraints else UNCONSTRAINED
-            worst = -float(f.out[0]) if self.constraints else -np.inf
-        for rep in reports:
-            rep.backend_status = status
-            rep.active = list(active)
+        if self._path in ("compiled kernel", "compiled active set"):
+            reports = kernel_reports(
+                names, f.breaks, self.robot.nv, f.rank, f.freedom, f.res, int(f.out[2])
+            )
+            if self._path == "compiled kernel":
+                status = MEETS_EVERY_ROW if self.constraints else UNCONSTRAINED
+            else:
+                status = (
+                    f"compiled active set, certified ({f.active_set_solves} solves, "
+                    f"{len(active)} rows)"
+                )
+            for rep in reports:
+                rep.backend_status = status
+                rep.active = list(active)
+        else:  # (the exact active set's own levels)
+            reports = self._exact.fused_reports(f, names, active)
         _sigma_ratios(f.Bw, f.breaks, self.rank_rtol, reports)
         return CascadeReport(reports, f.qdd.copy(), f.tau.copy(), active, worst)
 
