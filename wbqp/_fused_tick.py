@@ -28,6 +28,7 @@ import pinocchio as pin
 
 from . import _kernels as kernels
 from ._linalg import weight_factor
+from ._tree_dynamics import PackedTree, pack_tree
 from .constraints.base import Constraint
 from .contacts.base import RigidContact
 from .kernel_specs import KernelSpec, kernel_spec
@@ -44,6 +45,12 @@ _CARTESIAN_KINDS = ("cartesian", "center_of_mass")
 #: The kind of a task without a kernel spec in the fixed-base fused tick: Python calls its
 #: ``rows()`` each tick and the kernel takes the rows as given.
 PYTHON_ROWS = "python rows"
+
+#: Whether a fixed base's fused tick forms the model quantities in its kernel when every
+#: joint is revolute or prismatic (:mod:`wbqp._tree_dynamics`), rather than calling pinocchio
+#: (the same quantities to round-off; ``False`` for the pinocchio calls, as the tests and
+#: the warm-up's compile of the other kernels do).
+COMPILED_TREE = True
 
 
 def _task_kind(task: object) -> str:
@@ -332,6 +339,9 @@ class FusedTick:
         breaks: level ``k`` owns rows ``breaks[k]:breaks[k+1]``.
     """
 
+    #: whether this tick's kernel can form the model quantities itself (COMPILED_TREE)
+    compiled_tree = True
+
     def __init__(
         self,
         robot: Robot,
@@ -494,6 +504,12 @@ class FusedTick:
         self.ib[kernels.I_DRIFT_FROM_DJ] = self.drift_from_dJ
         self._pin = _PinocchioViews(state.data, self.robot.nv, self.frame_ids)
         self.fH[:, 3, 3] = 1.0  # (the poses' last rows: the views copy the upper 3 x 4)
+        #: the packed tree when the kernel forms the model quantities itself (every joint
+        #: revolute or prismatic, no centre-of-mass task, no task rows from Python, which
+        #: read ``state`` before the kernel runs); else ``None``: the pinocchio calls
+        self.tree: PackedTree | None = None
+        if COMPILED_TREE and self.compiled_tree and self.drift_from_dJ and not self.python_rows:
+            self.tree = pack_tree(self.robot.model, self.frame_ids)
 
     def _lone_joint_tasks(self, stack: Stack) -> dict[int, int]:
         """Task index -> level of each joint task alone in its level: with ``W = I`` such a
@@ -572,6 +588,9 @@ class FusedTick:
         st = self.state
         if not kernels.copy_state(q, v, st.q, st.v):
             return False
+        if self.tree is not None:  # (the kernel forms the model quantities)
+            st.mark_updated(kinematics=False)
+            return True
         q, v = st.q, st.v
         model, data = st.model, st.data
         pin.crba(model, data, q)
@@ -644,7 +663,26 @@ class FusedTick:
                 np.matmul(L.T, rows.a, out=self.cw[r0:r1])
 
     def cascade(self, rtol: float, deps: float = 0.0, dlam: float = 0.0) -> int:
-        st = self.state
+        st, tr = self.state, self.tree
+        if tr is not None:
+            return int(
+                kernels.tick_cascade_tree(
+                    self.fb,
+                    self.lay,
+                    self.ib,
+                    st.q,
+                    st.v,
+                    tr.ints,
+                    tr.floats,
+                    tr.J,
+                    tr.dJ,
+                    tr.M,
+                    tr.nle,
+                    rtol,
+                    deps,
+                    dlam,
+                )
+            )
         J, dJ, M, nle = self._pin.arrays()
         return int(
             kernels.tick_cascade(
@@ -653,7 +691,25 @@ class FusedTick:
         )
 
     def platt(self, rtol: float, has_beta: bool) -> int:
-        st = self.state
+        st, tr = self.state, self.tree
+        if tr is not None:
+            return int(
+                kernels.tick_platt_tree(
+                    self.fb,
+                    self.lay,
+                    self.ib,
+                    st.q,
+                    st.v,
+                    tr.ints,
+                    tr.floats,
+                    tr.J,
+                    tr.dJ,
+                    tr.M,
+                    tr.nle,
+                    rtol,
+                    has_beta,
+                )
+            )
         J, dJ, M, nle = self._pin.arrays()
         return int(
             kernels.tick_platt(
@@ -718,6 +774,8 @@ class WholeBodyTick(FusedTick):
     The cascade's own row buffers ``B``, ``c`` and ``Jc`` are written in place, so a tick
     on which a row binds goes on to the QPs with these rows.
     """
+
+    compiled_tree = False  # (tick_wholebody takes pinocchio's quantities)
 
     def __init__(
         self,

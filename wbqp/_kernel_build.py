@@ -34,8 +34,10 @@ from .errors import WBQPWarning
 #: the foreground on first use: about 5 s).
 TICK_KERNELS = (
     "tick_cascade",
+    "tick_cascade_tree",
     "tick_active_set",
     "tick_platt",
+    "tick_platt_tree",
     "tick_wholebody",
     "hier_active_set",
     "finish_tick",

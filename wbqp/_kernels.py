@@ -1075,6 +1075,238 @@ def tick_platt(fb, lay, ib, q, v, Jj, dJj, Mu, nle, rtol, has_beta) -> int:  # t
     return 0
 
 
+# -- the model quantities of a tree of revolute and prismatic joints ------------------------
+# (packed by wbqp._tree_dynamics, whose docstring gives the math)
+
+#: joint kinds of the packed tree
+REVOLUTE, REVOLUTE_UNBOUNDED, PRISMATIC = 0, 1, 2
+
+#: per joint, the int table's columns: parent joint, kind, first q index, v index
+JOINT_INTS = 4
+#: per joint, the constants: axis (3), placement rotation (9, row-major) and translation
+#: (3), mass (1), centre of mass in the joint frame (3), inertia about it (9)
+JOINT_CONSTANTS = 28
+#: per kernel frame: its placement in its joint (rotation 9, translation 3)
+FRAME_CONSTANTS = 12
+#: per joint, the scratch: rotation (9), origin (3), velocity (6), acceleration (6),
+#: force (6), composite mass (1), first moment (3), inertia about the origin (9), the
+#: rotation before the joint's motion (9)
+JOINT_SCRATCH = 52
+
+
+@njit(cache=True)
+def _cross(ax, ay, az, bx, by, bz):  # type: ignore[no-untyped-def]
+    return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+
+
+@njit(cache=True)
+def tree_terms(ints, floats, q, v, J, dJ, M, nle, fH) -> None:  # type: ignore[no-untyped-def]
+    """Write, at state ``(q, v)``: the world joint Jacobians ``J`` and their derivative
+    ``dJ`` (6 x nv), the full mass matrix ``M``, the nonlinear effects ``nle``, and each
+    packed frame's pose into ``fH[s]`` (4 x 4; its last row left as it is).  The math is
+    in :mod:`wbqp._tree_dynamics`'s docstring; ``ints`` and ``floats`` are its
+    ``PackedTree``'s."""
+    nj, nv, nf = ints[0], ints[1], ints[2]
+    table = ints[3 : 3 + nj * JOINT_INTS].reshape((nj, JOINT_INTS))
+    frame_joint = ints[3 + nj * JOINT_INTS : 3 + nj * JOINT_INTS + nf]
+    gx, gy, gz = floats[0], floats[1], floats[2]
+    armature = floats[3 : 3 + nv]
+    o = 3 + nv
+    C = floats[o : o + nj * JOINT_CONSTANTS].reshape((nj, JOINT_CONSTANTS))
+    o += nj * JOINT_CONSTANTS
+    Fc = floats[o : o + nf * FRAME_CONSTANTS]
+    o += nf * FRAME_CONSTANTS
+    W = floats[o : o + nj * JOINT_SCRATCH].reshape((nj, JOINT_SCRATCH))
+    for a in range(nv):
+        for b in range(nv):
+            M[a, b] = 0.0
+    # the universe: identity placement, at rest, accelerating against gravity
+    for k in range(JOINT_SCRATCH):
+        W[0, k] = 0.0
+    W[0, 0] = W[0, 4] = W[0, 8] = 1.0
+    W[0, 18], W[0, 19], W[0, 20] = -gx, -gy, -gz
+    # forward pass: placements, Jacobian columns, velocities, accelerations, inertias
+    for i in range(1, nj):
+        par, kind, iq, iv = table[i, 0], table[i, 1], table[i, 2], table[i, 3]
+        ax, ay, az = C[i, 0], C[i, 1], C[i, 2]
+        # the joint's motion X_J(q): rotation Rj about the axis, or a translation along it
+        r00 = r11 = r22 = 1.0
+        r01 = r02 = r10 = r12 = r20 = r21 = 0.0
+        tx = ty = tz = 0.0
+        if kind == PRISMATIC:
+            tx, ty, tz = ax * q[iq], ay * q[iq], az * q[iq]
+        else:
+            if kind == REVOLUTE:
+                c, s = np.cos(q[iq]), np.sin(q[iq])
+            else:
+                c, s = q[iq], q[iq + 1]
+            t = 1.0 - c
+            r00, r01, r02 = c + t * ax * ax, t * ax * ay - s * az, t * ax * az + s * ay
+            r10, r11, r12 = t * ax * ay + s * az, c + t * ay * ay, t * ay * az - s * ax
+            r20, r21, r22 = t * ax * az - s * ay, t * ay * az + s * ax, c + t * az * az
+        # P = parent rotation . placement rotation; R = P Rj; p = p_par + R_par (t_pl + P_pl t)
+        Rp = W[par, 0:9]
+        Pl = C[i, 3:12]
+        P = W[i, 43:52]
+        for a in range(3):
+            for b in range(3):
+                P[3 * a + b] = (
+                    Rp[3 * a] * Pl[b] + Rp[3 * a + 1] * Pl[3 + b] + Rp[3 * a + 2] * Pl[6 + b]
+                )
+        R = W[i, 0:9]
+        for a in range(3):
+            pa0, pa1, pa2 = P[3 * a], P[3 * a + 1], P[3 * a + 2]
+            R[3 * a] = pa0 * r00 + pa1 * r10 + pa2 * r20
+            R[3 * a + 1] = pa0 * r01 + pa1 * r11 + pa2 * r21
+            R[3 * a + 2] = pa0 * r02 + pa1 * r12 + pa2 * r22
+        lx = C[i, 12] + Pl[0] * tx + Pl[1] * ty + Pl[2] * tz
+        ly = C[i, 13] + Pl[3] * tx + Pl[4] * ty + Pl[5] * tz
+        lz = C[i, 14] + Pl[6] * tx + Pl[7] * ty + Pl[8] * tz
+        px = W[par, 9] + Rp[0] * lx + Rp[1] * ly + Rp[2] * lz
+        py = W[par, 10] + Rp[3] * lx + Rp[4] * ly + Rp[5] * lz
+        pz = W[par, 11] + Rp[6] * lx + Rp[7] * ly + Rp[8] * lz
+        W[i, 9], W[i, 10], W[i, 11] = px, py, pz
+        # the world axis (Rj leaves the axis unchanged: R a = P a)
+        wx = P[0] * ax + P[1] * ay + P[2] * az
+        wy = P[3] * ax + P[4] * ay + P[5] * az
+        wz = P[6] * ax + P[7] * ay + P[8] * az
+        if kind == PRISMATIC:
+            j0, j1, j2, j3, j4, j5 = wx, wy, wz, 0.0, 0.0, 0.0
+        else:
+            c0, c1, c2 = _cross(px, py, pz, wx, wy, wz)
+            j0, j1, j2, j3, j4, j5 = c0, c1, c2, wx, wy, wz
+        J[0, iv], J[1, iv], J[2, iv], J[3, iv], J[4, iv], J[5, iv] = j0, j1, j2, j3, j4, j5
+        qd = v[iv]
+        vl0 = W[par, 12] + j0 * qd
+        vl1 = W[par, 13] + j1 * qd
+        vl2 = W[par, 14] + j2 * qd
+        va0 = W[par, 15] + j3 * qd
+        va1 = W[par, 16] + j4 * qd
+        va2 = W[par, 17] + j5 * qd
+        W[i, 12], W[i, 13], W[i, 14], W[i, 15], W[i, 16], W[i, 17] = vl0, vl1, vl2, va0, va1, va2
+        # dJ_i = v_i x J_i = (w x J_lin + v x J_ang, w x J_ang)
+        d0, d1, d2 = _cross(va0, va1, va2, j0, j1, j2)
+        e0, e1, e2 = _cross(vl0, vl1, vl2, j3, j4, j5)
+        f0, f1, f2 = _cross(va0, va1, va2, j3, j4, j5)
+        dJ[0, iv], dJ[1, iv], dJ[2, iv] = d0 + e0, d1 + e1, d2 + e2
+        dJ[3, iv], dJ[4, iv], dJ[5, iv] = f0, f1, f2
+        W[i, 18] = W[par, 18] + (d0 + e0) * qd
+        W[i, 19] = W[par, 19] + (d1 + e1) * qd
+        W[i, 20] = W[par, 20] + (d2 + e2) * qd
+        W[i, 21] = W[par, 21] + f0 * qd
+        W[i, 22] = W[par, 22] + f1 * qd
+        W[i, 23] = W[par, 23] + f2 * qd
+        # the body's world inertia: m, h = m c, I_O = R I_c R^T + m (|c|^2 1 - c c^T)
+        m = C[i, 15]
+        cl0, cl1, cl2 = C[i, 16], C[i, 17], C[i, 18]
+        cx = px + R[0] * cl0 + R[1] * cl1 + R[2] * cl2
+        cy = py + R[3] * cl0 + R[4] * cl1 + R[5] * cl2
+        cz = pz + R[6] * cl0 + R[7] * cl1 + R[8] * cl2
+        W[i, 30] = m
+        W[i, 31], W[i, 32], W[i, 33] = m * cx, m * cy, m * cz
+        Ic = C[i, 19:28]
+        cc = (cx, cy, cz)
+        c2 = cx * cx + cy * cy + cz * cz
+        for a in range(3):
+            for b in range(3):
+                acc = 0.0
+                for k in range(3):
+                    rik = R[3 * a + k]
+                    for l in range(3):
+                        acc += rik * Ic[3 * k + l] * R[3 * b + l]
+                acc -= m * cc[a] * cc[b]
+                if a == b:
+                    acc += m * c2
+                W[i, 34 + 3 * a + b] = acc
+    # the frames' poses
+    for s in range(nf):
+        jf = frame_joint[s]
+        R = W[jf, 0:9]
+        Fr = Fc[s * FRAME_CONSTANTS : s * FRAME_CONSTANTS + 9]
+        for a in range(3):
+            for b in range(3):
+                fH[s, a, b] = R[3 * a] * Fr[b] + R[3 * a + 1] * Fr[3 + b] + R[3 * a + 2] * Fr[6 + b]
+        t0 = Fc[s * FRAME_CONSTANTS + 9]
+        t1 = Fc[s * FRAME_CONSTANTS + 10]
+        t2 = Fc[s * FRAME_CONSTANTS + 11]
+        for a in range(3):
+            fH[s, a, 3] = W[jf, 9 + a] + R[3 * a] * t0 + R[3 * a + 1] * t1 + R[3 * a + 2] * t2
+    # each body's force f_i = Y_i a_i + v_i x* (Y_i v_i)
+    for i in range(1, nj):
+        m = W[i, 30]
+        h0, h1, h2 = W[i, 31], W[i, 32], W[i, 33]
+        IO = W[i, 34:43]
+        vl0, vl1, vl2, va0, va1, va2 = W[i, 12], W[i, 13], W[i, 14], W[i, 15], W[i, 16], W[i, 17]
+        al0, al1, al2, aa0, aa1, aa2 = W[i, 18], W[i, 19], W[i, 20], W[i, 21], W[i, 22], W[i, 23]
+        # Y (l, w) = (m l + w x h, h x l + I_O w)
+        x0, x1, x2 = _cross(va0, va1, va2, h0, h1, h2)
+        ml0, ml1, ml2 = m * vl0 + x0, m * vl1 + x1, m * vl2 + x2
+        y0, y1, y2 = _cross(h0, h1, h2, vl0, vl1, vl2)
+        mn0 = y0 + IO[0] * va0 + IO[1] * va1 + IO[2] * va2
+        mn1 = y1 + IO[3] * va0 + IO[4] * va1 + IO[5] * va2
+        mn2 = y2 + IO[6] * va0 + IO[7] * va1 + IO[8] * va2
+        x0, x1, x2 = _cross(aa0, aa1, aa2, h0, h1, h2)
+        fl0, fl1, fl2 = m * al0 + x0, m * al1 + x1, m * al2 + x2
+        y0, y1, y2 = _cross(h0, h1, h2, al0, al1, al2)
+        fn0 = y0 + IO[0] * aa0 + IO[1] * aa1 + IO[2] * aa2
+        fn1 = y1 + IO[3] * aa0 + IO[4] * aa1 + IO[5] * aa2
+        fn2 = y2 + IO[6] * aa0 + IO[7] * aa1 + IO[8] * aa2
+        # (l, w) x* (f, n) = (w x f, w x n + l x f)
+        x0, x1, x2 = _cross(va0, va1, va2, ml0, ml1, ml2)
+        y0, y1, y2 = _cross(va0, va1, va2, mn0, mn1, mn2)
+        z0, z1, z2 = _cross(vl0, vl1, vl2, ml0, ml1, ml2)
+        W[i, 24], W[i, 25], W[i, 26] = fl0 + x0, fl1 + x1, fl2 + x2
+        W[i, 27], W[i, 28], W[i, 29] = fn0 + y0 + z0, fn1 + y1 + z1, fn2 + y2 + z2
+    # backward pass: nle_i = J_i . f_i (subtree), M[j, i] = J_j . (Yc_i J_i)
+    for i in range(nj - 1, 0, -1):
+        par, iv = table[i, 0], table[i, 3]
+        j0, j1, j2, j3, j4, j5 = J[0, iv], J[1, iv], J[2, iv], J[3, iv], J[4, iv], J[5, iv]
+        nle[iv] = (
+            j0 * W[i, 24] + j1 * W[i, 25] + j2 * W[i, 26]
+            + j3 * W[i, 27] + j4 * W[i, 28] + j5 * W[i, 29]
+        )  # fmt: skip
+        m = W[i, 30]
+        h0, h1, h2 = W[i, 31], W[i, 32], W[i, 33]
+        IO = W[i, 34:43]
+        x0, x1, x2 = _cross(j3, j4, j5, h0, h1, h2)
+        F0, F1, F2 = m * j0 + x0, m * j1 + x1, m * j2 + x2
+        y0, y1, y2 = _cross(h0, h1, h2, j0, j1, j2)
+        F3 = y0 + IO[0] * j3 + IO[1] * j4 + IO[2] * j5
+        F4 = y1 + IO[3] * j3 + IO[4] * j4 + IO[5] * j5
+        F5 = y2 + IO[6] * j3 + IO[7] * j4 + IO[8] * j5
+        k = i
+        while k > 0:
+            kv = table[k, 3]
+            val = (
+                J[0, kv] * F0 + J[1, kv] * F1 + J[2, kv] * F2
+                + J[3, kv] * F3 + J[4, kv] * F4 + J[5, kv] * F5
+            )  # fmt: skip
+            M[kv, iv] = val
+            M[iv, kv] = val
+            k = table[k, 0]
+        M[iv, iv] += armature[iv]
+        if par > 0:  # the subtree's force and composite inertia go to the parent
+            for k in range(24, 43):
+                W[par, k] += W[i, k]
+
+
+@njit(cache=True)
+def tick_cascade_tree(fb, lay, ib, q, v, ti, tf, Jj, dJj, Mu, nle, rtol, deps, dlam) -> int:  # type: ignore[no-untyped-def]
+    """:func:`tick_cascade` on a tree of revolute and prismatic joints, whose model
+    quantities (``Jj``, ``dJj``, ``Mu``, ``nle`` and the frame poses) the tick forms first,
+    compiled (:func:`tree_terms` on the packed tree ``ti``, ``tf``): no
+    pinocchio call.  ``ib[I_DRIFT_FROM_DJ]`` is set (the drifts come from ``dJj``)."""
+    tree_terms(ti, tf, q, v, Jj, dJj, Mu, nle, _f3(fb, lay, F_FRAME_POSE, ib[I_N_FRAMES], 4, 4))
+    return tick_cascade(fb, lay, ib, q, v, Jj, dJj, Mu, nle, rtol, deps, dlam)
+
+
+@njit(cache=True)
+def tick_platt_tree(fb, lay, ib, q, v, ti, tf, Jj, dJj, Mu, nle, rtol, has_beta) -> int:  # type: ignore[no-untyped-def]
+    """:func:`tick_platt` with the model quantities formed first, as :func:`tick_cascade_tree`."""
+    tree_terms(ti, tf, q, v, Jj, dJj, Mu, nle, _f3(fb, lay, F_FRAME_POSE, ib[I_N_FRAMES], 4, 4))
+    return tick_platt(fb, lay, ib, q, v, Jj, dJj, Mu, nle, rtol, has_beta)
+
+
 @njit(cache=True)
 def symmetrize_upper(U: np.ndarray, out: np.ndarray) -> None:
     """``out`` = the symmetric matrix with ``U``'s upper triangle (pinocchio fills only that)."""

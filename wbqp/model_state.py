@@ -54,6 +54,7 @@ class ModelState:
         self._zero_a = np.zeros(robot.nv)
         self._frames: dict[str, FrameQuantities] = {}
         self._accelerations = True
+        self._kinematics = True
         self.tick = 0
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -71,15 +72,19 @@ class ModelState:
         pin.updateFramePlacements(model, data)
         self.mark_updated()
 
-    def mark_updated(self, accelerations: bool = True) -> None:
+    def mark_updated(self, accelerations: bool = True, kinematics: bool = True) -> None:
         """Forget the cached quantities of the previous tick (after the pinocchio calls).
 
         ``accelerations=False``: the calls did not include ``forwardKinematics`` at
         ``(q, v, 0)`` (the fused tick forms the frames' drifts from ``data.dJ``), so
         ``data.a`` is stale; the first frame or centre-of-mass request of the tick runs it.
+        ``kinematics=False``: no pinocchio call was made at this state (the fused tick
+        formed the model quantities itself, :mod:`wbqp._tree_dynamics`); the first frame
+        or centre-of-mass request of the tick runs the kinematics.
         """
         self._frames.clear()
-        self._accelerations = accelerations
+        self._accelerations = accelerations and kinematics
+        self._kinematics = kinematics
         self._M_inv_valid = False
         self.tick += 1
 
@@ -121,10 +126,15 @@ class ModelState:
         return fq
 
     def _current_accelerations(self) -> None:
-        """Make ``data.v`` and ``data.a`` describe ``(q, v, qdd = 0)`` (see mark_updated)."""
+        """Make ``data.v`` and ``data.a`` describe ``(q, v, qdd = 0)``, and the joint
+        Jacobians and frame placements this state's (see mark_updated)."""
         if not self._accelerations:
             pin.forwardKinematics(self.model, self.data, self.q, self.v, self._zero_a)
             self._accelerations = True
+        if not self._kinematics:
+            pin.computeJointJacobians(self.model, self.data)
+            pin.updateFramePlacements(self.model, self.data)
+            self._kinematics = True
 
     @property
     def mass(self) -> float:

@@ -49,9 +49,16 @@ def _warm_up() -> None:
         )
 
     v = np.zeros(arm.nv)
-    ClosedForm(arm, stack()).compute(arm.q0, v)
+    law = ClosedForm(arm, stack())
+    law.compute(arm.q0, v)
     c = CascadeQP(arm, stack(), [TorqueLimits(arm)])
     c.compute(arm.q0, v)
+    # the same ticks on pinocchio's model quantities (the kernels of a centre-of-mass task,
+    # of rows from Python, of joints other than revolute or prismatic)
+    for controller in (law, c):
+        if controller._fused is not None:
+            controller._fused.tree = None
+            controller.compute(arm.q0, v)
     # a limit that binds at q0 (gravity alone exceeds it on one joint): the active-set kernel
     tau_max = np.full(arm.nv, 1e3)
     g = np.abs(c.state.eta)

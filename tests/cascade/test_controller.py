@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 import wbqp
 from wbqp import laws
+from wbqp.cascade.tolerances import WIDEN
 
 REL = 1e-6
 
@@ -421,7 +422,9 @@ def test_a_failed_lower_level_keeps_the_levels_above_and_says_so(arm, posture, s
     # the levels below decided the failed level's directions: the optimum without level 2
     h = c.problem()
     x = last.qdd
-    assert h.violation(x).max() <= 1e-9
+    # (lower levels may exceed a bound by WIDEN, relative, the backends' room; plus the
+    # round-off of the row's value)
+    assert h.violation(x).max() <= WIDEN + 1e-13
     keep = [0, *range(2, len(h.level_names))]
     B = np.vstack([h.level(k)[0] for k in keep])
     cc = np.concatenate([h.level(k)[1] for k in keep])

@@ -399,8 +399,9 @@ class CascadeQP(Controller):
             self._held += 1
             self._last, self._path = held_report(exc, self._last_valid, self._held), "held"
             return self._last_valid.copy()
+        exact = self._exact if self.active_set and kernels_ready() else None
         tau, self._last = relax(
-            exc, self._rows, self._build, self.constraints, self._qp, self.settings
+            exc, self._rows, self._build, self.constraints, self._qp, self.settings, exact
         )
         self._path = "relaxed"
         self._held = 0

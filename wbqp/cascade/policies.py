@@ -4,6 +4,7 @@ last valid torque for a few ticks, or ``"relax"`` the fewest rows, in a fixed or
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,6 +18,9 @@ from .reports import CascadeReport, LevelReport, active_rows
 from .rows import ProblemRows
 from .settings import CascadeSettings
 from .tolerances import VIOLATION_TOL
+
+if TYPE_CHECKING:
+    from .binding import WarmActiveSet
 
 #: The tick's problem: the stacked weighted rows, the level breaks and ``tau_ext``.
 TickRows = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
@@ -38,14 +42,16 @@ def relax(
     constraints: Sequence[Constraint],
     qp: QPLevels,
     settings: CascadeSettings,
+    exact: WarmActiveSet | None = None,
 ) -> tuple[np.ndarray, CascadeReport]:
     """``on_infeasible="relax"``: let the fewest rows give way, in a fixed order.
 
     The least violation is sought first with the torque rows and the contacts' force rows
     held (the joint position, velocity and acceleration rows give way: they are predictive,
     conservative bounds); only if that cannot make room do the held rows give way too.  The
-    cascade then runs under the relaxed bounds; ``report.relaxed`` says which rows moved, by
-    how much.  Returns the torque and the report.
+    cascade then runs under the relaxed bounds (by the exact active set ``exact`` when given
+    and it finishes every level, else by the QPs); ``report.relaxed`` says which rows moved,
+    by how much.  Returns the torque and the report.
 
     Raises:
         the original ``exc`` when no relaxation gives a valid torque.
@@ -66,7 +72,16 @@ def relax(
     scale = 1.0 + np.minimum(np.abs(lb), np.abs(ub))
     room = np.where(gives, slack * (1.0 + 1e-3) + 1e-6 * scale, 0.0)
     lb2, ub2 = lb - room, ub + room
-    x, reports = _relaxed_cascade(qp, settings, (B, c, breaks), C, lb2, ub2, labels, exc)
+    found = None
+    if exact is not None:
+        try:
+            found = exact.solve(B, c, breaks, C, lb2, ub2, np.zeros(C.shape[1]), labels)
+        except InfeasibleError:
+            found = None
+    if found is not None:
+        x, reports = found
+    else:
+        x, reports = _relaxed_cascade(qp, settings, (B, c, breaks), C, lb2, ub2, labels, exc)
     viol = relative_violation(C @ x, lb2, ub2)
     if viol.max(initial=-np.inf) > VIOLATION_TOL:
         raise exc
