@@ -34,7 +34,8 @@ def _with_unbounded_joints_armature_gravity(seed: int, n: int) -> pin.Model:
         pin.Frame("unbounded_tip", jid, pin.SE3(np.eye(3), np.array([0.0, 0.1, 0.2])), pin.OP_FRAME)
     )
     model.armature = rng.uniform(0.0, 0.2, model.nv)
-    model.gravity.linear = np.array([0.3, -0.5, -9.7])
+    # (an angular part too: pinocchio's gravity is a spatial motion, a_0 = -gravity)
+    model.gravity = pin.Motion(np.array([0.3, -0.5, -9.7]), np.array([0.2, 0.0, -0.1]))
     return model
 
 
@@ -135,6 +136,20 @@ def test_other_joints_keep_the_pinocchio_calls() -> None:
     assert unsupported_joints(humanoid.model) == ["root_joint"]
     assert pack_tree(humanoid.model, []) is None
     assert unsupported_joints(wbqp.robots.load("panda").model) == []
+    # a hand-built axis that is not a unit vector: pinocchio takes it as given (a scaled
+    # joint speed), which the tree does not model
+    model = pin.Model()
+    axis = np.array([1.0, 1.0, 0.0])  # (the vector constructor keeps its length)
+    jid = model.addJoint(0, pin.JointModelRevoluteUnaligned(axis), pin.SE3.Identity(), "j")
+    model.appendBodyToJoint(jid, pin.Inertia.Random(), pin.SE3.Identity())
+    assert unsupported_joints(model) == [] and pack_tree(model, []) is None
+
+
+def test_mimic_joints_are_refused_with_a_clear_error() -> None:
+    model = random_robot(2, n_joints=3, n_branches=1).model
+    mimic = pin.transformJointIntoMimic(model, 2, 3, 1.5, 0.0)
+    with pytest.raises(wbqp.ModelError, match="mimic joints"):
+        wbqp.Robot(mimic)
 
 
 def _run(robot: wbqp.Robot, stack_fn, limits_fn, states) -> tuple[list[np.ndarray], list[str]]:
@@ -210,3 +225,13 @@ def test_the_fused_tick_on_the_compiled_tree_equals_the_one_calling_pinocchio(
     assert np.abs(fq.J_world - J).max() < 1e-12
     drift = pin.getFrameClassicalAcceleration(robot.model, data, fid, pin.LOCAL_WORLD_ALIGNED)
     assert np.abs(fq.drift_world - drift.vector).max() < 1e-10
+    # and pinocchio's data read from the state: computed on its first access
+    c.compute(*states[0])
+    pin.crba(robot.model, data, states[0][0])
+    pin.nonLinearEffects(robot.model, data, *states[0])
+    pin.forwardKinematics(robot.model, data, *states[0])
+    pin.updateFramePlacements(robot.model, data)
+    d = c.state.data
+    assert np.abs(np.triu(d.M) - np.triu(data.M)).max() < 1e-12
+    assert np.abs(d.nle - data.nle).max() < 1e-12
+    assert np.abs(d.oMf[fid].homogeneous - data.oMf[fid].homogeneous).max() < 1e-12

@@ -502,7 +502,7 @@ class FusedTick:
         frame's drift (``ModelState.mark_updated``)."""
         self.drift_from_dJ = self.com_slot < 0
         self.ib[kernels.I_DRIFT_FROM_DJ] = self.drift_from_dJ
-        self._pin = _PinocchioViews(state.data, self.robot.nv, self.frame_ids)
+        self._pin = _PinocchioViews(state.raw_data, self.robot.nv, self.frame_ids)
         self.fH[:, 3, 3] = 1.0  # (the poses' last rows: the views copy the upper 3 x 4)
         #: the packed tree when the kernel forms the model quantities itself (every joint
         #: revolute or prismatic, no centre-of-mass task, no task rows from Python, which
@@ -592,7 +592,7 @@ class FusedTick:
             st.mark_updated(kinematics=False)
             return True
         q, v = st.q, st.v
-        model, data = st.model, st.data
+        model, data = st.model, st.raw_data
         pin.crba(model, data, q)
         pin.nonLinearEffects(model, data, q, v)
         if self.drift_from_dJ:  # (data.J and data.dJ; the kernel forms the drifts)
@@ -644,7 +644,7 @@ class FusedTick:
         """The rows of the tasks without a kernel spec, from their own ``rows()`` at this
         tick's state (``M`` and ``eta`` made current first: the kernel forms them later),
         weighted ``F J``, ``F a`` with ``F = L^T``, ``W = L L^T``, as the kernel would."""
-        st, d = self.state, self.state.data
+        st, d = self.state, self.state.raw_data
         kernels.symmetrize_upper(d.M, st.M)
         st.eta[:] = d.nle
         nv = self.robot.nv

@@ -1109,9 +1109,8 @@ def tree_terms(ints, floats, q, v, J, dJ, M, nle, fH) -> None:  # type: ignore[n
     nj, nv, nf = ints[0], ints[1], ints[2]
     table = ints[3 : 3 + nj * JOINT_INTS].reshape((nj, JOINT_INTS))
     frame_joint = ints[3 + nj * JOINT_INTS : 3 + nj * JOINT_INTS + nf]
-    gx, gy, gz = floats[0], floats[1], floats[2]
-    armature = floats[3 : 3 + nv]
-    o = 3 + nv
+    armature = floats[6 : 6 + nv]
+    o = 6 + nv
     C = floats[o : o + nj * JOINT_CONSTANTS].reshape((nj, JOINT_CONSTANTS))
     o += nj * JOINT_CONSTANTS
     Fc = floats[o : o + nf * FRAME_CONSTANTS]
@@ -1124,7 +1123,8 @@ def tree_terms(ints, floats, q, v, J, dJ, M, nle, fH) -> None:  # type: ignore[n
     for k in range(JOINT_SCRATCH):
         W[0, k] = 0.0
     W[0, 0] = W[0, 4] = W[0, 8] = 1.0
-    W[0, 18], W[0, 19], W[0, 20] = -gx, -gy, -gz
+    for k in range(6):  # a_0 = -gravity (linear, angular)
+        W[0, 18 + k] = -floats[k]
     # forward pass: placements, Jacobian columns, velocities, accelerations, inertias
     for i in range(1, nj):
         par, kind, iq, iv = table[i, 0], table[i, 1], table[i, 2], table[i, 3]

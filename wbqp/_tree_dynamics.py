@@ -16,7 +16,8 @@ first): joint ``i``'s placement ``oMi = oMi[parent] jointPlacement[i] X_J(q_i)``
 Jacobian column ``J_i = [p_i x a_i; a_i]`` (revolute, world axis ``a_i`` through the joint's
 origin ``p_i``) or ``[a_i; 0]`` (prismatic); the body's spatial velocity
 ``v_i = v_parent + J_i qd_i``; ``dJ_i = v_i x J_i`` (the motion cross product); the spatial
-acceleration at ``qdd = 0`` with gravity ``a_i = a_parent + dJ_i qd_i``, ``a_0 = (-g, 0)``.
+acceleration at ``qdd = 0`` with gravity ``a_i = a_parent + dJ_i qd_i``, ``a_0 = -g`` (pinocchio's
+``model.gravity``, a spatial motion: its angular part is zero but for a hand-built model).
 Then, with each body's world spatial inertia ``Y_i`` (mass ``m``, first moment ``h = m c``,
 rotational inertia about the world origin ``I_O = R I_c R^T + m (|c|^2 1 - c c^T)``):
 
@@ -71,8 +72,9 @@ class PackedTree:
     Attributes:
         ints: ``[n_joints, nv, n_frames]``, then per joint (universe first)
             ``JOINT_INTS`` columns, then each frame's joint.
-        floats: gravity (3), armature (nv), per joint ``JOINT_CONSTANTS``, per frame
-            ``FRAME_CONSTANTS``, then per joint ``JOINT_SCRATCH`` (written by each tick).
+        floats: gravity (6: linear, angular), armature (nv), per joint
+            ``JOINT_CONSTANTS``, per frame ``FRAME_CONSTANTS``, then per joint
+            ``JOINT_SCRATCH`` (written by each tick).
         J, dJ, M, nle: the tick's quantities, written by the kernel (``J``, ``dJ``
             6 x nv world frame as pinocchio's ``data.J``, ``data.dJ``; ``M`` full).
     """
@@ -95,8 +97,9 @@ def unsupported_joints(model: Any) -> list[str]:
 
 def pack_tree(model: Any, frame_ids: Sequence[int]) -> PackedTree | None:
     """Pack ``model`` and the frames ``frame_ids`` (in slot order) for
-    :func:`wbqp._kernels.tree_terms`;
-    ``None`` when a joint is not revolute or prismatic (:func:`unsupported_joints`)."""
+    :func:`wbqp._kernels.tree_terms`; ``None`` when a joint is not revolute or prismatic
+    (:func:`unsupported_joints`) or its axis is not a unit vector.  The model is read here,
+    once: a controller built on it does not see later changes of the model."""
     if unsupported_joints(model):
         return None
     nj, nv, nf = model.njoints, model.nv, len(frame_ids)
@@ -106,26 +109,28 @@ def pack_tree(model: Any, frame_ids: Sequence[int]) -> PackedTree | None:
     ints[:3] = nj, nv, nf
     table = ints[3 : 3 + nj * JOINT_INTS].reshape(nj, JOINT_INTS)
     table[0] = (-1, 0, 0, 0)
-    n_const = 3 + nv + nj * JOINT_CONSTANTS + nf * FRAME_CONSTANTS
+    n_const = 6 + nv + nj * JOINT_CONSTANTS + nf * FRAME_CONSTANTS
     floats = np.zeros(n_const + nj * JOINT_SCRATCH)
-    floats[:3] = model.gravity.linear
-    floats[3 : 3 + nv] = model.armature
-    consts = floats[3 + nv : 3 + nv + nj * JOINT_CONSTANTS].reshape(nj, JOINT_CONSTANTS)
+    floats[:6] = model.gravity.vector  # (linear, angular)
+    floats[6 : 6 + nv] = model.armature
+    consts = floats[6 + nv : 6 + nv + nj * JOINT_CONSTANTS].reshape(nj, JOINT_CONSTANTS)
     for i in range(1, nj):
         jm = model.joints[i]
         kind = _KINDS[jm.shortname()]
         table[i] = (model.parents[i], kind, jm.idx_q, jm.idx_v)
         S = np.asarray(data.joints[i].S).reshape(6)
         axis = S[:3] if kind == PRISMATIC else S[3:]
+        if abs(np.linalg.norm(axis) - 1.0) > 1e-12:
+            return None  # (pinocchio takes a scaled axis as given: a scaled joint speed)
         placement = model.jointPlacements[i]
         inertia = model.inertias[i]
-        consts[i, 0:3] = axis / np.linalg.norm(axis)
+        consts[i, 0:3] = axis
         consts[i, 3:12] = placement.rotation.reshape(9)
         consts[i, 12:15] = placement.translation
         consts[i, 15] = inertia.mass
         consts[i, 16:19] = inertia.lever
         consts[i, 19:28] = inertia.inertia.reshape(9)
-    o = 3 + nv + nj * JOINT_CONSTANTS
+    o = 6 + nv + nj * JOINT_CONSTANTS
     frames = floats[o : o + nf * FRAME_CONSTANTS].reshape(max(nf, 1), -1)[:nf]
     for s, fid in enumerate(frame_ids):
         frame = model.frames[fid]

@@ -44,7 +44,8 @@ class ModelState:
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
         self.model = robot.model
-        self.data = robot.model.createData()
+        #: pinocchio's data as the last pinocchio call left it (:attr:`data` is current)
+        self.raw_data = robot.model.createData()
         self.q = np.zeros(robot.nq)
         self.v = np.zeros(robot.nv)
         self.M = np.zeros((robot.nv, robot.nv))
@@ -55,11 +56,12 @@ class ModelState:
         self._frames: dict[str, FrameQuantities] = {}
         self._accelerations = True
         self._kinematics = True
+        self._dynamics = True
         self.tick = 0
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         """Recompute the dynamics and kinematics at state ``(q, v)`` (validated by the caller)."""
-        model, data = self.model, self.data
+        model, data = self.model, self.raw_data
         self.q[:] = q
         self.v[:] = v
         # crba fills only the upper triangle: mirror it.
@@ -84,7 +86,7 @@ class ModelState:
         """
         self._frames.clear()
         self._accelerations = accelerations and kinematics
-        self._kinematics = kinematics
+        self._kinematics = self._dynamics = kinematics
         self._M_inv_valid = False
         self.tick += 1
 
@@ -92,8 +94,8 @@ class ModelState:
     def M_inv(self) -> np.ndarray:
         """``M^-1`` (symmetric; ``pin.computeMinverse``, computed on first use in a tick)."""
         if not self._M_inv_valid:
-            pin.computeMinverse(self.model, self.data, self.q)
-            symmetrize_upper(self.data.Minv, self._M_inv)
+            pin.computeMinverse(self.model, self.raw_data, self.q)
+            symmetrize_upper(self.raw_data.Minv, self._M_inv)
             self._M_inv_valid = True
         return self._M_inv
 
@@ -105,7 +107,7 @@ class ModelState:
         fq = self._frames.get(_COM)
         if fq is None:
             self._current_accelerations()
-            model, data = self.model, self.data
+            model, data = self.model, self.raw_data
             nv = self.robot.nv
             J = np.zeros((6, nv))
             # from the tick's kinematics (update ran forwardKinematics at (q, v, 0) and
@@ -129,17 +131,31 @@ class ModelState:
         """Make ``data.v`` and ``data.a`` describe ``(q, v, qdd = 0)``, and the joint
         Jacobians and frame placements this state's (see mark_updated)."""
         if not self._accelerations:
-            pin.forwardKinematics(self.model, self.data, self.q, self.v, self._zero_a)
+            pin.forwardKinematics(self.model, self.raw_data, self.q, self.v, self._zero_a)
             self._accelerations = True
         if not self._kinematics:
-            pin.computeJointJacobians(self.model, self.data)
-            pin.updateFramePlacements(self.model, self.data)
+            pin.computeJointJacobians(self.model, self.raw_data)
+            pin.updateFramePlacements(self.model, self.raw_data)
             self._kinematics = True
+
+    @property
+    def data(self) -> pin.Data:
+        """pinocchio's data at this tick's state, as :meth:`update` leaves it: ``M`` (upper
+        triangle) and ``nle``, the kinematics at ``(q, v, qdd = 0)``, the joint Jacobians
+        and the frame placements.  After a fused tick that formed the model quantities in
+        its kernel (no pinocchio call, :mod:`wbqp._tree_dynamics`), they are computed on
+        this first access."""
+        if not self._dynamics:
+            pin.crba(self.model, self.raw_data, self.q)
+            pin.nonLinearEffects(self.model, self.raw_data, self.q, self.v)
+            self._dynamics = True
+        self._current_accelerations()
+        return self.raw_data
 
     @property
     def mass(self) -> float:
         """The robot's total mass (kg)."""
-        return float(self.data.mass[0]) if self.data.mass[0] > 0 else self.robot.mass
+        return float(self.raw_data.mass[0]) if self.raw_data.mass[0] > 0 else self.robot.mass
 
     def frame(self, name: str) -> FrameQuantities:
         """Pose, Jacobian, twist and drift of a frame (computed once per tick)."""
@@ -147,7 +163,7 @@ class ModelState:
         if fq is None:
             self._current_accelerations()
             fid = self.robot.frame_id(name)
-            model, data = self.model, self.data
+            model, data = self.model, self.raw_data
             # (a 6-vector when nv = 1: eigenpy returns column vectors as 1-D arrays)
             J = pin.getFrameJacobian(model, data, fid, _LWA).reshape(6, self.robot.nv)
             fq = FrameQuantities(

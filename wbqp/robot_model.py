@@ -57,6 +57,16 @@ class Robot:
             raise ModelError(f"Robot needs a pinocchio.Model; got {type(model).__name__}")
         if model.nv == 0:
             raise ModelError("the model has no degrees of freedom")
+        mimic = [
+            model.names[i]
+            for i in range(1, model.njoints)
+            if model.joints[i].shortname() == "JointModelMimic"
+        ]
+        if mimic:  # (pinocchio's computeMinverse and the kernels' nv columns do not take them)
+            raise ModelError(
+                f"mimic joints {mimic} are not supported: build the model without them (a URDF "
+                "is read without mimic joints unless asked for), or lock them"
+            )
         self.model = model
         self.name = name or model.name or "robot"
         self.nq = int(model.nq)

@@ -127,6 +127,8 @@ class JointVelocityLimits(Constraint):
     def warn_outside(self, v: np.ndarray) -> None:
         """Warn that joints are faster than their limits (``v``: nv): once per joint, the
         first time it is."""
+        if len(self._warned) == len(self.dofs):  # (every joint named already)
+            return
         fast = np.abs(v[self.dofs]) > self.v_max * (1.0 + _ROUND_OFF)
         bad = [
             n for n in (self.robot.dof_names[i] for i in self.dofs[fast]) if n not in self._warned
@@ -213,6 +215,8 @@ class JointPositionLimits(Constraint):
     def warn_outside(self, q: np.ndarray) -> None:
         """Warn that joints are outside their position limits: once per joint, the first
         time it is (every joint that crosses is named)."""
+        if len(self._warned) == len(self._iv):  # (every joint named already)
+            return
         qi = q[self._iq]
         slack = _ROUND_OFF * (1.0 + np.abs(qi))
         out = (qi > self.q_max + slack) | (qi < self.q_min - slack)
