@@ -47,7 +47,9 @@ def test_kernel_matches_the_svd_cascade(seed, n, levels):
     rank, freedom = np.zeros(levels, dtype=np.int64), np.zeros(levels, dtype=np.int64)
     identity = np.zeros(levels, dtype=np.int64)
     Ps = np.zeros((levels + 1, n, n))
-    free = lexicographic_ls(B, c, breaks, 1e-9, x, P, *ws, rank, freedom, identity, Ps, True)
+    free = lexicographic_ls(
+        B, c, breaks, 1e-9, x, P, *ws, rank, freedom, identity, Ps, True, Ps, False
+    )
     x_ref, ranks_ref, free_ref = svd_reference(B, c, breaks)
     # the saved projectors: onto the null space of the levels above each level
     for k in range(levels + 1):
@@ -86,6 +88,8 @@ def test_identity_level_shortcut(seed, n):
         rank,
         freedom,
         np.array([0, 1], dtype=np.int64),
+        np.zeros((1, 1, 1)),
+        False,
         np.zeros((1, 1, 1)),
         False,
     )
@@ -203,3 +207,49 @@ def test_velocity_limit_bounds_keep_the_next_speed_in_bounds_or_brake_at_A(seed)
             else:
                 assert np.isclose(sign * v1, v_max[i], rtol=1e-12, atol=1e-12)
     assert np.all(lb <= A) and np.all(ub >= -A)
+
+
+@given(seed=st.integers(0, 2**31), n=st.integers(3, 12), levels=st.integers(1, 3))
+def test_a_warm_started_cascade_equals_the_cold_one_tick_after_tick(seed, n, levels):
+    """The fused tick starts each level's Jacobi SVD from the last tick's left vectors
+    (``warm``): along 6 ticks of slowly moving rows, and after a jump to unrelated rows,
+    the answer, ranks and freedoms equal the identity-started solve's, and the kept
+    vectors stay orthonormal."""
+    rng = np.random.default_rng(seed)
+    sizes = [int(rng.integers(1, n + 1)) for _ in range(levels)]
+    ml = max(sizes)
+    base = rng.standard_normal((sum(sizes), n))
+    if levels > 1:  # (a rank-deficient level: its second row repeats its first)
+        base[sizes[0]] = base[0] * (1 if sizes[0] > 1 else 0) + base[sizes[0]] * (sizes[0] == 1)
+    breaks = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    Vw = np.zeros((levels, ml, ml))
+    Vw[:] = np.eye(ml)
+    identity = np.zeros(levels, dtype=np.int64)
+
+    def solve(B, c, warm):
+        x, P = np.zeros(n), np.zeros((n, n))
+        ws = [np.zeros((ml, n)), np.zeros((n, ml)), np.zeros((ml, ml)), np.zeros(ml)]
+        rank, free = np.zeros(levels, dtype=np.int64), np.zeros(levels, dtype=np.int64)
+        left = lexicographic_ls(
+            B, c, breaks, 1e-9, x, P, *ws, rank, free, identity, np.zeros((1, 1, 1)), False,
+            Vw, warm,
+        )  # fmt: skip
+        return x, list(rank), list(free), left
+
+    checked = 0
+    for tick in range(8):
+        drift = 0.01 * tick if tick < 7 else 0.0
+        B = base + drift * np.sin(np.arange(base.size).reshape(base.shape) + tick)
+        if tick == 7:  # a jump: rows unrelated to the last tick's
+            B = rng.standard_normal(base.shape)
+        c = rng.standard_normal(B.shape[0])
+        warm = solve(B, c, True)
+        cold = solve(B, c, False)
+        assert warm[1:] == cold[1:]
+        scale = 1.0 + np.abs(cold[0]).max()
+        assert np.abs(warm[0] - cold[0]).max() <= 1e-9 * scale
+        for k, m in enumerate(sizes):
+            Q = Vw[k, :m, :m]
+            assert np.abs(Q.T @ Q - np.eye(m)).max() < 1e-12
+        checked += 1
+    assert checked == 8

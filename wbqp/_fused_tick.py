@@ -222,6 +222,7 @@ def _float_shapes(
         kernels.F_ACTIVE_SVD_WT: (nv, ma),
         kernels.F_ACTIVE_SVD_V: (ma, ma),
         kernels.F_ACTIVE_SVD_S: (ma,),
+        kernels.F_LEVEL_SVD_V_WARM: (nlev, ml, ml),
     }
 
 
@@ -439,18 +440,11 @@ class FusedTick:
             view(kernels.F_LEVEL_RESIDUAL),
         )
         self.fH, self.fD = view(kernels.F_FRAME_POSE), view(kernels.F_FRAME_DRIFT)
+        view(kernels.F_LEVEL_SVD_V_WARM)[:] = np.eye(ml)  # (the first tick's Jacobi start)
         if self.com_slot >= 0:
             self.fH[self.com_slot] = np.eye(4)  # (a point: its rotation stays the identity)
         self.Jf = view(kernels.F_FRAME_JAC)
-        # frame supports: joint columns that move each frame
-        fmask = view(kernels.F_FRAME_SUPPORT)
-        for s, fid in enumerate(self.frame_ids):
-            parent = model.frames[fid].parentJoint
-            for j in model.supports[parent]:
-                if j == 0:
-                    continue
-                jm = model.joints[j]
-                fmask[s, jm.idx_v : jm.idx_v + jm.nv] = 1.0
+        self._frame_supports(model, view(kernels.F_FRAME_SUPPORT))
         # constraints
         if torque is not None:
             tmin, tmax = view(kernels.F_TAU_MIN), view(kernels.F_TAU_MAX)
@@ -493,6 +487,16 @@ class FusedTick:
         ]
         #: the hard rows over ``qdd`` as a matrix, for the exact active set (hard_matrix)
         self._hard_C = np.zeros((nr, nv))
+
+    def _frame_supports(self, model: Any, fmask: np.ndarray) -> None:
+        """``fmask[s, j] = 1`` where velocity column ``j`` moves frame slot ``s``'s frame."""
+        for s, fid in enumerate(self.frame_ids):
+            parent = model.frames[fid].parentJoint
+            for j in model.supports[parent]:
+                if j == 0:
+                    continue
+                jm = model.joints[j]
+                fmask[s, jm.idx_v : jm.idx_v + jm.nv] = 1.0
 
     def _pinocchio_reads(self, state: ModelState) -> None:
         """How :meth:`begin` reads pinocchio.  Without a centre-of-mass task (pinocchio's

@@ -54,6 +54,62 @@ def _row_svd(A: np.ndarray, m: int, n: int, Wt: np.ndarray, V: np.ndarray, s: np
     for i in range(m):
         for j in range(m):
             V[i, j] = 1.0 if i == j else 0.0
+    _jacobi_sweeps(m, n, Wt, V, s)
+
+
+@njit(cache=True)
+def _row_svd_from(
+    A: np.ndarray, m: int, n: int, Wt: np.ndarray, V: np.ndarray, s: np.ndarray, V0: np.ndarray
+) -> None:
+    """:func:`_row_svd` started from the orthogonal ``V0`` (m x m, the last tick's ``V``):
+    ``Wt = A^T V0``, then the same rotations until the columns are orthogonal.  Any
+    orthogonal start gives the same singular values and spaces (the rotations keep ``V``
+    orthogonal); one near the answer needs fewer sweeps."""
+    for i in range(n):
+        for j in range(m):
+            acc = 0.0
+            for k in range(m):
+                acc += A[k, i] * V0[k, j]
+            Wt[i, j] = acc
+    for i in range(m):
+        for j in range(m):
+            V[i, j] = V0[i, j]
+    _jacobi_sweeps(m, n, Wt, V, s)
+
+
+@njit(cache=True)
+def _keep_orthonormal(V: np.ndarray, m: int, out: np.ndarray) -> None:
+    """``out[:m, :m]`` = ``V``'s columns re-orthonormalised (modified Gram-Schmidt, so that
+    rounding does not build up from tick to tick), or the identity when ``V`` is not finite
+    or not of full rank: a start for :func:`_row_svd_from`."""
+    ok = True
+    for j in range(m):
+        for i in range(m):
+            out[i, j] = V[i, j]
+        for k in range(j):
+            d = 0.0
+            for i in range(m):
+                d += out[i, k] * out[i, j]
+            for i in range(m):
+                out[i, j] -= d * out[i, k]
+        nrm = 0.0
+        for i in range(m):
+            nrm += out[i, j] * out[i, j]
+        if not (nrm > 0.25):  # (a column of an orthogonal V has norm 1; NaN fails too)
+            ok = False
+            break
+        nrm = 1.0 / np.sqrt(nrm)
+        for i in range(m):
+            out[i, j] *= nrm
+    if not ok:
+        for i in range(m):
+            for j in range(m):
+                out[i, j] = 1.0 if i == j else 0.0
+
+
+@njit(cache=True)
+def _jacobi_sweeps(m: int, n: int, Wt: np.ndarray, V: np.ndarray, s: np.ndarray) -> None:
+    """The rotations of :func:`_row_svd` on ``Wt`` (n x m) and ``V`` (m x m), then ``s``."""
     for _sweep in range(60):
         rotated = False
         for p in range(m - 1):
@@ -117,6 +173,8 @@ def lexicographic_ls(
     identity: np.ndarray,
     Ps: np.ndarray,
     save: bool,
+    Vw: np.ndarray,
+    warm: bool,
     deps: float = 0.0,
     dlam: float = 0.0,
 ) -> int:
@@ -132,6 +190,10 @@ def lexicographic_ls(
             the step is ``P (c - x)`` and nothing is left free (no SVD needed).
         Ps, save: with ``save``, ``Ps[k]`` receives the projector onto the null space of the
             levels above level ``k`` (``Ps[nlev]``: of every level); shape (nlev+1, n, n).
+        Vw, warm: with ``warm``, level ``k``'s Jacobi SVD starts from ``Vw[k]`` (its left
+            singular vectors at the last call, orthogonal; the identity at first) and leaves
+            this call's there: from tick to tick they barely move, and the rotations
+            converge in fewer sweeps (the same singular values and spaces, to rounding).
         deps, dlam: with ``deps > 0``, a level's step along a singular value ``s`` below
             ``deps * scale`` (``scale = max(sigma_max, ||B_k||)``) is damped: ``1 / s`` becomes
             ``s / (s^2 + l^2)``, ``l^2 = (dlam scale)^2 (1 - (s / (deps scale))^2)``, as in
@@ -179,7 +241,11 @@ def lexicographic_ls(
                 for l in range(n):
                     acc += B[r0 + i, l] * P[l, j]
                 A[i, j] = acc
-        _row_svd(A, m, n, Wt, V, s)
+        if warm:
+            _row_svd_from(A, m, n, Wt, V, s, Vw[k])
+            _keep_orthonormal(V, m, Vw[k])
+        else:
+            _row_svd(A, m, n, Wt, V, s)
         smax = 0.0
         for j in range(m):
             smax = max(smax, s[j])
@@ -297,7 +363,8 @@ F_ACTIVE_SVD_A = 60  # ma x nv: tick_active_set's B_k P of one level (lexicograp
 F_ACTIVE_SVD_WT = 61  # nv x ma: tick_active_set's Jacobi SVD rotated columns Wt
 F_ACTIVE_SVD_V = 62  # ma x ma: tick_active_set's Jacobi SVD left vectors V
 F_ACTIVE_SVD_S = 63  # ma: tick_active_set's Jacobi SVD singular values
-N_FLOAT_FIELDS = 64
+F_LEVEL_SVD_V_WARM = 64  # nlev x ml x ml: each level's last V, tick_cascade's Jacobi start
+N_FLOAT_FIELDS = 65
 
 # Integer header of ``ib`` (sizes and flags, set by FusedTick; the last three by the kernels).
 I_NV = 0  # nv
@@ -943,6 +1010,8 @@ def tick_cascade(fb, lay, ib, q, v, Jj, dJj, Mu, nle, rtol, deps, dlam) -> int: 
         _i1(ib, I_LEVEL_IDENTITY, nlev),
         _f3(fb, lay, F_NULL_PROJECTORS, nlev + 1, nv, nv),
         True,
+        _f3(fb, lay, F_LEVEL_SVD_V_WARM, nlev, ml, ml),
+        True,
         deps,
         dlam,
     )
@@ -1569,6 +1638,8 @@ def tick_active_set(fb, lay, ib, q, v, rtol, max_iter) -> int:  # type: ignore[n
             arank,
             afree,
             aident,
+            _f3(fb, lay, F_NULL_PROJECTORS, nlev + 1, nv, nv),
+            False,
             _f3(fb, lay, F_NULL_PROJECTORS, nlev + 1, nv, nv),
             False,
         )

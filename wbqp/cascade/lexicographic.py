@@ -123,6 +123,8 @@ class Unconstrained:
                 identity,
                 self._no_ps,
                 False,
+                self._no_ps,
+                False,
                 deps,
                 dlam,
             )
