@@ -512,6 +512,7 @@ class FusedTick:
         #: revolute or prismatic, no centre-of-mass task, no task rows from Python, which
         #: read ``state`` before the kernel runs); else ``None``: the pinocchio calls
         self.tree: PackedTree | None = None
+        self._tree_args: tuple[np.ndarray, ...] | None = None  # (built at the first tick)
         if COMPILED_TREE and self.compiled_tree and self.drift_from_dJ and not self.python_rows:
             self.tree = pack_tree(self.robot.model, self.frame_ids)
 
@@ -666,60 +667,26 @@ class FusedTick:
                 np.matmul(L.T, rows.J, out=self.Bw[r0:r1])
                 np.matmul(L.T, rows.a, out=self.cw[r0:r1])
 
-    def cascade(self, rtol: float, deps: float = 0.0, dlam: float = 0.0) -> int:
+    def _kernel_args(self) -> tuple[np.ndarray, ...]:
+        """The arrays a tick kernel takes before its scalars: the workspace, the state, then
+        the packed tree (the ``*_tree`` kernels) or pinocchio's ``J, dJ, M, nle``."""
         st, tr = self.state, self.tree
         if tr is not None:
-            return int(
-                kernels.tick_cascade_tree(
-                    self.fb,
-                    self.lay,
-                    self.ib,
-                    st.q,
-                    st.v,
-                    tr.ints,
-                    tr.floats,
-                    tr.J,
-                    tr.dJ,
-                    tr.M,
-                    tr.nle,
-                    rtol,
-                    deps,
-                    dlam,
-                )
-            )
-        J, dJ, M, nle = self._pin.arrays()
-        return int(
-            kernels.tick_cascade(
-                self.fb, self.lay, self.ib, st.q, st.v, J, dJ, M, nle, rtol, deps, dlam
-            )
-        )
+            if self._tree_args is None:
+                self._tree_args = (
+                    self.fb, self.lay, self.ib, st.q, st.v, tr.ints, tr.floats,
+                    tr.J, tr.dJ, tr.M, tr.nle,
+                )  # fmt: skip
+            return self._tree_args
+        return (self.fb, self.lay, self.ib, st.q, st.v, *self._pin.arrays())
+
+    def cascade(self, rtol: float, deps: float = 0.0, dlam: float = 0.0) -> int:
+        kernel: Any = kernels.tick_cascade if self.tree is None else kernels.tick_cascade_tree
+        return int(kernel(*self._kernel_args(), rtol, deps, dlam))
 
     def platt(self, rtol: float, has_beta: bool) -> int:
-        st, tr = self.state, self.tree
-        if tr is not None:
-            return int(
-                kernels.tick_platt_tree(
-                    self.fb,
-                    self.lay,
-                    self.ib,
-                    st.q,
-                    st.v,
-                    tr.ints,
-                    tr.floats,
-                    tr.J,
-                    tr.dJ,
-                    tr.M,
-                    tr.nle,
-                    rtol,
-                    has_beta,
-                )
-            )
-        J, dJ, M, nle = self._pin.arrays()
-        return int(
-            kernels.tick_platt(
-                self.fb, self.lay, self.ib, st.q, st.v, J, dJ, M, nle, rtol, has_beta
-            )
-        )
+        kernel: Any = kernels.tick_platt if self.tree is None else kernels.tick_platt_tree
+        return int(kernel(*self._kernel_args(), rtol, has_beta))
 
     def active_set(self, rtol: float, max_iter: int) -> int:
         """After :meth:`cascade` found an active row: 1 with a certified active-set answer,

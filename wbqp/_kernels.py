@@ -1169,6 +1169,22 @@ def _cross(ax, ay, az, bx, by, bz):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
+def _inertia_times(m, h0, h1, h2, IO, l0, l1, l2, w0, w1, w2):  # type: ignore[no-untyped-def]
+    """A world spatial inertia (mass ``m``, first moment ``h``, rotational inertia about the
+    origin ``IO``, 9 row-major) times the motion ``(l, w)``: ``(m l + w x h, h x l + I_O w)``."""
+    x0, x1, x2 = _cross(w0, w1, w2, h0, h1, h2)
+    y0, y1, y2 = _cross(h0, h1, h2, l0, l1, l2)
+    return (
+        m * l0 + x0,
+        m * l1 + x1,
+        m * l2 + x2,
+        y0 + IO[0] * w0 + IO[1] * w1 + IO[2] * w2,
+        y1 + IO[3] * w0 + IO[4] * w1 + IO[5] * w2,
+        y2 + IO[6] * w0 + IO[7] * w1 + IO[8] * w2,
+    )
+
+
+@njit(cache=True)
 def tree_terms(ints, floats, q, v, J, dJ, M, nle, fH) -> None:  # type: ignore[no-untyped-def]
     """Write, at state ``(q, v)``: the world joint Jacobians ``J`` and their derivative
     ``dJ`` (6 x nv), the full mass matrix ``M``, the nonlinear effects ``nle``, and each
@@ -1307,19 +1323,12 @@ def tree_terms(ints, floats, q, v, J, dJ, M, nle, fH) -> None:  # type: ignore[n
         IO = W[i, 34:43]
         vl0, vl1, vl2, va0, va1, va2 = W[i, 12], W[i, 13], W[i, 14], W[i, 15], W[i, 16], W[i, 17]
         al0, al1, al2, aa0, aa1, aa2 = W[i, 18], W[i, 19], W[i, 20], W[i, 21], W[i, 22], W[i, 23]
-        # Y (l, w) = (m l + w x h, h x l + I_O w)
-        x0, x1, x2 = _cross(va0, va1, va2, h0, h1, h2)
-        ml0, ml1, ml2 = m * vl0 + x0, m * vl1 + x1, m * vl2 + x2
-        y0, y1, y2 = _cross(h0, h1, h2, vl0, vl1, vl2)
-        mn0 = y0 + IO[0] * va0 + IO[1] * va1 + IO[2] * va2
-        mn1 = y1 + IO[3] * va0 + IO[4] * va1 + IO[5] * va2
-        mn2 = y2 + IO[6] * va0 + IO[7] * va1 + IO[8] * va2
-        x0, x1, x2 = _cross(aa0, aa1, aa2, h0, h1, h2)
-        fl0, fl1, fl2 = m * al0 + x0, m * al1 + x1, m * al2 + x2
-        y0, y1, y2 = _cross(h0, h1, h2, al0, al1, al2)
-        fn0 = y0 + IO[0] * aa0 + IO[1] * aa1 + IO[2] * aa2
-        fn1 = y1 + IO[3] * aa0 + IO[4] * aa1 + IO[5] * aa2
-        fn2 = y2 + IO[6] * aa0 + IO[7] * aa1 + IO[8] * aa2
+        ml0, ml1, ml2, mn0, mn1, mn2 = _inertia_times(
+            m, h0, h1, h2, IO, vl0, vl1, vl2, va0, va1, va2
+        )
+        fl0, fl1, fl2, fn0, fn1, fn2 = _inertia_times(
+            m, h0, h1, h2, IO, al0, al1, al2, aa0, aa1, aa2
+        )
         # (l, w) x* (f, n) = (w x f, w x n + l x f)
         x0, x1, x2 = _cross(va0, va1, va2, ml0, ml1, ml2)
         y0, y1, y2 = _cross(va0, va1, va2, mn0, mn1, mn2)
@@ -1337,12 +1346,7 @@ def tree_terms(ints, floats, q, v, J, dJ, M, nle, fH) -> None:  # type: ignore[n
         m = W[i, 30]
         h0, h1, h2 = W[i, 31], W[i, 32], W[i, 33]
         IO = W[i, 34:43]
-        x0, x1, x2 = _cross(j3, j4, j5, h0, h1, h2)
-        F0, F1, F2 = m * j0 + x0, m * j1 + x1, m * j2 + x2
-        y0, y1, y2 = _cross(h0, h1, h2, j0, j1, j2)
-        F3 = y0 + IO[0] * j3 + IO[1] * j4 + IO[2] * j5
-        F4 = y1 + IO[3] * j3 + IO[4] * j4 + IO[5] * j5
-        F5 = y2 + IO[6] * j3 + IO[7] * j4 + IO[8] * j5
+        F0, F1, F2, F3, F4, F5 = _inertia_times(m, h0, h1, h2, IO, j0, j1, j2, j3, j4, j5)
         k = i
         while k > 0:
             kv = table[k, 3]
