@@ -25,6 +25,7 @@ from typing import Any, Literal, Protocol
 import numpy as np
 
 from ._params import number_param, vector_state
+from ._progress import ProgressLine
 from .compliant import Contact, PlaneContact, SphereContact
 from .errors import (
     InvalidStackError,
@@ -196,34 +197,26 @@ def _event_list(events: Any) -> list[tuple[float, Callable[[], None]]]:
     return out
 
 
-class _Progress:
+class _Progress(ProgressLine):
     """A one-line progress bar on stderr (only for long runs on a terminal, or if forced)."""
 
     def __init__(self, total: float, enabled: bool) -> None:
+        super().__init__(enabled)
         self.total = total
-        self.enabled = enabled
-        self._last = 0.0
-        self._t0 = time.perf_counter()
 
     def update(self, t: float, force: bool = False) -> None:
-        if not self.enabled:
+        wall = self.due(force)
+        if wall is None:
             return
-        now = time.perf_counter()
-        if not force and now - self._last < 0.2:
-            return
-        self._last = now
         frac = min(1.0, t / self.total) if self.total > 0 else 1.0
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(
-            f"\r[{bar:<30}] {100 * frac:5.1f}%  t = {t:6.2f} / {self.total:.2f} s"
-            f"  ({now - self._t0:5.1f} s wall)"
+        self.draw(
+            frac, f"{100 * frac:5.1f}%  t = {t:6.2f} / {self.total:.2f} s  ({wall:5.1f} s wall)"
         )
-        sys.stderr.flush()
 
     def close(self) -> None:
         if self.enabled:
             self.update(self.total, force=True)
-            sys.stderr.write("\n")
+        self.end()
 
 
 def _torque(tau: Any, nv: int, t: float) -> np.ndarray:

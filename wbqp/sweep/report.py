@@ -95,11 +95,9 @@ def plot(
         StudyError: ``x`` is not a numeric parameter of the study, ``y`` not a numeric
             metric of the rows, or ``lines`` not a parameter.
     """
-    import matplotlib
+    from ..plots import _pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     cfg = study.plot
     params = study.varied
     x = (
@@ -157,12 +155,7 @@ def plot(
     if lines:
         axes[0][-1].legend(title=lines, fontsize=8)
     fig.suptitle(f"{study.name}: {y} against {x}")
-    fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path, dpi=110)
 
 
 __all__ = ["plot", "summary"]

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._progress import ProgressLine
 from ..errors import StudyError, WBQPWarning
 from .metrics import RunTask, run_one
 from .study import Run, Study, load_study
@@ -177,14 +178,13 @@ def _restore(rec: dict[str, Any], run: Run) -> dict[str, Any]:
     return out
 
 
-class _Bar:
+class _Bar(ProgressLine):
     """A one-line progress bar of runs on stderr."""
 
     def __init__(self, total: int, skipped: int, enabled: bool) -> None:
-        self.total, self.skipped, self.enabled = total, skipped, enabled
+        super().__init__(enabled)
+        self.total, self.skipped = total, skipped
         self.done = self.failed = 0
-        self.t0 = time.perf_counter()
-        self._last = 0.0
         if enabled and skipped:
             sys.stderr.write(f"resuming: {skipped} of {total + skipped} runs already done\n")
 
@@ -194,26 +194,21 @@ class _Bar:
         self.show(force or self.done == self.total)
 
     def show(self, force: bool = False) -> None:
-        if not self.enabled:
+        wall = self.due(force)
+        if wall is None:
             return
-        now = time.perf_counter()
-        if not force and now - self._last < 0.2:
-            return
-        self._last = now
         frac = self.done / self.total if self.total else 1.0
-        wall = now - self.t0
         left = wall / self.done * (self.total - self.done) if self.done else math.nan
         eta = f"~{left:5.0f} s left" if math.isfinite(left) else ""
-        sys.stderr.write(
-            f"\r[{'#' * int(30 * frac):<30}] {self.done}/{self.total} runs, {self.failed} "
-            f"failed, {wall:5.0f} s {eta}   "
+        self.draw(
+            frac,
+            f"{self.done}/{self.total} runs, {self.failed} failed, {wall:5.0f} s {eta}   ",
         )
-        sys.stderr.flush()
 
     def close(self) -> None:
         if self.enabled:
             self.show(force=True)
-            sys.stderr.write("\n")
+        self.end()
 
 
 def tasks_of(study: Study, runs: Sequence[Run]) -> list[RunTask]:
