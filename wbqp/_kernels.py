@@ -2076,9 +2076,13 @@ def hier_workspace_size(n: int, nr: int, ml: int) -> tuple[int, int]:
         + 2 * (n + 1) * (n + 1)  # NNLS: Q, R
         + 4 * (n + 1)  # e, resid, s, v
         + nc  # w
+        + n * max(n, ml) - n * n  # LW: a level's rows transposed (more than n of them)
+        + max(n, ml)  # column norms of the pivoted QR
+        + n * (n + nr) + (n + nr)  # Z's update: Z^T and the rows' parts, scratch
+        + 2 * n * n + 2 * n + 2 * n  # a regularised step: the stacked factor, rhs, tau, diag
         + 64
     )
-    ints = 8 * nr + n + 8
+    ints = 9 * nr + n + 8
     return floats, ints
 
 
@@ -2167,6 +2171,86 @@ def _hh_form_q_tail(A, m, p, tau, Q, wv) -> None:  # type: ignore[no-untyped-def
             vi = t * A[i, j]
             for l in range(p, m):
                 Q[i, l] -= vi * wv[l]
+
+
+@njit(cache=True)
+def _hh_qt_rows(A, m, p, tau, X, ncol, w) -> None:  # type: ignore[no-untyped-def]
+    """``X[:m, :ncol] <- Q^T X[:m, :ncol]`` for the first ``p`` reflectors of
+    :func:`_hh_factor` (in ``A``): :func:`_hh_qt` on ``ncol`` columns at once, along ``X``'s
+    rows (``w``: ``ncol`` floats of scratch)."""
+    for j in range(p):
+        t = tau[j]
+        if t == 0.0:
+            continue
+        for l in range(ncol):
+            w[l] = 0.0
+        for i in range(j, m):
+            vi = A[i, j]
+            if vi == 0.0:
+                continue
+            for l in range(ncol):
+                w[l] += vi * X[i, l]
+        for i in range(j, m):
+            vi = t * A[i, j]
+            if vi == 0.0:
+                continue
+            for l in range(ncol):
+                X[i, l] -= vi * w[l]
+
+
+@njit(cache=True)
+def _hh_factor_pivoted(A, m, p, tau, diag, cn, wv, stop) -> int:  # type: ignore[no-untyped-def]
+    """Householder QR of ``A[:m, :p]`` with column pivoting (Businger & Golub), in place as
+    :func:`_hh_factor` (columns swapped in ``A`` as they are chosen): at step ``j`` the
+    remaining column of largest norm leads.  Stops before a step whose largest remaining
+    column norm is at most ``stop``; returns the steps taken ``r``, with ``cn[0]`` = the
+    Frobenius norm of what is left (``A[r:m, r:p]``: at least the ``(r+1)``-th singular
+    value).  ``A[:, :r]``'s span is then ``Q[:, :r]``'s (``cn``, ``wv``: ``p`` floats)."""
+    r = 0
+    tail = 0.0
+    for j in range(min(m, p)):
+        for l in range(j, p):
+            cn[l] = 0.0
+        for i in range(j, m):
+            for l in range(j, p):
+                cn[l] += A[i, l] * A[i, l]
+        best = j
+        tail = 0.0
+        for l in range(j, p):
+            tail += cn[l]
+            if cn[l] > cn[best]:
+                best = l
+        if not cn[best] > stop * stop:
+            break
+        if best != j:
+            for i in range(m):
+                a = A[i, j]
+                A[i, j] = A[i, best]
+                A[i, best] = a
+        nrm = np.sqrt(cn[best])
+        alpha = -nrm if A[j, j] >= 0.0 else nrm
+        A[j, j] -= alpha
+        vn = 0.0
+        for i in range(j, m):
+            vn += A[i, j] * A[i, j]
+        t = 2.0 / vn
+        tau[j] = t
+        diag[j] = alpha
+        if j + 1 < p:
+            for l in range(j + 1, p):
+                wv[l] = 0.0
+            for i in range(j, m):
+                vi = A[i, j]
+                for l in range(j + 1, p):
+                    wv[l] += vi * A[i, l]
+            for i in range(j, m):
+                vi = t * A[i, j]
+                for l in range(j + 1, p):
+                    A[i, l] -= vi * wv[l]
+        r += 1
+        tail = 0.0
+    cn[0] = np.sqrt(tail)
+    return r
 
 
 @njit(cache=True)
@@ -2289,6 +2373,41 @@ def _min_norm_lstsq(G, mg, p, rhs, rtol, ref, y, gbuf, wbuf, vbuf, s, tau, diag,
         for i in range(p):
             y[i] += Wt[i, j] * acc
     return rank
+
+
+@njit(cache=True)
+def _ridge_lstsq(G, q, p, rhs, wr, y, Gt, S, r2, z, tau, diag, tau_s, diag_s, col) -> None:  # type: ignore[no-untyped-def]
+    """``y <- y + z``, ``z = argmin ||G z - (rhs - G y)||^2 + wr^2 ||z||^2`` for ``G`` =
+    ``G[:q, :p]`` with ``q < p`` and ``wr > 0``, in ``q`` dimensions and by orthogonal steps
+    only: with ``G^T = Q_1 R`` (Householder, in ``Gt``: ``p x q``) the answer is ``z = Q_1
+    u``, ``u`` the least squares of ``[R^T; wr I] u = [rhs - G y; 0]`` (a QR of that
+    ``2q x q`` stack in ``S``; ``r2``: ``2q`` floats, ``z``: ``p``, ``col``: ``q``)."""
+    for i in range(q):
+        acc = rhs[i]
+        for a in range(p):
+            acc -= G[i, a] * y[a]
+        r2[i] = acc
+        r2[q + i] = 0.0
+    for a in range(p):
+        for i in range(q):
+            Gt[a, i] = G[i, a]
+    _hh_factor(Gt, p, q, tau, diag, col)
+    for i in range(q):  # S = [R^T; wr I]: R's strict upper part in Gt, its diagonal in diag
+        for j in range(q):
+            S[i, j] = Gt[j, i] if j < i else (diag[i] if j == i else 0.0)
+            S[q + i, j] = wr if i == j else 0.0
+    _hh_factor(S, 2 * q, q, tau_s, diag_s, col)
+    _hh_qt(S, 2 * q, q, tau_s, r2)
+    for i in range(q - 1, -1, -1):  # (diag_s: nonzero, the stack has full column rank)
+        acc = r2[i]
+        for l in range(i + 1, q):
+            acc -= S[i, l] * z[l]
+        z[i] = acc / diag_s[i]
+    for a in range(q, p):
+        z[a] = 0.0
+    _hh_q(Gt, p, q, tau, z)
+    for a in range(p):
+        y[a] += z[a]
 
 
 @njit(cache=True)
@@ -2653,16 +2772,31 @@ def hier_active_set(  # type: ignore[no-untyped-def]
     o += n + mg
     xs = fw[o : o + n]
     o += n
-    LW = fw[o : o + n * n]  # (the level's reflectors: Z's update below it)
-    o += n * n
+    LW = fw[o : o + n * max(n, ml)]  # (the level's reflectors: Z's update below it)
+    o += n * max(n, ml)
     ltau = fw[o : o + n]
+    o += n
+    cnb = fw[o : o + max(n, ml)]
+    o += max(n, ml)
+    Xz = fw[o : o + n * (n + nr)]
+    o += n * (n + nr)
+    wz = fw[o : o + n + nr]
+    o += n + nr
+    Sr = fw[o : o + 2 * n * n]
+    o += 2 * n * n
+    r2 = fw[o : o + 2 * n]
+    o += 2 * n
+    tau3 = fw[o : o + n]
+    o += n
+    diag3 = fw[o : o + n]
     o += n
     rest = fw[o:]
     live = iw[:nr]
     held = iw[nr : 3 * nr]
     nheld = iw[3 * nr : 3 * nr + 1]
     czok = iw[3 * nr + 1 : 4 * nr + 1]  # (k + 1 where CZ's row is Z^T Cn's at level k)
-    iwl = iw[4 * nr + 1 :]
+    czr = iw[4 * nr + 1 : 5 * nr + 1]  # (the rows whose parts follow Z's update)
+    iwl = iw[5 * nr + 1 :]
     # unit rows; a row with no coefficients is a constant: 0 must lie in its range
     for i in range(nr):
         nrm = 0.0
@@ -2724,6 +2858,9 @@ def hier_active_set(  # type: ignore[no-untyped-def]
             continue
         damped = first_damped <= k < nlev
         nL = 0
+        nreg = 0  # (the regularisation's rows: Lr's last, wr times the identity)
+        wr = 0.0
+        lwc = 0
         rank_e = f
         if not ident:
             for i in range(m):  # A = B_k Z
@@ -2735,39 +2872,46 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                         continue
                     for j in range(f):
                         A[i, j] += bl * Z[l, j]
-            # the level's rank in the reduced coordinates: a Householder QR first (``A^T``
-            # when wide, ``A`` when tall); where ``1 / ||R^-1||_F``, a lower bound on the
-            # smallest singular value, is above twice the cut-off ``rtol ||B_k||`` (and the
-            # damping threshold), every direction counts undamped and no SVD is needed.
-            # (``sigma_max <= ||B_k Z|| <= ||B_k||_F``: the cut-off and scale are ``ref``'s.)
+            # the level's rank in the reduced coordinates: a Householder QR of ``A^T`` with
+            # column pivoting first, stopped where what is left is below a thousandth of the
+            # cut-off ``rtol ||B_k||``.  With ``r`` steps, the rank is certified ``r`` (no SVD
+            # needed) when ``1 / ||R_11^-1||_F`` (at most the r-th singular value) is above
+            # twice the cut-off (and the damping threshold) and what is left (at least the
+            # (r+1)-th) is below half of it and 1e-10 of the former: every kept direction
+            # counts undamped, the rest would be cut, and the reflectors' span is the SVD's
+            # row space to 1e-10.  (``sigma_max <= ||B_k Z|| <= ||B_k||_F``: the cut-off and
+            # scale are ``ref``'s.)
             scale = ref
-            need = 2.0 * max(rtol * max(ref, 1e-300), deps * ref if damped else 0.0)
+            cut = rtol * max(ref, 1e-300)
+            need = 2.0 * max(cut, deps * ref if damped else 0.0)
             certified = False
-            if m <= f:
-                Wq = LW[: f * m].reshape((f, m))
-                for i in range(f):
-                    for j in range(m):
-                        Wq[i, j] = A[j, i]
-                _hh_factor(Wq, f, m, ltau, diag, col)
-                if _tri_inverse_bound(Wq, m, diag, col) > need:
-                    # (its reflectors' complete Q: the row space, then the rest, kept implicit)
-                    rank_e = m
+            lwc = m  # (the level's reflectors: the columns of LW's layout)
+            Wq = LW[: f * m].reshape((f, m))
+            for i in range(f):
+                for j in range(m):
+                    Wq[i, j] = A[j, i]
+            rk = _hh_factor_pivoted(Wq, f, m, ltau, diag, cnb, col, 1e-3 * cut)
+            left = cnb[0]
+            if left <= 0.5 * cut:
+                if rk == 0:
+                    rank_e = 0
                     certified = True
-            else:
-                Wq = gbuf[: m * f].reshape((m, f))
-                for i in range(m):
-                    for j in range(f):
-                        Wq[i, j] = A[i, j]
-                _hh_factor(Wq, m, f, tau, diag, col)
-                if _tri_inverse_bound(Wq, f, diag, col) > need:
-                    rank_e = f  # (every direction left: nothing below this level)
-                    certified = True
+                else:
+                    lo = _tri_inverse_bound(Wq, rk, diag, col)
+                    if lo > need and left <= 1e-10 * lo:
+                        rank_e = rk
+                        certified = True
             if not certified:
                 # the level's singular values and row space in the reduced coordinates (U)
                 if m <= f:  # A^T V = Wt: the row space in Wt's columns (norms: the values)
                     Wk = sWt[: f * m].reshape((f, m))
                     _row_svd(A, m, f, Wk, sV[: m * m].reshape((m, m)), sv)
                 else:  # A = Q R, R V = Wt: the right singular vectors in V's columns
+                    Wq = gbuf[: m * f].reshape((m, f))
+                    for i in range(m):
+                        for j in range(f):
+                            Wq[i, j] = A[i, j]
+                    _hh_factor(Wq, m, f, tau, diag, col)
                     Rt = gbuf[: f * f].reshape((f, f))  # (R in Wq's first f rows: R^T)
                     for i in range(f):
                         for j in range(i + 1, f):
@@ -2799,6 +2943,7 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                     rank_e += 1
                 # a complete basis whose first rank_e columns span the kept directions (the
                 # reflectors of their QR, kept implicit in LW)
+                lwc = rank_e
                 if rank_e:
                     Wl = LW[: f * rank_e].reshape((f, rank_e))
                     for i in range(f):
@@ -2808,6 +2953,7 @@ def hier_active_set(  # type: ignore[no-untyped-def]
             if damped and mu >= 0.0 and rank_e:
                 # every move away from the unconstrained answer costs (mu s_max)^2 |d|^2
                 wr = mu * scale
+                nreg = f
                 for a in range(f):
                     for i in range(f):
                         Lr[nL + a, i] = wr if a == i else 0.0
@@ -2864,8 +3010,6 @@ def hier_active_set(  # type: ignore[no-untyped-def]
             # (kept implicit, as reflectors; its last columns formed only for the rows of Lr)
             _hh_factor(CW, f, qn, tau, diag, col)
             p = f - qn
-            if nL and p > 0 and not ident:
-                _hh_form_q_tail(CW, f, qn, tau, Qw, col)
             for j in range(f):
                 xz[j] = 0.0
             for l in range(n):
@@ -2889,22 +3033,58 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                     for l in range(n):
                         acc -= B[r0 + i, l] * x[l]
                     rhs[i] = acc
-                for b in range(nL):
-                    for a in range(p):
-                        G[m + b, a] = 0.0
-                    for j in range(f):
-                        lbj = Lr[b, j]
-                        if lbj == 0.0:
-                            continue
+                # a regularised level with fewer other rows than moves: the regularisation's
+                # rows ``wr N y ~ wr N^T (Z^T x_ref - xz)`` (N's columns orthonormal) make the
+                # step a ridge regression of the other q rows about ``y0 = N^T (...)``, solved
+                # in q dimensions (:func:`_ridge_lstsq`) where every singular value of the
+                # stacked rows (at least wr) counts under the rank rule (as the QR below finds)
+                nd = nL - nreg
+                q = m + nd
+                ridge = False
+                if nreg and q < p:
+                    fld = 0.0
+                    for b in range(nd):
+                        for j in range(f):
+                            fld += Lr[b, j] * Lr[b, j]
+                    bound = np.sqrt(ref * ref + fld + wr * wr * p)
+                    ridge = wr > 2.0 * rtol * max(bound, ref)
+                if ridge:
+                    for b in range(nd):
+                        acc = t[b]
+                        for j in range(f):
+                            dr[j] = Lr[b, j]
+                            acc -= Lr[b, j] * xz[j]
+                        rhs[m + b] = acc
+                        _hh_qt(CW, f, qn, tau, dr)
                         for a in range(p):
-                            G[m + b, a] += lbj * Qw[j, qn + a]
-                    acc = t[b]
+                            G[m + b, a] = dr[qn + a]
                     for j in range(f):
-                        acc -= Lr[b, j] * xz[j]
-                    rhs[m + b] = acc
-                _min_norm_lstsq(
-                    G, m + nL, p, rhs, rtol, ref, y, gbuf, sWt, sV, sv, tau2, diag2, col
-                )
+                        dr[j] = t[nd + j] / wr - xz[j]
+                    _hh_qt(CW, f, qn, tau, dr)
+                    for a in range(p):
+                        y[a] = dr[qn + a]
+                    Gt = gbuf[: p * q].reshape((p, q))
+                    S = Sr[: 2 * q * q].reshape((2 * q, q))
+                    _ridge_lstsq(G, q, p, rhs, wr, y, Gt, S, r2, g, tau2, diag2, tau3, diag3, col)
+                else:
+                    if nL:
+                        _hh_form_q_tail(CW, f, qn, tau, Qw, col)
+                    for b in range(nL):
+                        for a in range(p):
+                            G[m + b, a] = 0.0
+                        for j in range(f):
+                            lbj = Lr[b, j]
+                            if lbj == 0.0:
+                                continue
+                            for a in range(p):
+                                G[m + b, a] += lbj * Qw[j, qn + a]
+                        acc = t[b]
+                        for j in range(f):
+                            acc -= Lr[b, j] * xz[j]
+                        rhs[m + b] = acc
+                    _min_norm_lstsq(
+                        G, m + nL, p, rhs, rtol, ref, y, gbuf, sWt, sV, sv, tau2, diag2, col
+                    )
             dn = 0.0
             xn = 0.0
             for j in range(qn):
@@ -3049,23 +3229,31 @@ def hier_active_set(  # type: ignore[no-untyped-def]
                         czok[i] = k + 2
             continue
         fn = f - rank_e
-        if fn:  # (Z Q)[:, rank_e:] for the level's reflectors: Q^T on each row of Z
-            Wl = LW[: f * rank_e].reshape((f, rank_e))
+        if fn:  # (Z Q)[:, rank_e:] for the level's reflectors, with the rows' parts formed
+            # at this level ((CZ Q)[:, rank_e:]): Q^T on [Z^T, CZ^T], along its rows
+            Wl = LW[: f * lwc].reshape((f, lwc))
+            ncz = 0
+            for i in range(nr):
+                if czok[i] == k + 1:
+                    czr[ncz] = i
+                    ncz += 1
+            nx = n + ncz
+            X = Xz[: f * nx].reshape((f, nx))
             for l in range(n):
                 for j in range(f):
-                    col[j] = Z[l, j]
-                _hh_qt(Wl, f, rank_e, ltau, col)
-                for a in range(fn):
-                    Z[l, a] = col[rank_e + a]
-            # the rows' parts formed at this level follow Z: (CZ Q)[:, rank_e:]
-            for i in range(nr):
-                if czok[i] != k + 1:
-                    continue
+                    X[j, l] = Z[l, j]
+            for b in range(ncz):
+                i = czr[b]
                 for j in range(f):
-                    col[j] = CZ[i, j]
-                _hh_qt(Wl, f, rank_e, ltau, col)
+                    X[j, n + b] = CZ[i, j]
+            _hh_qt_rows(Wl, f, rank_e, ltau, X, nx, wz)
+            for l in range(n):
                 for a in range(fn):
-                    CZ[i, a] = col[rank_e + a]
+                    Z[l, a] = X[rank_e + a, l]
+            for b in range(ncz):
+                i = czr[b]
+                for a in range(fn):
+                    CZ[i, a] = X[rank_e + a, n + b]
                 czok[i] = k + 2
         f = fn
     # (a row nearly implied by the equalities and the working set moves by round-off along

@@ -37,7 +37,10 @@ NNLS, Householder QRs and one-sided Jacobi SVDs) on a workspace kept across call
 ``Z`` of what the levels above leave (``Z`` shrinks level by level); a working set's step
 is the minimum-norm least squares of ``B_k Z N`` (``N``: the null space of the working set's
 rows in those coordinates), by a Householder QR when it certifies full rank above the
-cut-off, else by the SVD.
+cut-off, else by the SVD.  A level's rank and row space come from a Householder QR of its
+rows with column pivoting when that certifies the rank (a clear gap around the cut-off),
+else from the SVD; a regularised level with fewer rows than moves takes its step as a ridge
+regression in the dimension of its rows.
 
 A level that does not converge within its iteration cap (cycling on a degenerate vertex, in
 practice never seen) keeps the best feasible point found; the levels below it are not solved,
