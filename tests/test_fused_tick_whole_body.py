@@ -149,11 +149,18 @@ def test_fused_whole_body_tick_equals_the_general_path(variant, seed):
             fast_ticks += 1
             assert fast._lazy  # nothing binds: the fused tick answered alone
             assert_same_tick(fast, ref, tau_f, tau_r)
-        else:  # the QPs on both paths' rows (their backends' tolerance; ties in the
-            # active rows may fall either way)
-            assert not fast._lazy
+        elif ref.last.path == fast.last.path:  # a row binds: the exact active set, on the
+            # fused tick's rows (built in the kernel) and on the general path's
+            assert fast._lazy and fast.last.path.endswith("active set")
+            assert_same_tick(fast, ref, tau_f, tau_r, tol=1e-8)
+            BINDING_COMPARED[variant] = BINDING_COMPARED.get(variant, 0) + 1
+        else:  # the QPs on one path (their backends' tolerance)
             assert np.abs(tau_f - tau_r).max() <= 1e-6 * (1.0 + np.abs(tau_r).max())
     assert fast_ticks  # (near q0 no limit binds: the fused tick is what these compare)
+
+
+#: binding ticks the exact active set answered on both paths, per variant (a floor below)
+BINDING_COMPARED: dict[str, int] = {}
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -211,9 +218,10 @@ def tight_torque_limits(robot: wbqp.Robot) -> np.ndarray:
     return np.maximum(np.where(need > 20.0, 0.7 * need, robot.effort_limit[robot.actuated]), 1)
 
 
-def test_binding_ticks_take_the_qps_on_the_fused_rows():
+def test_binding_ticks_take_the_exact_active_set_on_the_fused_rows():
     """Torque limits that bind at q0 (70 % of the standing knee and hip torques): the fused
-    tick hands its rows to the QPs, whose answer equals the general path's."""
+    tick answers with the exact active set on the rows its kernel built, equal to the
+    general path's answer."""
     robot = humanoid()
     tau_max = tight_torque_limits(robot)
     fast = build("plain", robot, 0, tau_max=tau_max)
@@ -226,12 +234,8 @@ def test_binding_ticks_take_the_qps_on_the_fused_rows():
         tau_f = fast.compute(q, v)
         assert ref.last.active, "the torque limits should bind"
         bound += 1
-        assert not fast._lazy
-        # (1e-3: on these ticks the QP levels end within their backends' tolerance, with
-        # residuals ~1e-6 where the exact answer has 1e-13, and rows equal to 1e-13 move
-        # the torque by up to 1.5e-4 of its size; the ranks, the presence of active rows
-        # and the limits are exact)
-        assert_same_tick(fast, ref, tau_f, tau_r, tol=1e-3)
+        assert fast._lazy and fast.last.path == ref.last.path == "exact active set"
+        assert_same_tick(fast, ref, tau_f, tau_r, tol=1e-8)
         assert np.all(np.abs(tau_f[robot.actuated]) <= tau_max * (1 + 1e-6))
     assert bound == 5
 
@@ -242,6 +246,7 @@ def test_contact_release_and_touch_down_ramps_match_the_general_path():
     robot = humanoid()
     fast, ref = build("plain", robot, 1), build("plain", robot, 1, compiled=False)
     q, v = robot.q0, np.zeros(robot.nv)
+    bound = 0
     for tick in range(45):
         if tick == 2:
             for c in (fast, ref):
@@ -252,11 +257,14 @@ def test_contact_release_and_touch_down_ramps_match_the_general_path():
         tau_r = ref.compute(q, v)
         tau_f = fast.compute(q, v)
         binds = bool(ref.last.active)  # (the ramping normal-force bound binds on some)
-        assert fast._lazy != binds
-        assert_same_tick(fast, ref, tau_f, tau_r, tol=1e-3 if binds else 1e-9)
+        assert fast._lazy  # (a binding tick: the exact active set on the kernel's rows)
+        same = fast.last.path == ref.last.path
+        assert_same_tick(fast, ref, tau_f, tau_r, tol=1e-8 if same else 1e-3)
+        bound += binds
         if tick == 25:  # released: no force on the right sole
             assert not fast.contacts[1].active
             assert np.abs(fast.last.forces["right_sole"]).max() == 0.0
+    assert bound >= 1  # (the ramp's bound binds on some of them)
 
 
 def test_wrenches_take_the_general_path_for_that_tick():
@@ -706,3 +714,39 @@ def test_the_fuzz_compared_certified_answers():
         for seed in range(30):
             test_whole_body_fuzz_fused_and_numpy_agree_and_keep_the_physics(seed)
     assert len(FUZZ_COMPARED) >= 10  # (15 of the 90 ticks when written)
+
+
+@pytest.mark.parametrize("seed", range(2))
+@pytest.mark.parametrize(
+    "variant, kw",
+    [
+        ("plain", {}),
+        ("passive", {}),
+        ("kd", {}),
+        ("released", {}),
+        ("three", {}),
+        ("damping", {}),
+        ("plain", {"regularization": 0.05}),
+    ],
+)
+def test_a_binding_whole_body_tick_on_the_kernels_rows_equals_the_general_path(variant, kw, seed):
+    """Under tight torque limits a row binds on every tick: the fused tick builds the hard
+    rows over ``x = (qdd, f)`` in its kernel and runs the exact active set on them; the
+    general path builds them from the constraints' and contacts' ``inequalities()`` and
+    ``rows()``.  Same torque, forces, levels and active rows (by name)."""
+    robot = humanoid()
+    fast = build(variant, robot, seed, tau_max=20.0, **kw)
+    ref = build(variant, robot, seed, tau_max=20.0, compiled=False, **kw)
+    rng = np.random.default_rng(seed)
+    compared = 0
+    for _ in range(6):
+        q, v = near_q0(robot, rng, dq=0.05, dv=0.3)
+        tau_r = ref.compute(q, v)
+        tau_f = fast.compute(q, v)
+        if ref.last.active and ref.last.path == fast.last.path:
+            assert fast._lazy and fast._rows is None  # (the kernel's rows, no Python rows)
+            assert_same_tick(fast, ref, tau_f, tau_r, tol=1e-8)
+            problem = fast.problem()  # (the tick's problem as the general path poses it)
+            assert problem.C.shape[0] == fast._wb.hard_count
+            compared += 1
+    assert compared >= 4

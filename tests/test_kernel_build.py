@@ -145,8 +145,9 @@ def test_every_tick_kernel_is_checked():
     from wbqp import _kernels
 
     ticks = {n for n in dir(_kernels) if n.startswith("tick_") and callable(getattr(_kernels, n))}
-    # (tick_rows runs inside each; the exact active set and the fused tick's finish after one)
-    extra = {"hier_active_set", "finish_tick"}
+    # (tick_rows runs inside each; the exact active set and the fused ticks' rows and finish
+    # after one)
+    extra = {"hier_active_set", "finish_tick", "wholebody_hard_rows", "wholebody_finish"}
     assert ticks - {"tick_rows"} | extra == set(build_mod.TICK_KERNELS)
 
 

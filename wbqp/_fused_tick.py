@@ -742,8 +742,10 @@ class WholeBodyTick(FusedTick):
     and the check of every hard row (torque, joint position and contact force rows) in one
     kernel, :func:`wbqp._kernels.tick_wholebody`.
 
-    The cascade's own row buffers ``B``, ``c`` and ``Jc`` are written in place, so a tick
-    on which a row binds goes on to the QPs with these rows.
+    The cascade's own row buffers ``B``, ``c`` and ``Jc`` are written in place.  A tick on
+    which a row binds goes to the exact active set on these rows and the kernel's hard rows
+    (:meth:`hard_matrix`), whose answer :meth:`finish` takes; failing that, to the general
+    path with these rows.
     """
 
     compiled_tree = False  # (tick_wholebody takes pinocchio's quantities)
@@ -784,6 +786,61 @@ class WholeBodyTick(FusedTick):
         self.res_all = np.zeros(nlev + 1)
         self.normal = np.zeros(nc)
         self.wout = np.zeros(4)
+        # the hard rows over x for the exact active set (wbqp._kernels.wholebody_hard_rows)
+        most = (robot.nv if self.ib[kernels.I_HAS_TORQUE] else 0) + len(self.box) + nc * nr
+        self._wC = np.zeros((max(most, 1), self.B.shape[1]))
+        self._wlb = np.zeros(max(most, 1))
+        self._wub = np.zeros(max(most, 1))
+        self._wsrc = np.zeros(max(most, 1), dtype=np.int64)
+        self._wviews: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.hard_count = 0
+
+    def _contact_args(self) -> tuple[np.ndarray, ...]:
+        return (self.wb, self.ci, self.cU, self.clo, self.chi, self.Jc)
+
+    def hard_matrix(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(C, lb, ub)``: the tick's hard rows ``lb <= C x <= ub`` over ``x = (qdd, f)``, as
+        the exact active set takes them (after :meth:`wholebody`; views of buffers kept
+        across ticks, one set per row count: :func:`wbqp._kernels.wholebody_hard_rows`)."""
+        nr = int(
+            kernels.wholebody_hard_rows(
+                self.fb, self.lay, self.ib, *self._contact_args(), self._wC, self._wlb, self._wub,
+                self._wsrc,
+            )
+        )
+        self.hard_count = nr
+        views = self._wviews.get(nr)
+        if views is None:
+            views = self._wviews[nr] = (self._wC[:nr], self._wlb[:nr], self._wub[:nr])
+        return views
+
+    def hard_labels(self) -> list[str]:
+        """The labels of :meth:`hard_matrix`'s last rows (as ``CascadeQP`` names them)."""
+        state = self.state
+        own = len(self.labels)
+        mr = self.cU.shape[1]
+        names: list[str] = []
+        contact_labels: dict[int, list[str]] = {}
+        for s in self._wsrc[: self.hard_count].tolist():
+            if s < own:
+                names.append(self.labels[s])
+                continue
+            i, k = divmod(s - own, mr)
+            if i not in contact_labels:
+                contact_labels[i] = list(self.contacts[i].rows(state).labels)
+            names.append(contact_labels[i][k])
+        return names
+
+    def finish(self, x: np.ndarray) -> None:
+        """Take ``x`` (found by the exact active set on :meth:`hard_matrix`'s rows) as the
+        tick's answer: a released contact's force exactly zero, then its torque, residuals,
+        normal forces and slacks as :meth:`wholebody` gives them."""
+        self.x[:] = x
+        st = self.state
+        kernels.wholebody_finish(
+            self.fb, self.lay, self.ib, st.q, st.v, *self._contact_args(), self.B, self.c,
+            self.breaks_all, self.x, self.res_all, self.normal, self.wout,
+        )
 
     def wholebody(self, rtol: float, deps: float, dlam: float) -> int:
         """The tick (after :meth:`begin` and :meth:`prepare`, with the contacts' ramps

@@ -41,6 +41,8 @@ TICK_KERNELS = (
     "tick_wholebody",
     "hier_active_set",
     "finish_tick",
+    "wholebody_hard_rows",
+    "wholebody_finish",
 )
 
 

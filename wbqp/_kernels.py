@@ -1959,6 +1959,27 @@ def tick_wholebody(  # type: ignore[no-untyped-def]
             B[r + i, j] = Bw[i, j]
         c[r + i] = cw[i]
     free = lexicographic_ls_basis(B, c, breaks, rtol, x, rank, freedom, deps, dlam, 1)
+    _wholebody_tail(fb, lay, ib, q, v, wb, ci, cU, clo, chi, Jc, B, c, breaks, x, res, cn, wout)
+    wout[1] = free
+    return 0
+
+
+@njit(cache=True)
+def _wholebody_tail(fb, lay, ib, q, v, wb, ci, cU, clo, chi, Jc, B, c, breaks, x, res, cn, wout) -> None:  # type: ignore[no-untyped-def]
+    """The end of a whole-body tick at the answer ``x``: each level's residual, the torque,
+    the normal forces and the smallest relative slack of every hard row (``wout[0]``), the
+    contact level's largest residual and its scale (``wout[2:4]``)."""
+    nv, nfr = ib[I_NV], ib[I_N_FRAMES]
+    nb = int(wb[0])
+    nc = ci.shape[0]
+    M = _f2(fb, lay, F_MASS, nv, nv)
+    eta = _f1(fb, lay, F_ETA, nv)
+    text = _f1(fb, lay, F_TAU_EXT, nv)
+    tau = _f1(fb, lay, F_TAU, nv)
+    fH = _f3(fb, lay, F_FRAME_POSE, nfr, 4, 4)
+    nfc = 0
+    for i in range(nc):
+        nfc += ci[i, 1]
     nlev = breaks.shape[0] - 1
     worst = 0.0
     scale = 0.0
@@ -2030,10 +2051,97 @@ def tick_wholebody(  # type: ignore[no-untyped-def]
                 best = min(best, min((hi - val) / (1.0 + abs(hi)), (val - lo) / (1.0 + abs(lo))))
         col += d
     wout[0] = best
-    wout[1] = free
     wout[2] = worst
     wout[3] = 1.0 + scale
-    return 0
+
+
+@njit(cache=True)
+def wholebody_finish(fb, lay, ib, q, v, wb, ci, cU, clo, chi, Jc, B, c, breaks, x, res, cn, wout) -> None:  # type: ignore[no-untyped-def]
+    """Take ``x`` (an answer the exact active set found on :func:`tick_wholebody`'s rows) as
+    the tick's: a released contact's force set to exactly zero, then its residuals, torque,
+    normal forces and slacks as :func:`tick_wholebody` gives them (``wout[1]`` kept)."""
+    nv = ib[I_NV]
+    col = nv
+    for i in range(ci.shape[0]):
+        d = ci[i, 1]
+        if not ci[i, 3]:
+            for k in range(d):
+                x[col + k] = 0.0
+        col += d
+    _wholebody_tail(fb, lay, ib, q, v, wb, ci, cU, clo, chi, Jc, B, c, breaks, x, res, cn, wout)
+
+
+@njit(cache=True)
+def wholebody_hard_rows(fb, lay, ib, wb, ci, cU, clo, chi, Jc, C, lb, ub, src) -> int:  # type: ignore[no-untyped-def]
+    """After :func:`tick_wholebody`: its hard rows ``lb <= C x <= ub`` over ``x = (qdd, f)``
+    for the exact active set, in ``CascadeQP``'s order of kinds: the actuated torque rows
+    (``M_i qdd - J_c,i^T f``), the box rows on ``qdd``, then each active contact's force rows
+    (``U blockdiag(R^T, R^T)`` on its force when ``rotate``, else ``U``); rows with no finite
+    side are left out, a missing side is +-1e300.  ``src[r]``: the row's source (torque row
+    ``i``, box row ``nt + k``, contact ``i``'s row ``k`` as ``nt + nbox + i * rows + k``).
+    Returns the number of rows."""
+    nv, nfr, nbox = ib[I_NV], ib[I_N_FRAMES], ib[I_N_BOX]
+    nb = int(wb[0])
+    nt = nv if ib[I_HAS_TORQUE] else 0
+    nx = C.shape[1]
+    M = _f2(fb, lay, F_MASS, nv, nv)
+    fH = _f3(fb, lay, F_FRAME_POSE, nfr, 4, 4)
+    LB = _f1(fb, lay, F_HARD_LB, nt + nbox)
+    UB = _f1(fb, lay, F_HARD_UB, nt + nbox)
+    nc = ci.shape[0]
+    nfc = 0
+    for i in range(nc):
+        nfc += ci[i, 1]
+    r = 0
+    for i in range(nb, nt):
+        if LB[i] <= -_NO_BOUND and UB[i] >= _NO_BOUND:
+            continue
+        for j in range(nv):
+            C[r, j] = M[i, j]
+        for j in range(nfc):
+            C[r, nv + j] = -Jc[j, i]
+        for j in range(nv + nfc, nx):
+            C[r, j] = 0.0
+        lb[r], ub[r], src[r] = LB[i], UB[i], i
+        r += 1
+    if nbox:
+        bi = _i2(ib, I_BOX_ROWS, nbox, 3)
+        for k in range(nbox):
+            lo, hi = LB[nt + k], UB[nt + k]
+            if lo <= -_NO_BOUND and hi >= _NO_BOUND:
+                continue
+            for j in range(nx):
+                C[r, j] = 0.0
+            C[r, bi[k, 1]] = 1.0
+            lb[r], ub[r], src[r] = lo, hi, nt + k
+            r += 1
+    mr = cU.shape[1]
+    col = nv
+    for i in range(nc):
+        slot, d, rot, act, nrr = ci[i, 0], ci[i, 1], ci[i, 2], ci[i, 3], ci[i, 4]
+        if act:
+            for k in range(nrr):
+                lo, hi = clo[i, k], chi[i, k]
+                if np.isinf(lo) and np.isinf(hi):
+                    continue
+                for j in range(nx):
+                    C[r, j] = 0.0
+                if rot:
+                    for h in range(d // 3):
+                        for b in range(3):
+                            acc = 0.0
+                            for a in range(3):
+                                acc += cU[i, k, 3 * h + a] * fH[slot, b, a]
+                            C[r, col + 3 * h + b] = acc
+                else:
+                    for j in range(d):
+                        C[r, col + j] = cU[i, k, j]
+                lb[r] = min(_NO_BOUND, max(-_NO_BOUND, lo))
+                ub[r] = min(_NO_BOUND, max(-_NO_BOUND, hi))
+                src[r] = nt + nbox + i * mr + k
+                r += 1
+        col += d
+    return r
 
 
 # --------------------------------------------------------------------------------------

@@ -8,14 +8,14 @@ import time
 import numpy as np
 
 from .. import _kernels as kernels
-from .._fused_tick import FusedTick
+from .._fused_tick import FusedTick, WholeBodyTick
 from .._linalg import fro
 from . import active_set
 from .infeasibility import raise_infeasible
 from .reports import LevelReport
 from .rows import ProblemRows
 from .settings import CascadeSettings
-from .tolerances import VIOLATION_TOL
+from .tolerances import CONTACT_TOL, VIOLATION_TOL
 
 
 class WarmActiveSet:
@@ -145,6 +145,52 @@ class WarmActiveSet:
             return False  # proves the rows marginally infeasible)
         self._keep(ws.x)
         return True
+
+    def solve_wholebody(self, wb: WholeBodyTick, x_u: np.ndarray) -> bool:
+        """A whole body's binding tick on its fused tick's own rows (:meth:`solve_fused`'s
+        counterpart): the exact active set over ``x = (qdd, f)`` under
+        :meth:`WholeBodyTick.hard_matrix`'s rows, its answer taken by the fused tick
+        (:meth:`WholeBodyTick.finish`).  ``False`` when a level did not converge, the rows
+        have no common point, the answer is outside a row or the contact level is not held
+        (then the general path takes the tick: it names the rows, restores, or raises)."""
+        s = self.settings
+        C, lb, ub = wb.hard_matrix()
+        ws = self._ws
+        start = self._start_from(x_u)
+        rtol, damping, reg = s.rank_rtol, s.damping, s.regularization
+        try:
+            key = self._fused_rows
+            if (
+                key is not None
+                and key[0] is wb.B
+                and key[3] is C
+                and ws.sizes == self._fused_sizes
+            ):  # (the same arrays as the last tick's, their values new)
+                ws.rerun(key, start, rtol, damping, 1, reg, x_u, None)
+            else:
+                rows = (wb.B, wb.c, wb.breaks_all, C, lb, ub)
+                ws.run(*rows, start, rtol, damping, 1, reg, x_u, None)
+                self._fused_rows = rows if active_set.takes_as_is(rows) else None
+                self._fused_sizes = ws.sizes
+        except active_set.Infeasible:
+            return False
+        if ws.failed_level() is not None:
+            return False
+        wb.finish(ws.x)
+        if -wb.wout[0] > VIOLATION_TOL or wb.wout[2] > CONTACT_TOL * wb.wout[3]:
+            return False
+        self._keep(wb.x)
+        return True
+
+    def wholebody_reports(
+        self, wb: WholeBodyTick, names: list[str], active: list[str]
+    ) -> list[LevelReport]:
+        """The level reports of the last :meth:`solve_wholebody` (from its level table and the
+        fused tick's residuals)."""
+        return level_reports(
+            names, wb.breaks_all, self._ws.lev, list(wb.res_all), self.rows.nx, self.kind,
+            active, 0.0,
+        )
 
     def fused_reports(
         self, fused: FusedTick, names: list[str], active: list[str]

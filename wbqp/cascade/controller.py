@@ -259,7 +259,7 @@ class CascadeQP(Controller):
             self._sigma_pending = None
             _sigma_ratios(pending[0], pending[1], self.rank_rtol, pending[2])
         if self._last is None and self._lazy:
-            if self._path == "whole-body kernel":
+            if self._wb is not None:  # (a whole-body tick its fused tick finished)
                 self._last = self._whole_body_report()
                 self._split_forces()
             elif self._fused is not None:  # (a fixed base's tick that its fused tick finished)
@@ -309,13 +309,22 @@ class CascadeQP(Controller):
     def _whole_body_report(self) -> CascadeReport:
         """The report of a tick the whole body's fused kernel finished (built when read)."""
         wb = cast(WholeBodyTick, self._wb)
-        reports = self._whole_body_levels(wb)
-        # (wout[0], the smallest slack, is finite when some hard row exists)
-        status = MEETS_EVERY_ROW if np.isfinite(wb.wout[0]) else UNCONSTRAINED
-        for rep in reports:
-            rep.backend_status = status
+        active: list[str] = []
+        worst = -float(wb.wout[0])
+        if self._path == "whole-body kernel":
+            reports = self._whole_body_levels(wb)
+            # (wout[0], the smallest slack, is finite when some hard row exists)
+            status = MEETS_EVERY_ROW if np.isfinite(wb.wout[0]) else UNCONSTRAINED
+            for rep in reports:
+                rep.backend_status = status
+        else:  # (a binding tick the exact active set answered on the kernel's rows)
+            C, lb, ub = wb.hard_matrix()
+            cx = C @ wb.x
+            active = active_rows(cx, lb, ub, wb.hard_labels())
+            worst = float(relative_violation(cx, lb, ub).max(initial=-np.inf))
+            reports = self._exact.wholebody_reports(wb, self._build.names, active)
         _sigma_ratios(self._build.B, self._build.breaks, self.rank_rtol, reports)
-        return CascadeReport(reports, wb.x.copy(), wb.tau.copy(), [], -float(wb.wout[0]))
+        return CascadeReport(reports, wb.x.copy(), wb.tau.copy(), active, worst)
 
     def problem(self) -> Hierarchy:
         """The problem of the last tick, as this cascade posed it (copies): the levels'
@@ -329,7 +338,7 @@ class CascadeQP(Controller):
         rows = self._build
         if self._rows is not None:
             B, c, breaks, tau_ext = self._rows
-        elif self._lazy and self._path == "whole-body kernel":
+        elif self._lazy and self._wb is not None:
             B, c, breaks = rows.B, rows.c, rows.breaks
             rows.refresh_contact_rows()  # (the fused tick leaves them)
         elif self._lazy and self._fused is not None:
@@ -453,6 +462,11 @@ class CascadeQP(Controller):
         if held and wb.wout[0] > ACTIVE_TOL:
             rows.normal[:] = wb.normal  # (the ramps' last normal forces)
             self._lazy = True
+            return wb.tau.copy()
+        # a row binds: the exact hierarchical active set, compiled, on the kernel's own rows
+        if held and self.active_set and self._exact.solve_wholebody(wb, wb.x.copy()):
+            rows.normal[:] = wb.normal
+            self._path, self._lazy = self._exact.kind, True
             return wb.tau.copy()
         self._rows = (rows.B, rows.c, rows.breaks, tau_ext)
         rows.refresh_contact_rows()
