@@ -795,16 +795,24 @@ class WholeBodyTick(FusedTick):
         self._wviews: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.hard_count = 0
 
-    def _contact_args(self) -> tuple[np.ndarray, ...]:
-        return (self.wb, self.ci, self.cU, self.clo, self.chi, self.Jc)
-
     def hard_matrix(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(C, lb, ub)``: the tick's hard rows ``lb <= C x <= ub`` over ``x = (qdd, f)``, as
         the exact active set takes them (after :meth:`wholebody`; views of buffers kept
         across ticks, one set per row count: :func:`wbqp._kernels.wholebody_hard_rows`)."""
         nr = int(
             kernels.wholebody_hard_rows(
-                self.fb, self.lay, self.ib, *self._contact_args(), self._wC, self._wlb, self._wub,
+                self.fb,
+                self.lay,
+                self.ib,
+                self.wb,
+                self.ci,
+                self.cU,
+                self.clo,
+                self.chi,
+                self.Jc,
+                self._wC,
+                self._wlb,
+                self._wub,
                 self._wsrc,
             )
         )
@@ -838,8 +846,24 @@ class WholeBodyTick(FusedTick):
         self.x[:] = x
         st = self.state
         kernels.wholebody_finish(
-            self.fb, self.lay, self.ib, st.q, st.v, *self._contact_args(), self.B, self.c,
-            self.breaks_all, self.x, self.res_all, self.normal, self.wout,
+            self.fb,
+            self.lay,
+            self.ib,
+            st.q,
+            st.v,
+            self.wb,
+            self.ci,
+            self.cU,
+            self.clo,
+            self.chi,
+            self.Jc,
+            self.B,
+            self.c,
+            self.breaks_all,
+            self.x,
+            self.res_all,
+            self.normal,
+            self.wout,
         )
 
     def wholebody(self, rtol: float, deps: float, dlam: float) -> int:

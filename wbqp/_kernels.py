@@ -1913,9 +1913,7 @@ def tick_wholebody(  # type: ignore[no-untyped-def]
     M = _f2(fb, lay, F_MASS, nv, nv)
     eta = _f1(fb, lay, F_ETA, nv)
     text = _f1(fb, lay, F_TAU_EXT, nv)
-    tau = _f1(fb, lay, F_TAU, nv)
     Jf = _f3(fb, lay, F_FRAME_JAC, nfr, 6, nv)
-    fH = _f3(fb, lay, F_FRAME_POSE, nfr, 4, 4)
     fD = _f2(fb, lay, F_FRAME_DRIFT, nfr, 6)
     Bw = _f2(fb, lay, F_WEIGHTED_J, mt, nv)
     cw = _f1(fb, lay, F_WEIGHTED_A, mt)
@@ -1965,7 +1963,9 @@ def tick_wholebody(  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _wholebody_tail(fb, lay, ib, q, v, wb, ci, cU, clo, chi, Jc, B, c, breaks, x, res, cn, wout) -> None:  # type: ignore[no-untyped-def]
+def _wholebody_tail(  # type: ignore[no-untyped-def]
+    fb, lay, ib, q, v, wb, ci, cU, clo, chi, Jc, B, c, breaks, x, res, cn, wout
+) -> None:
     """The end of a whole-body tick at the answer ``x``: each level's residual, the torque,
     the normal forces and the smallest relative slack of every hard row (``wout[0]``), the
     contact level's largest residual and its scale (``wout[2:4]``)."""
@@ -2056,7 +2056,9 @@ def _wholebody_tail(fb, lay, ib, q, v, wb, ci, cU, clo, chi, Jc, B, c, breaks, x
 
 
 @njit(cache=True)
-def wholebody_finish(fb, lay, ib, q, v, wb, ci, cU, clo, chi, Jc, B, c, breaks, x, res, cn, wout) -> None:  # type: ignore[no-untyped-def]
+def wholebody_finish(  # type: ignore[no-untyped-def]
+    fb, lay, ib, q, v, wb, ci, cU, clo, chi, Jc, B, c, breaks, x, res, cn, wout
+) -> None:
     """Take ``x`` (an answer the exact active set found on :func:`tick_wholebody`'s rows) as
     the tick's: a released contact's force set to exactly zero, then its residuals, torque,
     normal forces and slacks as :func:`tick_wholebody` gives them (``wout[1]`` kept)."""
@@ -2184,10 +2186,14 @@ def hier_workspace_size(n: int, nr: int, ml: int) -> tuple[int, int]:
         + 2 * (n + 1) * (n + 1)  # NNLS: Q, R
         + 4 * (n + 1)  # e, resid, s, v
         + nc  # w
-        + n * max(n, ml) - n * n  # LW: a level's rows transposed (more than n of them)
+        + n * max(n, ml)
+        - n * n  # LW: a level's rows transposed (more than n of them)
         + max(n, ml)  # column norms of the pivoted QR
-        + n * (n + nr) + (n + nr)  # Z's update: Z^T and the rows' parts, scratch
-        + 2 * n * n + 2 * n + 2 * n  # a regularised step: the stacked factor, rhs, tau, diag
+        + n * (n + nr)
+        + (n + nr)  # Z's update: Z^T and the rows' parts, scratch
+        + 2 * n * n
+        + 2 * n
+        + 2 * n  # a regularised step: the stacked factor, rhs, tau, diag
         + 64
     )
     ints = 9 * nr + n + 8

@@ -9,6 +9,8 @@ no controller.
 
 from __future__ import annotations
 
+from typing import Any, cast
+
 import numpy as np
 
 from ._kernel_build import _BUILD, kernels_cached, kernels_ready
@@ -76,6 +78,15 @@ def _warm_up() -> None:
     levels = Stack([CenterOfMass(K=100.0, B=20.0)], [JointImpedance(K=1.0, B=2.0)])
     standing = CascadeQP(body, levels, [TorqueLimits(body)], contacts=feet)
     standing.compute(body.q0, np.zeros(body.nv))
+    # a torque limit that binds standing (70 % of the largest joint torque): the exact active
+    # set on the whole body's fused rows (its hard rows' and finish kernels)
+    need = np.abs(cast(Any, standing.last).tau[body.actuated])
+    tight = np.array(body.effort_limit[body.actuated], dtype=float)
+    k = int(np.argmax(need))
+    tight[k] = 0.7 * need[k]
+    feet = [SurfaceContact(f, 0.11, 0.06) for f in ("left_sole", "right_sole")]
+    bound = CascadeQP(body, levels, [TorqueLimits(body, tau_max=tight)], contacts=feet)
+    bound.compute(body.q0, np.zeros(body.nv))
 
 
 _BUILD.loader = warm_up  # (the background build's thread loads the kernels with it)

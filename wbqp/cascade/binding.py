@@ -161,10 +161,7 @@ class WarmActiveSet:
         try:
             key = self._fused_rows
             if (
-                key is not None
-                and key[0] is wb.B
-                and key[3] is C
-                and ws.sizes == self._fused_sizes
+                key is not None and key[0] is wb.B and key[3] is C and ws.sizes == self._fused_sizes
             ):  # (the same arrays as the last tick's, their values new)
                 ws.rerun(key, start, rtol, damping, 1, reg, x_u, None)
             else:
@@ -188,8 +185,14 @@ class WarmActiveSet:
         """The level reports of the last :meth:`solve_wholebody` (from its level table and the
         fused tick's residuals)."""
         return level_reports(
-            names, wb.breaks_all, self._ws.lev, list(wb.res_all), self.rows.nx, self.kind,
-            active, 0.0,
+            names,
+            wb.breaks_all,
+            self._ws.lev,
+            list(wb.res_all),
+            self.rows.nx,
+            self.kind,
+            active,
+            0.0,
         )
 
     def fused_reports(
