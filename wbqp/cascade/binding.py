@@ -111,6 +111,32 @@ class WarmActiveSet:
         )
         return x, reports  # (the caller sets each report's active rows)
 
+    def _solve_kept(self, rows: tuple[np.ndarray, ...], x_u: np.ndarray, first_damped: int) -> bool:
+        """The compiled solve on a fused tick's rows ``(B, c, breaks, C, lb, ub)`` (checked
+        once: while they are the same arrays and the buffers were not resized by another
+        solve, later ticks skip the checks); ``False`` when the rows have no common point or
+        a level did not converge."""
+        s = self.settings
+        ws = self._ws
+        start = self._start_from(x_u)
+        rtol, damping, reg = s.rank_rtol, s.damping, s.regularization
+        kept = self._fused_rows
+        try:
+            if (
+                kept is not None
+                and kept[0] is rows[0]
+                and kept[3] is rows[3]
+                and ws.sizes == self._fused_sizes
+            ):  # (the same arrays as the last fused tick's, their values new)
+                ws.rerun(kept, start, rtol, damping, first_damped, reg, x_u, None)
+            else:
+                ws.run(*rows, start, rtol, damping, first_damped, reg, x_u, None)
+                self._fused_rows = rows if active_set.takes_as_is(rows) else None
+                self._fused_sizes = ws.sizes
+        except active_set.Infeasible:
+            return False
+        return ws.failed_level() is None
+
     def solve_fused(self, fused: FusedTick, x_u: np.ndarray) -> bool:
         """A fixed base's binding tick on its fused tick's own rows: the exact active set from
         the last answer (else from the unconstrained one, ``x_u``), its answer taken by the
@@ -118,32 +144,13 @@ class WarmActiveSet:
         level did not converge or the rows have no common point (then the general path
         takes the tick: it names the rows, or goes to the QPs).  The reports are built when
         read (:meth:`fused_reports`)."""
-        s = self.settings
         C, lb, ub = fused.hard_matrix()
-        ws = self._ws
-        start = self._start_from(x_u)
-        rtol, damping, reg = s.rank_rtol, s.damping, s.regularization
-        try:
-            if (
-                self._fused_rows is not None
-                and self._fused_rows[0] is fused.Bw
-                and ws.sizes == self._fused_sizes
-            ):  # (the same arrays as the last fused tick's, their values new; the buffers
-                # not resized by another solve since)
-                ws.rerun(self._fused_rows, start, rtol, damping, 0, reg, x_u, None)
-            else:
-                rows = (fused.Bw, fused.cw, fused.breaks, C, lb, ub)
-                ws.run(*rows, start, rtol, damping, 0, reg, x_u, None)
-                self._fused_rows = rows if active_set.takes_as_is(rows) else None
-                self._fused_sizes = ws.sizes
-        except active_set.Infeasible:
+        if not self._solve_kept((fused.Bw, fused.cw, fused.breaks, C, lb, ub), x_u, 0):
             return False
-        if ws.failed_level() is not None:
-            return False
-        fused.finish(ws.x)
+        fused.finish(self._ws.x)
         if -fused.out[0] > VIOLATION_TOL:  # (outside a row: the general path restores it, or
             return False  # proves the rows marginally infeasible)
-        self._keep(ws.x)
+        self._keep(self._ws.x)
         return True
 
     def solve_wholebody(self, wb: WholeBodyTick, x_u: np.ndarray) -> bool:
@@ -153,27 +160,10 @@ class WarmActiveSet:
         (:meth:`WholeBodyTick.finish`).  ``False`` when a level did not converge, the rows
         have no common point, the answer is outside a row or the contact level is not held
         (then the general path takes the tick: it names the rows, restores, or raises)."""
-        s = self.settings
         C, lb, ub = wb.hard_matrix()
-        ws = self._ws
-        start = self._start_from(x_u)
-        rtol, damping, reg = s.rank_rtol, s.damping, s.regularization
-        try:
-            key = self._fused_rows
-            if (
-                key is not None and key[0] is wb.B and key[3] is C and ws.sizes == self._fused_sizes
-            ):  # (the same arrays as the last tick's, their values new)
-                ws.rerun(key, start, rtol, damping, 1, reg, x_u, None)
-            else:
-                rows = (wb.B, wb.c, wb.breaks_all, C, lb, ub)
-                ws.run(*rows, start, rtol, damping, 1, reg, x_u, None)
-                self._fused_rows = rows if active_set.takes_as_is(rows) else None
-                self._fused_sizes = ws.sizes
-        except active_set.Infeasible:
+        if not self._solve_kept((wb.B, wb.c, wb.breaks_all, C, lb, ub), x_u, 1):
             return False
-        if ws.failed_level() is not None:
-            return False
-        wb.finish(ws.x)
+        wb.finish(self._ws.x)
         if -wb.wout[0] > VIOLATION_TOL or wb.wout[2] > CONTACT_TOL * wb.wout[3]:
             return False
         self._keep(wb.x)
