@@ -130,7 +130,8 @@ class WarmActiveSet:
             ):  # (the same arrays as the last fused tick's, their values new)
                 ws.rerun(kept, start, rtol, damping, first_damped, reg, x_u, None)
             else:
-                ws.run(*rows, start, rtol, damping, first_damped, reg, x_u, None)
+                B, c, breaks, C, lb, ub = rows
+                ws.run(B, c, breaks, C, lb, ub, start, rtol, damping, first_damped, reg, x_u, None)
                 self._fused_rows = rows if active_set.takes_as_is(rows) else None
                 self._fused_sizes = ws.sizes
         except active_set.Infeasible:
