@@ -750,3 +750,63 @@ def test_a_binding_whole_body_tick_on_the_kernels_rows_equals_the_general_path(v
             assert problem.C.shape[0] == fast._wb.hard_count
             compared += 1
     assert compared >= 4
+
+
+@pytest.mark.parametrize("reg", [None, 0.05])
+@pytest.mark.parametrize("variant", ["released", "three", "plain"])
+def test_ticks_at_joint_limits_agree_with_the_general_path_or_raise_on_both(variant, reg):
+    """Four joints within 1e-5..1e-2 of a position limit, moving towards it (some of these
+    states leave the contact level no motion): the fused tick and the general path give the
+    same tick, or both raise ``InfeasibleError``.  (A review found 3 of 864 such ticks where
+    a warm start's answer had left a row and its nearest point broke the contact level on
+    one path only: the warm start is now retried from the unconstrained answer.)"""
+    robot = humanoid()
+    lo, hi = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
+    act = robot.actuated
+    iq_of = {robot.model.idx_vs[j]: robot.model.idx_qs[j] for j in range(1, robot.model.njoints)}
+    kw = {} if reg is None else {"regularization": reg}
+    fast, ref = build(variant, robot, 16, **kw), build(variant, robot, 16, compiled=False, **kw)
+    rng = np.random.default_rng(16)
+    same = raised = 0
+    for _ in range(40):
+        q, v = robot.q0.copy(), np.zeros(robot.nv)
+        for k in rng.choice(len(act), size=4, replace=False):
+            d = act[k]
+            side = rng.choice([-1, 1])
+            gap = 10 ** rng.uniform(-5, -2)
+            q[iq_of[d]] = hi[iq_of[d]] - gap if side > 0 else lo[iq_of[d]] + gap
+            v[d] = side * rng.uniform(0, 0.5)
+        out = []
+        for c in (fast, ref):
+            try:
+                out.append(c.compute(q, v))
+            except wbqp.InfeasibleError:
+                out.append(None)
+        if out[0] is None or out[1] is None:
+            assert out[0] is None and out[1] is None
+            raised += 1
+            continue
+        assert_same_tick(fast, ref, out[0], out[1], tol=1e-8)
+        same += 1
+    assert same >= 30 and same + raised == 40
+
+
+def test_a_warm_start_that_left_a_row_is_retried_from_the_unconstrained_answer():
+    """The binding tick kept in ``tests/data`` (a humanoid near four joint limits): from the
+    last tick's answer the exact active set's levels ended outside a row, and the nearest
+    point of the rows that replaced them was off the contact level by 1.9e-4 (the tick
+    then raised ``InfeasibleError``).  The controller's solve retries from the
+    unconstrained answer: the contact level holds."""
+    from pathlib import Path
+
+    d = np.load(Path(__file__).parent / "data" / "humanoid_warm_start_outside_a_row.npz")
+    B, c, breaks, C, lb, ub = (d[k] for k in ("B", "c", "breaks", "C", "lb", "ub"))
+    robot = humanoid()
+    ctrl = build("released", robot, 0, regularization=float(d["regularization"]))
+    ctrl.contacts[-1].activate()  # (the kept tick's layout: the soles and the hand in contact)
+    exact = ctrl._exact
+    assert B.shape[1] == ctrl._build.nx
+    exact._start, exact._layout = d["x_start"].copy(), ctrl._build.layout()  # (a warm start)
+    x, _ = exact.solve(B, c, breaks, C, lb, ub, d["x_u"], [f"row {i}" for i in range(len(lb))])
+    contact = B[breaks[0] : breaks[1]] @ x - c[breaks[0] : breaks[1]]
+    assert np.abs(contact).max() <= 1e-9 * (1.0 + np.abs(c).max())

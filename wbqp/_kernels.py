@@ -2201,6 +2201,32 @@ def hier_workspace_size(n: int, nr: int, ml: int) -> tuple[int, int]:
 
 
 @njit(cache=True)
+def _hh_step(A, m, p, j, nrm, tau, diag, wv) -> None:  # type: ignore[no-untyped-def]
+    """Householder step ``j`` of :func:`_hh_factor` on a column of norm ``nrm > 0`` (its rows
+    ``j:m``): the reflector in ``A[j:m, j]``, ``tau[j]``, ``diag[j]``, then ``A[j:, j+1:] -=
+    tau v (v^T A[j:, j+1:])`` along the rows (C order; ``wv``: ``p`` floats of scratch)."""
+    alpha = -nrm if A[j, j] >= 0.0 else nrm
+    A[j, j] -= alpha
+    vn = 0.0
+    for i in range(j, m):
+        vn += A[i, j] * A[i, j]
+    t = 2.0 / vn
+    tau[j] = t
+    diag[j] = alpha
+    if j + 1 < p:
+        for l in range(j + 1, p):
+            wv[l] = 0.0
+        for i in range(j, m):
+            vi = A[i, j]
+            for l in range(j + 1, p):
+                wv[l] += vi * A[i, l]
+        for i in range(j, m):
+            vi = t * A[i, j]
+            for l in range(j + 1, p):
+                A[i, l] -= vi * wv[l]
+
+
+@njit(cache=True)
 def _hh_factor(A, m, p, tau, diag, wv) -> None:  # type: ignore[no-untyped-def]
     """Householder QR of ``A[:m, :p]`` (``m >= p``) in place: reflector ``j`` in
     ``A[j:m, j]`` (``H_j = I - tau_j v v^T``), ``R``'s strict upper part in ``A``, its diagonal
@@ -2214,25 +2240,7 @@ def _hh_factor(A, m, p, tau, diag, wv) -> None:  # type: ignore[no-untyped-def]
             tau[j] = 0.0
             diag[j] = 0.0
             continue
-        alpha = -nrm if A[j, j] >= 0.0 else nrm
-        A[j, j] -= alpha
-        vn = 0.0
-        for i in range(j, m):
-            vn += A[i, j] * A[i, j]
-        t = 2.0 / vn
-        tau[j] = t
-        diag[j] = alpha
-        if j + 1 < p:  # A[j:, j+1:] -= t v (v^T A[j:, j+1:]), along the rows (C order)
-            for l in range(j + 1, p):
-                wv[l] = 0.0
-            for i in range(j, m):
-                vi = A[i, j]
-                for l in range(j + 1, p):
-                    wv[l] += vi * A[i, l]
-            for i in range(j, m):
-                vi = t * A[i, j]
-                for l in range(j + 1, p):
-                    A[i, l] -= vi * wv[l]
+        _hh_step(A, m, p, j, nrm, tau, diag, wv)
 
 
 @njit(cache=True)
@@ -2341,26 +2349,7 @@ def _hh_factor_pivoted(A, m, p, tau, diag, cn, wv, stop) -> int:  # type: ignore
                 a = A[i, j]
                 A[i, j] = A[i, best]
                 A[i, best] = a
-        nrm = np.sqrt(cn[best])
-        alpha = -nrm if A[j, j] >= 0.0 else nrm
-        A[j, j] -= alpha
-        vn = 0.0
-        for i in range(j, m):
-            vn += A[i, j] * A[i, j]
-        t = 2.0 / vn
-        tau[j] = t
-        diag[j] = alpha
-        if j + 1 < p:
-            for l in range(j + 1, p):
-                wv[l] = 0.0
-            for i in range(j, m):
-                vi = A[i, j]
-                for l in range(j + 1, p):
-                    wv[l] += vi * A[i, l]
-            for i in range(j, m):
-                vi = t * A[i, j]
-                for l in range(j + 1, p):
-                    A[i, l] -= vi * wv[l]
+        _hh_step(A, m, p, j, np.sqrt(cn[best]), tau, diag, wv)
         r += 1
         tail = 0.0
     cn[0] = np.sqrt(tail)
@@ -2807,7 +2796,9 @@ def hier_active_set(  # type: ignore[no-untyped-def]
     joined) with ``side[row]`` = +1 (upper), -1 (lower), 0 (not held).  Returns ``n_active``
     (>= 0), or ``-HIER_INFEASIBLE`` / ``-HIER_NNLS_CAP`` (no feasible start: no certificate
     either way) / ``-HIER_DEAD_ROW`` (a row without coefficients excludes zero) /
-    ``-HIER_WORKSPACE`` (too small: see :func:`hier_workspace_size`).
+    ``-HIER_WORKSPACE`` (too small: see :func:`hier_workspace_size`).  ``iw[-1]`` is 1 when the
+    levels' answer ended outside a row by more than round-off and the nearest point of the
+    rows replaced it (feasible, but the levels' optimum is then not certified).
     """
     n = B.shape[1]
     nr = C.shape[0]
@@ -2934,6 +2925,7 @@ def hier_active_set(  # type: ignore[no-untyped-def]
             ubn[i] = np.inf
     for i in range(nr):
         czok[i] = 0
+    iw[iw.shape[0] - 1] = 0  # (1: the final nearest point replaced the levels' answer)
     code = ldp(Cn, lbn, ubn, live, nr, n, x_start, x, held, nheld, rest, iwl)
     if code:
         return -code
@@ -3372,17 +3364,24 @@ def hier_active_set(  # type: ignore[no-untyped-def]
         f = fn
     # (a row nearly implied by the equalities and the working set moves by round-off along
     # the faces: where that left the answer outside a row by more than round-off, the exact
-    # nearest point of the rows takes its place)
+    # nearest point of the rows takes its place.  Round-off here is also that of the row's
+    # own value, ``n eps sum_l |C_il x_l|``: a row held at its bound reads up to that far
+    # outside it, and the nearest point would move ``x`` off the levels' optimum for nothing)
     over = -np.inf
     for i in range(nr):
         if not live[i]:
             continue
         cx = 0.0
+        ax = 0.0
         for l in range(n):
-            cx += Cn[i, l] * x[l]
-        o_i = max(cx - ubn[i], lbn[i] - cx) / (1.0 + min(abs(lbn[i]), abs(ubn[i])))
+            term = Cn[i, l] * x[l]
+            cx += term
+            ax += abs(term)
+        out_i = max(cx - ubn[i], lbn[i] - cx) - n * 2.3e-16 * ax
+        o_i = out_i / (1.0 + min(abs(lbn[i]), abs(ubn[i])))
         over = max(over, o_i)
     if over > 1e-12:
+        iw[iw.shape[0] - 1] = 1
         for l in range(n):
             xs[l] = x[l]
         code = ldp(Cn, lbn, ubn, live, nr, n, xs, x, held, nheld, rest, iwl)

@@ -176,3 +176,31 @@ def test_random_hierarchies_meet_every_row_and_each_level_is_optimal(seed):
         assert lo_v - 1e-6 * size <= got <= min(hi_v, np.inf) + 1e-6 * size, (k, got, optima[k])
         assert _kkt_residual(Bk, ck, above, C, lb, ub, x, 1e-9) <= 1e-6, k
         above.extend(Bk)
+
+
+def test_a_warm_start_that_left_a_row_is_flagged_and_the_cold_start_keeps_the_levels():
+    """A humanoid binding tick near four joint limits (kept in ``tests/data``, found by a
+    review): from the last tick's answer the levels ended outside a row by 1e-6 and the
+    nearest point of the rows replaced their answer, off the contact level by 1.9e-4; the
+    solve says so (``Workspace.projected``), and from the unconstrained answer (the retry
+    ``WarmActiveSet`` makes) the contact level holds to round-off."""
+    from pathlib import Path
+
+    d = np.load(Path(__file__).parents[1] / "data" / "humanoid_warm_start_outside_a_row.npz")
+    B, c, breaks = d["B"], d["c"], d["breaks"]
+    rows = (B, c, breaks, d["C"], d["lb"], d["ub"])
+    mu = float(d["regularization"])
+
+    def contact_residual(start: np.ndarray) -> tuple[float, bool]:
+        ws = active_set.Workspace()
+        ws.run(*rows, start, 1e-9, None, 1, mu, d["x_u"], None)
+        assert ws.failed_level() is None
+        r = B[breaks[0] : breaks[1]] @ ws.x - c[breaks[0] : breaks[1]]
+        viol = np.maximum(d["C"] @ ws.x - d["ub"], d["lb"] - d["C"] @ ws.x)
+        assert viol.max() <= 1e-9 * (1.0 + np.abs(ws.x).max())  # (inside every row, always)
+        return float(np.abs(r).max()), ws.projected
+
+    warm, warm_projected = contact_residual(d["x_start"])
+    cold, cold_projected = contact_residual(d["x_u"])
+    assert warm_projected and warm > 1e-6  # (the case this file keeps)
+    assert not cold_projected and cold <= 1e-9 * (1.0 + np.abs(c).max())

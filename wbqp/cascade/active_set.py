@@ -238,6 +238,13 @@ class Workspace:
             raise Infeasible(_FAILURES[-code])
         return code
 
+    @property
+    def projected(self) -> bool:
+        """Whether the last solve's levels ended outside a hard row by more than round-off, so
+        that the nearest point of the rows replaced their answer (feasible; the levels'
+        optimum not certified: the kernel's ``iw[-1]``)."""
+        return bool(self.iw.size and self.iw[-1])
+
     def failed_level(self) -> int | None:
         """The first level of the last :meth:`run` that did not converge (``None``: all did)."""
         for k, solved in enumerate(self.lev[:, kernels.LEV_SOLVED].tolist()):

@@ -77,7 +77,9 @@ class WarmActiveSet:
         t0 = time.perf_counter()
         s, names = self.settings, self.rows.names
         ws = self._ws
+        fd = 1 if self.rows.contact_level else 0
         try:
+            start = self._start_from(x_u)
             ws.run(
                 B,
                 c,
@@ -85,14 +87,30 @@ class WarmActiveSet:
                 C,
                 lb,
                 ub,
-                self._start_from(x_u),
+                start,
                 s.rank_rtol,
                 s.damping,
-                1 if self.rows.contact_level else 0,
+                fd,
                 s.regularization,
                 x_u,
                 None,
             )
+            if ws.projected and start is not x_u:  # (see _solve_kept)
+                ws.run(
+                    B,
+                    c,
+                    breaks,
+                    C,
+                    lb,
+                    ub,
+                    x_u,
+                    s.rank_rtol,
+                    s.damping,
+                    fd,
+                    s.regularization,
+                    x_u,
+                    None,
+                )
         except active_set.Infeasible:
             # (found before the first level is solved: it is the first level's problem)
             raise_infeasible(C, lb, ub, labels, 1, names[0])
@@ -128,12 +146,20 @@ class WarmActiveSet:
                 and kept[3] is rows[3]
                 and ws.sizes == self._fused_sizes
             ):  # (the same arrays as the last fused tick's, their values new)
+                ws_rows = kept
                 ws.rerun(kept, start, rtol, damping, first_damped, reg, x_u, None)
             else:
                 B, c, breaks, C, lb, ub = rows
                 ws.run(B, c, breaks, C, lb, ub, start, rtol, damping, first_damped, reg, x_u, None)
                 self._fused_rows = rows if active_set.takes_as_is(rows) else None
                 self._fused_sizes = ws.sizes
+                ws_rows = active_set.as_rows(*rows)
+            if ws.projected and start is not x_u:
+                # (the levels' answer from the last tick's ended outside a row and the
+                # nearest point of the rows took its place, off the levels' optimum: once in
+                # a few thousand binding ticks near several limits; from the unconstrained
+                # answer instead)
+                ws.rerun(ws_rows, x_u, rtol, damping, first_damped, reg, x_u, None)
         except active_set.Infeasible:
             return False
         return ws.failed_level() is None

@@ -199,8 +199,9 @@ class ProblemRows:
 
     def layout(self) -> tuple[bool, ...]:
         """What the hard rows' order depends on between ticks: which contacts are active
-        (the constraints' rows are fixed)."""
-        return tuple(r is not None for r in self.contact_rows)
+        (the constraints' rows are fixed; read from the contacts, as
+        :meth:`refresh_contact_rows` would find them: a fused tick does not refresh them)."""
+        return tuple(bool(c.active) for c in self.contacts)
 
     def check_contact_level(
         self, x: np.ndarray, B: np.ndarray, c: np.ndarray, active: list[str]
@@ -301,8 +302,8 @@ class ProblemRows:
 
     def zero_released_forces(self, x: np.ndarray) -> None:
         """A released contact's force is exactly zero (in place)."""
-        for i, rows in enumerate(self.contact_rows):
-            if rows is None:
+        for i, contact in enumerate(self.contacts):
+            if not contact.active:
                 x[self.slices[i]] = 0.0
 
     def forces(self, x: np.ndarray) -> dict[str, np.ndarray]:
