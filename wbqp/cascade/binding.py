@@ -170,7 +170,7 @@ class WarmActiveSet:
         fused tick (torque, slacks, residuals: :meth:`FusedTick.finish`).  ``False`` when a
         level did not converge or the rows have no common point (then the general path
         takes the tick: it names the rows, or goes to the QPs).  The reports are built when
-        read (:meth:`fused_reports`)."""
+        read (:meth:`kernel_reports`)."""
         C, lb, ub = fused.hard_matrix()
         if not self._solve_kept((fused.Bw, fused.cw, fused.breaks, C, lb, ub), x_u, 0):
             return False
@@ -196,36 +196,18 @@ class WarmActiveSet:
         self._keep(wb.x)
         return True
 
-    def wholebody_reports(
-        self, wb: WholeBodyTick, names: list[str], active: list[str]
+    def kernel_reports(
+        self,
+        breaks: np.ndarray,
+        residuals: np.ndarray,
+        nx: int,
+        names: list[str],
+        active: list[str],
     ) -> list[LevelReport]:
-        """The level reports of the last :meth:`solve_wholebody` (from its level table and the
-        fused tick's residuals)."""
+        """The level reports of the last :meth:`solve_fused` or :meth:`solve_wholebody`, from
+        its level table and the fused tick's levels (``breaks``) and residuals."""
         return level_reports(
-            names,
-            wb.breaks_all,
-            self._ws.lev,
-            list(wb.res_all),
-            self.rows.nx,
-            self.kind,
-            active,
-            0.0,
-        )
-
-    def fused_reports(
-        self, fused: FusedTick, names: list[str], active: list[str]
-    ) -> list[LevelReport]:
-        """The level reports of the last :meth:`solve_fused` (from its level table and the
-        fused tick's residuals)."""
-        return level_reports(
-            names,
-            fused.breaks,
-            self._ws.lev,
-            list(fused.res),
-            fused.robot.nv,
-            self.kind,
-            active,
-            0.0,
+            names, breaks, self._ws.lev, list(residuals), nx, self.kind, active, 0.0
         )
 
 

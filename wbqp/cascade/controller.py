@@ -302,7 +302,7 @@ class CascadeQP(Controller):
                 rep.backend_status = status
                 rep.active = list(active)
         else:  # (the exact active set's own levels)
-            reports = self._exact.fused_reports(f, names, active)
+            reports = self._exact.kernel_reports(f.breaks, f.res, self.robot.nv, names, active)
         _sigma_ratios(f.Bw, f.breaks, self.rank_rtol, reports)
         return CascadeReport(reports, f.qdd.copy(), f.tau.copy(), active, worst)
 
@@ -322,7 +322,9 @@ class CascadeQP(Controller):
             cx = C @ wb.x
             active = active_rows(cx, lb, ub, wb.hard_labels())
             worst = float(relative_violation(cx, lb, ub).max(initial=-np.inf))
-            reports = self._exact.wholebody_reports(wb, self._build.names, active)
+            reports = self._exact.kernel_reports(
+                wb.breaks_all, wb.res_all, self._build.nx, self._build.names, active
+            )
         _sigma_ratios(self._build.B, self._build.breaks, self.rank_rtol, reports)
         return CascadeReport(reports, wb.x.copy(), wb.tau.copy(), active, worst)
 
