@@ -817,6 +817,11 @@ class WholeBodyTick(FusedTick):
             )
         )
         self.hard_count = nr
+        return self.last_hard_matrix()
+
+    def last_hard_matrix(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The rows the last :meth:`hard_matrix` built (views; nothing recomputed)."""
+        nr = self.hard_count
         views = self._wviews.get(nr)
         if views is None:
             views = self._wviews[nr] = (self._wC[:nr], self._wlb[:nr], self._wub[:nr])

@@ -267,19 +267,6 @@ def as_rows(
     )
 
 
-def takes_as_is(rows: tuple[np.ndarray, ...]) -> bool:
-    """Whether :func:`as_rows` would hand ``(B, c, breaks, C, lb, ub)`` to the kernel as they
-    are (C-contiguous, float64, ``breaks`` int64, ``C`` two-dimensional): then a
-    :meth:`Workspace.rerun` on them sees their values as changed in place."""
-    return (
-        all(
-            a.flags.c_contiguous and a.dtype == (np.int64 if i == 2 else np.float64)
-            for i, a in enumerate(rows)
-        )
-        and rows[3].ndim == 2
-    )
-
-
 def nearest_feasible(
     C: np.ndarray, lb: np.ndarray, ub: np.ndarray, x0: np.ndarray
 ) -> tuple[np.ndarray, dict[int, int]]:

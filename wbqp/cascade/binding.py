@@ -32,8 +32,8 @@ class WarmActiveSet:
         self._layout: tuple[bool, ...] | None = None
         self._ws = active_set.Workspace()  # (the compiled solve's buffers, kept across ticks)
         #: the fused tick's rows as the last run took them (checked once: the same arrays)
-        self._fused_rows: tuple[np.ndarray, ...] | None = None
-        self._fused_sizes: tuple[int, int, int, int] | None = None
+        self._kept_rows: tuple[np.ndarray, ...] | None = None
+        self._kept_sizes: tuple[int, int, int, int] | None = None
 
     def _start_from(self, x_u: np.ndarray) -> np.ndarray:
         """Where this tick's feasible start is sought from: the last answer when the rows'
@@ -75,42 +75,11 @@ class WarmActiveSet:
                 give way).
         """
         t0 = time.perf_counter()
-        s, names = self.settings, self.rows.names
+        names = self.rows.names
         ws = self._ws
         fd = 1 if self.rows.contact_level else 0
         try:
-            start = self._start_from(x_u)
-            ws.run(
-                B,
-                c,
-                breaks,
-                C,
-                lb,
-                ub,
-                start,
-                s.rank_rtol,
-                s.damping,
-                fd,
-                s.regularization,
-                x_u,
-                None,
-            )
-            if ws.projected and start is not x_u:  # (see _solve_kept)
-                ws.run(
-                    B,
-                    c,
-                    breaks,
-                    C,
-                    lb,
-                    ub,
-                    x_u,
-                    s.rank_rtol,
-                    s.damping,
-                    fd,
-                    s.regularization,
-                    x_u,
-                    None,
-                )
+            self._run((B, c, breaks, C, lb, ub), x_u, fd, reuse=False)
         except active_set.Infeasible:
             # (found before the first level is solved: it is the first level's problem)
             raise_infeasible(C, lb, ub, labels, 1, names[0])
@@ -129,40 +98,51 @@ class WarmActiveSet:
         )
         return x, reports  # (the caller sets each report's active rows)
 
-    def _solve_kept(self, rows: tuple[np.ndarray, ...], x_u: np.ndarray, first_damped: int) -> bool:
-        """The compiled solve on a fused tick's rows ``(B, c, breaks, C, lb, ub)`` (checked
-        once: while they are the same arrays and the buffers were not resized by another
-        solve, later ticks skip the checks); ``False`` when the rows have no common point or
-        a level did not converge."""
+    def _run(
+        self, rows: tuple[np.ndarray, ...], x_u: np.ndarray, first_damped: int, reuse: bool
+    ) -> None:
+        """The compiled solve on ``rows = (B, c, breaks, C, lb, ub)`` from the last answer (else
+        from ``x_u``).  ``reuse`` (a fused tick's rows): while they are the same arrays as the
+        last solve's and the buffers were not resized since, they are not checked again.
+
+        Should the levels' answer from the last tick's end outside a row, so that the nearest
+        point of the rows took its place off the levels' optimum (once in a few thousand
+        binding ticks near several limits), the tick is solved again from ``x_u``.
+
+        Raises:
+            active_set.Infeasible: the rows have no common point.
+        """
         s = self.settings
         ws = self._ws
         start = self._start_from(x_u)
         rtol, damping, reg = s.rank_rtol, s.damping, s.regularization
-        kept = self._fused_rows
+        kept = self._kept_rows
+        if not (
+            reuse
+            and kept is not None
+            and kept[0] is rows[0]
+            and kept[3] is rows[3]
+            and ws.sizes == self._kept_sizes
+        ):
+            kept = active_set.as_rows(*rows)
+            B, c, breaks, C, lb, ub = kept
+            ws.run(B, c, breaks, C, lb, ub, start, rtol, damping, first_damped, reg, x_u, None)
+            same = all(k is r for k, r in zip(kept, rows, strict=True))
+            self._kept_rows = kept if reuse and same else None
+            self._kept_sizes = ws.sizes
+        else:  # (the same arrays as the last fused tick's, their values new)
+            ws.rerun(kept, start, rtol, damping, first_damped, reg, x_u, None)
+        if ws.projected and start is not x_u:
+            ws.rerun(kept, x_u, rtol, damping, first_damped, reg, x_u, None)
+
+    def _solve_kept(self, rows: tuple[np.ndarray, ...], x_u: np.ndarray, first_damped: int) -> bool:
+        """:meth:`_run` on a fused tick's rows; ``False`` when the rows have no common point or
+        a level did not converge."""
         try:
-            if (
-                kept is not None
-                and kept[0] is rows[0]
-                and kept[3] is rows[3]
-                and ws.sizes == self._fused_sizes
-            ):  # (the same arrays as the last fused tick's, their values new)
-                ws_rows = kept
-                ws.rerun(kept, start, rtol, damping, first_damped, reg, x_u, None)
-            else:
-                B, c, breaks, C, lb, ub = rows
-                ws.run(B, c, breaks, C, lb, ub, start, rtol, damping, first_damped, reg, x_u, None)
-                self._fused_rows = rows if active_set.takes_as_is(rows) else None
-                self._fused_sizes = ws.sizes
-                ws_rows = active_set.as_rows(*rows)
-            if ws.projected and start is not x_u:
-                # (the levels' answer from the last tick's ended outside a row and the
-                # nearest point of the rows took its place, off the levels' optimum: once in
-                # a few thousand binding ticks near several limits; from the unconstrained
-                # answer instead)
-                ws.rerun(ws_rows, x_u, rtol, damping, first_damped, reg, x_u, None)
+            self._run(rows, x_u, first_damped, reuse=True)
         except active_set.Infeasible:
             return False
-        return ws.failed_level() is None
+        return self._ws.failed_level() is None
 
     def solve_fused(self, fused: FusedTick, x_u: np.ndarray) -> bool:
         """A fixed base's binding tick on its fused tick's own rows: the exact active set from

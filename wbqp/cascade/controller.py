@@ -318,7 +318,7 @@ class CascadeQP(Controller):
             for rep in reports:
                 rep.backend_status = status
         else:  # (a binding tick the exact active set answered on the kernel's rows)
-            C, lb, ub = wb.hard_matrix()
+            C, lb, ub = wb.last_hard_matrix()
             cx = C @ wb.x
             active = active_rows(cx, lb, ub, wb.hard_labels())
             worst = float(relative_violation(cx, lb, ub).max(initial=-np.inf))
